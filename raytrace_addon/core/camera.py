@@ -16,6 +16,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import vectors
+
 PERSPECTIVE = "PERSPECTIVE"
 ORTHOGRAPHIC = "ORTHOGRAPHIC"
 PROJECTIONS = (PERSPECTIVE, ORTHOGRAPHIC)
@@ -184,8 +186,7 @@ def viewing_rays(camera, i, j):
     u, v = camera.pixel_uv(i, j)
     n = u.shape[0]
     if camera.is_perspective:
-        direction = (u[:, None] * camera.u + v[:, None] * camera.v) - camera.d * camera.w
-        length = np.sqrt(np.einsum("ij,ij->i", direction, direction))
+        direction, length = perspective_directions(camera, u, v)
         direction /= length[:, None]
         origin = np.broadcast_to(camera.e, (n, 3))
         # Depth along -w per unit of distance along the ray.
@@ -197,6 +198,15 @@ def viewing_rays(camera, i, j):
     t_min = camera.clip_start / depth_per_distance
     t_max = camera.clip_end / depth_per_distance
     return Rays(origin, direction, t_min, t_max)
+
+
+def perspective_directions(camera, U, V):
+    """The lecture's unnormalised D = U u + V v - d w and |D|, for paired 1-D image-plane U, V.
+
+    D is (n, 3), stored column by column (core.vectors).
+    """
+    D = (camera.u[:, None] * U + camera.v[:, None] * V - (camera.d * camera.w)[:, None]).T
+    return D, vectors.norm(D)
 
 
 def pixel_rays(camera, i0, i1, j0, j1, samples_per_axis=1):

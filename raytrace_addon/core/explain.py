@@ -31,6 +31,7 @@ from .render import Tile, TileTracer
 from .scene import Settings
 from .shading import POINT, SPOT, SUN, blinn_phong, lambert, light_directions, light_P, mirror_direction
 from .spheres import any_hit, first_root, nearest_hit, textbook_roots
+from .vectors import dot
 
 LIGHT_KIND_NAMES = {POINT: "point", SUN: "sun", SPOT: "spot"}
 
@@ -145,7 +146,7 @@ def shading_steps(scene, settings, rays, hit, depth=0):
     p = hit.position[:1]
     d = np.asarray(rays.direction)[:1]
     n_out = hit.normal[:1]
-    sees_outside = float(n_out[0] @ d[0]) < 0
+    sees_outside = float(dot(n_out, d)[0]) < 0
     n = n_out if sees_outside else -n_out
     materials = scene.materials
     kd = materials.kd[k:k + 1]
@@ -157,7 +158,7 @@ def shading_steps(scene, settings, rays, hit, depth=0):
     for light in range(len(scene.lights)):
         l, distance = light_directions(scene.lights, light, p)
         l = np.ascontiguousarray(l)
-        n_dot_l = np.einsum("ij,ij->i", n, l)
+        n_dot_l = dot(n, l)
         entry = {
             "index": light, "kind": LIGHT_KIND_NAMES[int(scene.lights.kind[light])],
             "l": _vec(l[0]), "distance": float(distance[0]), "n_dot_l": float(n_dot_l[0]),

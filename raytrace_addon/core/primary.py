@@ -25,7 +25,10 @@ nearest_hit would give that ray, in every float type.
 
 import numpy as np
 
+from . import vectors
+from .camera import perspective_directions
 from .spheres import TEXTBOOK, first_root, shape_distances, sphere_roots
+from .vectors import dot
 
 
 class SphereFrames:
@@ -46,9 +49,9 @@ class SphereFrames:
         R = shapes.radius.astype(dtype)
         self.R = R
         if method == TEXTBOOK:
-            self.C = np.einsum("ij,ij->i", f, f) - R * R
+            self.C = dot(f, f) - R * R
         else:
-            f_len = np.sqrt(np.einsum("ij,ij->i", f, f))
+            f_len = np.sqrt(dot(f, f))
             self.C = (f_len - R) * (f_len + R)
         depth = self.fw.astype(np.float64)
         # Margin: the rounding of depth in this float type, and a little of R.
@@ -108,18 +111,10 @@ def _first_tau(t_near, t_far, frames):
     return np.where((t >= frames.tau_min) & (t <= frames.tau_max), t, np.inf)
 
 
-def directions(camera, U, V):
-    """Unnormalised D = U u + V v - d w for paired 1-D U, V: (n, 3) and |D|."""
-    D = np.multiply.outer(U, camera.u)
-    D += np.multiply.outer(V, camera.v)
-    D -= camera.d * camera.w
-    return D, np.sqrt(np.einsum("ij,ij->i", D, D))
-
-
 def ellipsoid_tau(camera, shapes, k, U, V, settings):
     """tau of a non-spherical shape on the grid, through the general intersection."""
     uu, vv = np.meshgrid(U, V)
-    D, length = directions(camera, uu.ravel(), vv.ravel())
+    D, length = perspective_directions(camera, uu.ravel(), vv.ravel())
     scale = camera.d / length
     t = shape_distances(shapes, k, camera.e, D / length[:, None], camera.clip_start / scale,
                         camera.clip_end / scale, settings.method, settings.float_type)
@@ -164,11 +159,13 @@ def own_shape_distances(shapes, k, origin, direction, t_min, t_max, method, dtyp
     if len(rows):
         if len(rows) == len(k):
             rows = slice(None)  # all spheres: views, not copies
+        whole = isinstance(rows, slice)
         o = np.asarray(origin, dtype=dtype)
-        o = o if o.shape[0] != len(k) else o[rows]
-        c = shapes.centre[k[rows]].astype(dtype)
+        o = o if o.shape[0] != len(k) or whole else vectors.rows(o, rows)
+        d = direction if whole else vectors.rows(direction, rows)
+        c = vectors.rows(shapes.centre, k[rows]).astype(dtype)
         R = shapes.radius[k[rows]].astype(dtype)
-        t_near, t_far = sphere_roots(o, np.asarray(direction[rows], dtype=dtype), c, R, method)
+        t_near, t_far = sphere_roots(o, np.asarray(d, dtype=dtype), c, R, method)
         t[rows] = first_root(t_near.astype(np.float64, copy=False), t_far.astype(np.float64, copy=False),
                              t_min[rows], t_max[rows])
     for shape in np.unique(k[~spheres]):

@@ -14,18 +14,22 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .camera import Rays, block_rays, sample_offsets, sphere_raster_bounds
+from . import vectors
+from .camera import Rays, block_rays, perspective_directions, sample_offsets, sphere_raster_bounds
 from .hit import MISS, HitRecord
 from .integrator import shade
-from .primary import SphereFrames, directions, grid_hits, own_shape_distances
+from .primary import SphereFrames, grid_hits, own_shape_distances
 from .spheres import complete_hits, shape_distances
 
 # What a render can hand back besides colour; each is (ny, nx[, 3]) and
 # describes the ray through the pixel centre.
 AUX_OUTPUTS = ("distance", "position", "normal", "object_index", "origin", "direction")
 
-# Samples across a block of the perspective grid path (best of 32..256 measured at 1 and 16 spp).
-GRID_SIDE = 128
+# Samples across a block: large enough that numpy's per-call cost is shared by
+# many rays and two tile threads seldom wait for each other's Python steps
+# (the GIL), small enough to stay in cache. Of 128..1024 measured at 1920x1080,
+# 1 spp, 2 threads, 512 was fastest at 100 and 1000 spheres.
+BLOCK_SIDE = 512
 
 
 @dataclass
@@ -108,6 +112,9 @@ class TileTracer:
             self.frames = SphereFrames(camera, scene.shapes, settings.method, settings.float_type)
         self.tiles = tiles_of(camera, int(settings.tile_size))
         self.result = allocate_result(camera, self.outputs, len(self.tiles))
+        # One row of a tile's pixels before anything is hit: background, and alpha 0 when transparent.
+        empty = np.append(np.asarray(scene.background, dtype=np.float32), 0.0 if settings.transparent else 1.0)
+        self.empty_pixels = np.tile(empty.astype(np.float32), (int(settings.tile_size), 1))
 
     def shapes_in(self, tile):
         b = self.bounds
@@ -178,7 +185,7 @@ class TileTracer:
         """
         camera = self.camera
         r, c = np.divmod(rows, len(U))
-        D, length = directions(camera, U[c], V[r])
+        D, length = perspective_directions(camera, U[c], V[r])
         d = D / length[:, None]
         # viewing_rays' arithmetic, so these are the very rays it would make.
         depth_per_distance = camera.d / length
@@ -193,18 +200,10 @@ class TileTracer:
             index.ravel()[rows[~met]] = MISS
             rows, d, t_min, t_max, k, t = rows[met], d[met], t_min[met], t_max[met], k[met], t[met]
         n = len(rows)
-        hit = HitRecord(t, np.empty((n, 3)), np.empty((n, 3)), k)
+        hit = HitRecord(t, vectors.empty(n), vectors.empty(n), k)
         complete_hits(self.scene.shapes, camera.e[None, :], d, hit)
         return rows, Rays(np.broadcast_to(camera.e, (n, 3)), d, t_min, t_max), hit
 
-    def render_grid_tile(self, tile):
-        # Blocks of about GRID_SIDE x GRID_SIDE samples: large enough that numpy's
-        # per-call cost is shared by many rays, small enough to stay in cache.
-        side = max(1, GRID_SIDE // self.samples_per_axis)
-        for j0 in range(tile.j0, tile.j1, side):
-            for i0 in range(tile.i0, tile.i1, side):
-                self.render_grid_block(Tile(i0, min(i0 + side, tile.i1), j0, min(j0 + side, tile.j1)))
-        return tile
 
     def render_grid_block(self, tile):
         k = self.samples_per_axis
@@ -212,15 +211,18 @@ class TileTracer:
         U, V, tau, index = self.grid_primary(tile, k)
         rows = np.flatnonzero(index.ravel() != MISS)
         region = (slice(tile.j0, tile.j1), slice(tile.i0, tile.i1))
-        result = self.result
-        rgb = result.rgba[region + (slice(0, 3),)]
+        block = self.result.rgba[region]
+        # Background and alpha of every pixel first: whole rows of one repeating pattern.
+        block[...] = self.empty_pixels[:w]
+        transparent = self.settings.transparent
         if k == 1:
-            # One sample per pixel: the background, then the hit pixels' colours in place.
-            rgb[...] = self.scene.background
+            # One sample per pixel: the hit pixels' colours in place.
             if len(rows):
                 rows, rays, hit = self.grid_hit_record(U, V, tau, index, rows)
                 r, c = np.divmod(rows, w)
-                rgb[r, c] = shade(self.scene, self.settings, rays, hit)
+                block[r, c, :3] = shade(self.scene, self.settings, rays, hit)
+                if transparent:
+                    block[r, c, 3] = 1.0
         else:
             colour = np.empty((len(V) * len(U), 3))
             colour[:] = self.scene.background
@@ -229,11 +231,9 @@ class TileTracer:
                 colour[rows] = shade(self.scene, self.settings, rays, hit)
             # Samples of a pixel in sample_offsets' order, so the mean adds them as the ray path does.
             per_pixel = colour.reshape(h, k, w, k, 3).transpose(0, 2, 1, 3, 4).reshape(h, w, k * k, 3)
-            rgb[...] = per_pixel.mean(axis=2)
-        if self.settings.transparent:
-            result.rgba[region + (3,)] = (index != MISS).reshape(h, k, w, k).mean(axis=(1, 3))
-        else:
-            result.rgba[region + (3,)] = 1.0
+            block[..., :3] = per_pixel.mean(axis=2)
+            if transparent:
+                block[..., 3] = (index != MISS).reshape(h, k, w, k).mean(axis=(1, 3))
         if self.outputs:
             if k % 2:
                 centre = slice(k // 2, None, k)
@@ -247,7 +247,7 @@ class TileTracer:
         camera = self.camera
         h, w = len(V), len(U)
         uu, vv = np.meshgrid(U, V)
-        D, length = directions(camera, uu.ravel(), vv.ravel())
+        D, length = perspective_directions(camera, uu.ravel(), vv.ravel())
         values = {
             "distance": np.full(h * w, np.inf), "position": np.full((h * w, 3), np.nan),
             "normal": np.full((h * w, 3), np.nan), "object_index": index.ravel(),
@@ -263,15 +263,23 @@ class TileTracer:
             getattr(self.result, name)[region] = values[name].reshape((h, w) + values[name].shape[1:])
 
     def render_tile(self, tile):
-        if self.frames is not None:
-            return self.render_grid_tile(tile)
-        rays = self.tile_rays(tile)
-        hit = self.primary_hits(tile, rays)
+        """Render one tile, in blocks of about BLOCK_SIDE x BLOCK_SIDE samples."""
+        side = max(1, BLOCK_SIDE // self.samples_per_axis)
+        render_block = self.render_grid_block if self.frames is not None else self.render_ray_block
+        for j0 in range(tile.j0, tile.j1, side):
+            for i0 in range(tile.i0, tile.i1, side):
+                render_block(Tile(i0, min(i0 + side, tile.i1), j0, min(j0 + side, tile.j1)))
+        return tile
+
+    def render_ray_block(self, block):
+        """A block by the general path: every sample's viewing ray, nearest_hit's arithmetic."""
+        rays = self.tile_rays(block)
+        hit = self.primary_hits(block, rays)
         colour = shade(self.scene, self.settings, rays, hit)
-        h, w, s = tile.j1 - tile.j0, tile.i1 - tile.i0, len(self.offsets)
+        h, w, s = block.j1 - block.j0, block.i1 - block.i0, len(self.offsets)
         colour = colour.reshape(h, w, s, 3)[:, :, : self.colour_samples]
         covered = hit.hit.reshape(h, w, s)[:, :, : self.colour_samples]
-        region = (slice(tile.j0, tile.j1), slice(tile.i0, tile.i1))
+        region = (slice(block.j0, block.j1), slice(block.i0, block.i1))
         result = self.result
         result.rgba[region + (slice(0, 3),)] = colour.mean(axis=2)
         result.rgba[region + (3,)] = covered.mean(axis=2) if self.settings.transparent else 1.0
@@ -285,7 +293,6 @@ class TileTracer:
             for name in self.outputs:
                 values = per_sample[name]
                 getattr(result, name)[region] = values.reshape((h, w, s) + values.shape[1:])[:, :, c]
-        return tile
 
     def run(self):
         """Render every tile; yields each finished Tile (stop early by not iterating on)."""

@@ -40,7 +40,7 @@ class Settings:
     shadows: bool = True
     specular: bool = True
     reflection_depth: int = 2
-    tile_size: int = 128
+    tile_size: int = 512
     threads: int = 2
     transparent: bool = False  # alpha = coverage instead of 1
 

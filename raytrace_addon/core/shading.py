@@ -15,6 +15,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import vectors
+from .vectors import dot
+
 POINT = 0
 SUN = 1
 SPOT = 2
@@ -113,7 +116,7 @@ def light_directions(lights, index, points):
         l = np.broadcast_to(-lights.direction[index], points.shape)
         return l, np.full(len(points), np.inf)
     to_light = lights.position[index] - points
-    distance = np.linalg.norm(to_light, axis=1)
+    distance = vectors.norm(to_light)
     with np.errstate(invalid="ignore", divide="ignore"):
         l = to_light / distance[:, None]
     return l, distance
@@ -131,7 +134,7 @@ def light_P(lights, index, l, distance):
     with np.errstate(divide="ignore"):
         falloff = 1.0 / (distance * distance)
     if lights.kind[index] == SPOT:
-        cos_angle = -(l @ lights.direction[index])
+        cos_angle = -dot(l, lights.direction[index])
         cos_half = lights.spot_cos[index]
         smooth = (1.0 - cos_half) * lights.spot_blend[index]
         x = cos_angle - cos_half
@@ -152,11 +155,11 @@ def lambert(kd, P, n_dot_l):
 def blinn_phong(ks, p, P, normal, l, view):
     """ks * P * max(0, n . h)^p with h the half vector of view and l."""
     h = view + l
-    h /= np.linalg.norm(h, axis=1)[:, None]
-    n_dot_h = np.maximum(0.0, np.einsum("ij,ij->i", normal, h))
+    h /= vectors.norm(h)[:, None]
+    n_dot_h = np.maximum(0.0, dot(normal, h))
     return ks * P * (n_dot_h ** p)[:, None]
 
 
 def mirror_direction(d, n):
     """r = d - 2 (d . n) n."""
-    return d - 2.0 * np.einsum("ij,ij->i", d, n)[:, None] * n
+    return d - 2.0 * dot(d, n)[:, None] * n

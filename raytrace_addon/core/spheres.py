@@ -15,11 +15,14 @@ Two ways to find the roots of A t^2 + B t + C = 0:
   difference of nearly equal numbers.
 """
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
+from . import vectors
 from .hit import MISS, HitRecord
+from .vectors import dot
 
 ROBUST = "robust"
 TEXTBOOK = "textbook"
@@ -33,12 +36,6 @@ class GeometryError(ValueError):
     """Shape data that cannot be intersected."""
 
 
-def _dot(a, b):
-    """Row-wise dot products over the last axis (one pass, unlike np.sum(a * b, -1))."""
-    a, b = np.broadcast_arrays(a, b)
-    return np.einsum("...i,...i->...", a, b)
-
-
 def textbook_roots(e, d, c, R):
     """The lecture's A, B, C, D, t1, t2 for rays e + t d and a sphere (c, R).
 
@@ -46,9 +43,9 @@ def textbook_roots(e, d, c, R):
     nan where D < 0.
     """
     e_c = e - c
-    A = _dot(d, d)
-    B = 2.0 * _dot(d, e_c)
-    C = _dot(e_c, e_c) - R * R
+    A = dot(d, d)
+    B = 2.0 * dot(d, e_c)
+    C = dot(e_c, e_c) - R * R
     D = B * B - 4.0 * A * C
     with np.errstate(invalid="ignore"):
         sqrt_D = np.sqrt(D)
@@ -63,14 +60,14 @@ def robust_roots(o, d, c, R):
     Ray Tracing Gems chapter 7; nan where the ray misses. d need not be unit.
     """
     f = o - c
-    a = _dot(d, d)
-    b_prime = _dot(f, d)
+    a = dot(d, d)
+    b_prime = dot(f, d)
     # f_perp: the part of f across the ray; |f_perp| is the ray's distance to c.
     f_perp = f - (b_prime / a)[..., None] * d
-    dist_perp = np.sqrt(_dot(f_perp, f_perp))
+    dist_perp = np.sqrt(dot(f_perp, f_perp))
     # Products of sums and differences keep r^2 - x^2 accurate when x ~ r.
     discriminant = a * (R - dist_perp) * (R + dist_perp)
-    f_len = np.sqrt(_dot(f, f))
+    f_len = np.sqrt(dot(f, f))
     c_coef = (f_len - R) * (f_len + R)
     with np.errstate(invalid="ignore", divide="ignore"):
         q = -(b_prime + np.copysign(np.sqrt(discriminant), b_prime))
@@ -188,7 +185,7 @@ def candidates_in_sweep(shapes, points, towards_point=None, direction=None):
     to_shape = shapes.centre - ball_centre
     along = np.clip(to_shape @ direction, 0.0, length)
     across = to_shape - along[:, None] * direction
-    gap = np.sqrt(_dot(across, across))
+    gap = np.sqrt(dot(across, across))
     # The slack covers rounding in gap, so culling never drops a real blocker.
     reach = (shapes.radius + ball_radius) * (1.0 + 1e-6)
     return np.flatnonzero(gap <= reach)
@@ -203,16 +200,20 @@ def complete_hits(shapes, origin, direction, hit):
     if n == len(hit):
         rows = slice(None)  # every ray hit (a compacted record): views, not copies
     k = hit.object_index[rows]
-    o = origin[rows] if origin.shape[0] == len(hit) else np.broadcast_to(origin, (n, 3))
-    d = direction[rows]
+    whole = isinstance(rows, slice)
+    if origin.shape[0] != len(hit):
+        o = np.broadcast_to(origin, (n, 3))
+    else:
+        o = origin if whole else vectors.rows(origin, rows)
+    d = direction if whole else vectors.rows(direction, rows)
     t = hit.distance[rows]
-    offset = (o - shapes.centre[k]) + t[:, None] * d
+    offset = (o - vectors.rows(shapes.centre, k)) + t[:, None] * d
     # A sphere's normal is along the offset itself; only ellipsoids need M^-T M^-1.
     normal = offset
     skewed = np.flatnonzero(~shapes.is_sphere[k])
     if len(skewed):
         normal[skewed] = np.einsum("nij,nj->ni", shapes.normal_matrix[k[skewed]], offset[skewed])
-    normal /= np.sqrt(_dot(normal, normal))[:, None]
+    normal /= np.sqrt(dot(normal, normal))[:, None]
     hit.position[rows] = o + t[:, None] * d
     hit.normal[rows] = normal
     return hit
@@ -240,36 +241,34 @@ def nearest_hit(shapes, rays, method=ROBUST, dtype=np.float64, skip_object=None,
 def any_hit(shapes, rays, method=ROBUST, dtype=np.float64, skip_object=None, shape_subset=None):
     """True for each ray that meets any shape in its [t_min, t_max]: shadow rays.
 
-    Rays already blocked are not tested again (compaction). Rays of a sun
-    (one shared direction, no t_max) meet spheres by ParallelRays.
+    Rays of a sun (one shared direction, no t_max) meet all candidate spheres
+    at once by ParallelRays. Other rays, and ellipsoids, go by
+    shape_distances, and rays already blocked are not tested again (compaction).
     """
     n = len(rays)
     blocked = np.zeros(n, dtype=bool)
-    candidates = np.arange(len(shapes)) if shape_subset is None else shape_subset
-    open_rows = np.arange(n)
-    open_skip = skip_object  # skip_object of the open rows, compacted with them
+    candidates = np.arange(len(shapes)) if shape_subset is None else np.asarray(shape_subset)
     parallel = ParallelRays.of(rays, dtype) if len(candidates) and method in METHODS else None
+    if parallel is not None:
+        spheres = candidates[shapes.is_sphere[candidates]]
+        met, which = parallel.blockers(shapes.centre[spheres], shapes.radius[spheres], method)
+        if skip_object is not None:
+            met = met[skip_object[met] != spheres[which]]
+        blocked[met] = True
+        candidates = candidates[~shapes.is_sphere[candidates]]
+    open_rows = np.flatnonzero(~blocked)
     for k in candidates:
         if len(open_rows) == 0:
             break
-        if parallel is not None and shapes.is_sphere[k]:
-            met = parallel.meets(shapes.centre[k], shapes.radius[k], method)
-        else:
-            t = shape_distances(
-                shapes, k, rays.origin[open_rows], rays.direction[open_rows],
-                rays.t_min[open_rows], rays.t_max[open_rows], method, dtype,
-            )
-            met = np.isfinite(t)
+        t = shape_distances(
+            shapes, k, rays.origin[open_rows], rays.direction[open_rows],
+            rays.t_min[open_rows], rays.t_max[open_rows], method, dtype,
+        )
+        met = np.isfinite(t)
         if skip_object is not None:
-            met &= open_skip != k
-        if met.any():
-            blocked[open_rows[met]] = True
-            keep = ~met
-            open_rows = open_rows[keep]
-            if skip_object is not None:
-                open_skip = open_skip[keep]
-            if parallel is not None:
-                parallel = parallel.subset(keep)
+            met &= skip_object[open_rows] != k
+        blocked[open_rows[met]] = True
+        open_rows = open_rows[~met]
     return blocked
 
 
@@ -283,11 +282,33 @@ class ParallelRays:
     distance, as in the robust roots. Textbook: the lecture's B = -2h,
     C = gap^2 + h^2 - R^2 and D = B^2 - 4AC, with the cancellation that brings.
     Coordinates are taken about one of the rays' points to keep them small.
+
+    The points are sorted into a grid of cells over that plane, so each
+    sphere is tested only against the points in the cells its disc can reach:
+    (sphere, point) pairs found by searching the sorted cells, all spheres at
+    once, a bounded number of pairs at a time.
     """
 
+    # 255 x 255 cells: a cell's key fits uint16, which numpy sorts by radix sort.
+    MAX_SIDE = 255
+    MAX_PAIRS = 1 << 18
+
     def __init__(self, x, y, z, t_min, frame, origin):
-        self.x, self.y, self.z, self.t_min = x, y, z, t_min  # z: (p - origin).l
         self.frame, self.origin = frame, origin
+        self.side = int(min(self.MAX_SIDE, max(1.0, math.sqrt(len(x) / 2))))
+        self.low = (float(x.min()), float(y.min()))
+        spans = (float(x.max()) - self.low[0], float(y.max()) - self.low[1])
+        self.scale = tuple(self.side / span if span > 0 else 0.0 for span in spans)
+        key = (self._cells(x, 0) * self.side + self._cells(y, 1)).astype(np.uint16)
+        order = np.argsort(key, kind="stable")
+        self.order = order  # ray index of each sorted point
+        self.key = key[order]
+        # z: (p - origin).l
+        self.x, self.y, self.z, self.t_min = x[order], y[order], z[order], np.broadcast_to(t_min, x.shape)[order]
+        # The coordinates' size, for the rounding margins of the reach.
+        self.eps = float(np.finfo(x.dtype).eps)
+        self.xy_size = max(abs(self.low[0]), abs(self.low[0] + spans[0]), abs(self.low[1]), abs(self.low[1] + spans[1]))
+        self.z_size = max(abs(float(z.min())), abs(float(z.max())))
 
     @classmethod
     def of(cls, rays, dtype):
@@ -298,41 +319,94 @@ class ParallelRays:
         l = direction[0]
         if direction.strides[0] != 0 and not (direction == l).all():
             return None
-        helper = np.array([1.0, 0.0, 0.0]) if abs(l[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-        a = np.cross(l, helper)
-        a /= np.linalg.norm(a)
-        frame = np.stack((a, np.cross(l, a), l))
+        frame = _frame_along(l)
         points = np.broadcast_to(rays.origin, direction.shape)
         origin = points[0]  # any of the points keeps the coordinates as small as the points' spread
         relative = points - origin
-        # einsum, not @: numpy hands a large matrix-vector product to the threaded
+        # dot, not @: numpy hands a large matrix-vector product to the threaded
         # BLAS, whose own threads then fight the renderer's tile threads.
-        x, y, z = (np.einsum("ij,j->i", relative, axis).astype(dtype, copy=False) for axis in frame)
-        t_min = np.asarray(rays.t_min, dtype=dtype)
-        return cls(x, y, z, t_min, frame.astype(dtype), origin)
+        x, y, z = (dot(relative, axis).astype(dtype, copy=False) for axis in frame)
+        return cls(x, y, z, np.asarray(rays.t_min, dtype=dtype), frame.astype(dtype), origin)
 
-    def meets(self, centre, radius, method=ROBUST):
+    def _cells(self, values, axis):
+        """Cell column (axis 0) or row (axis 1) of coordinates: floor of the scaled offset, clipped."""
+        position = (np.asarray(values, dtype=np.float64) - self.low[axis]) * self.scale[axis]
+        return np.clip(position, 0, self.side - 1).astype(np.int32)
+
+    def _cell_range(self, centre, reach, axis):
+        """First and last cell a disc's reach can touch, a cell wider each way for rounding."""
+        first = np.maximum(self._cells(centre - reach, axis) - 1, 0)
+        last = np.minimum(self._cells(centre + reach, axis) + 1, self.side - 1)
+        return first, last
+
+    def blockers(self, centres, radii, method=ROBUST):
+        """(ray index, sphere position) of every ray that meets one of these spheres."""
         dtype = self.x.dtype.type
-        cx, cy, cz = (self.frame @ (centre - self.origin).astype(dtype))
-        R = dtype(radius)
-        gap2 = self.x - cx
+        relative = (np.asarray(centres, dtype=np.float64) - self.origin).astype(dtype)
+        cx, cy, cz = (dot(relative, axis) for axis in self.frame)
+        R = np.asarray(radii).astype(dtype)
+        # The reach is wider than the disc by more than either test's rounding:
+        # the textbook D can pass up to a few eps (h^2 + R^2) beyond gap^2 = R^2.
+        R64, h_size = R.astype(np.float64), np.abs(cz) + self.z_size
+        reach = np.sqrt(R64 * R64 + 16.0 * self.eps * (R64 * R64 + h_size * h_size)) * (1.0 + 1e-3)
+        reach += 8.0 * self.eps * (np.abs(cx) + np.abs(cy) + self.xy_size)
+        column0, column1 = self._cell_range(cx, reach, 0)
+        row0, row1 = self._cell_range(cy, reach, 1)
+        # Segments: one per sphere and cell column, a run of keys in the sorted points.
+        sphere, column = _runs(column0, column1 - column0 + 1)
+        lo = (column * self.side + row0[sphere]).astype(np.uint16)
+        hi = (column * self.side + row1[sphere] + 1).astype(np.uint16)
+        start, stop = np.searchsorted(self.key, lo), np.searchsorted(self.key, hi)
+        length = stop - start
+        end = np.cumsum(length)
+        met, which = [], []
+        first = 0
+        while first < len(length):
+            # A bounded batch of pairs: segments first..last-1.
+            last = max(first + 1, int(np.searchsorted(end, end[first] - length[first] + self.MAX_PAIRS, "right")))
+            segment, position = _runs(start[first:last], length[first:last])
+            s = sphere[first:last][segment]
+            hits = self._pair_test(position, cx[s], cy[s], cz[s], R[s], method)
+            met.append(self.order[position[hits]])
+            which.append(s[hits])
+            first = last
+        if not met:
+            return np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp)
+        return np.concatenate(met), np.concatenate(which)
+
+    def _pair_test(self, position, cx, cy, cz, R, method):
+        """Which (sorted point, sphere) pairs meet: positions into the pair arrays."""
+        gap2 = self.x[position] - cx
         gap2 *= gap2
-        gy = self.y - cy
+        gy = self.y[position] - cy
         gy *= gy
         gap2 += gy
         if method == TEXTBOOK:
-            h = cz - self.z
+            h = cz - self.z[position]
             C = gap2 + h * h - R * R
             D = 4 * (h * h) - 4 * C
             with np.errstate(invalid="ignore"):
-                return (D >= 0) & (h + np.sqrt(D) / 2 >= self.t_min)
-        near = gap2 <= R * R
-        rows = np.flatnonzero(near)
-        if len(rows):
-            g = R * R - gap2[rows]
-            h = (cz - self.z[rows]) - self.t_min[rows]  # along - t_min
-            near[rows] = (h >= 0) | (g >= h * h)
-        return near
+                return np.flatnonzero((D >= 0) & (h + np.sqrt(D) / 2 >= self.t_min[position]))
+        near = np.flatnonzero(gap2 <= R * R)
+        R, g = R[near], gap2[near]
+        g = R * R - g
+        h = (cz[near] - self.z[position[near]]) - self.t_min[position[near]]  # along - t_min
+        return near[(h >= 0) | (g >= h * h)]
 
-    def subset(self, keep):
-        return ParallelRays(self.x[keep], self.y[keep], self.z[keep], self.t_min[keep], self.frame, self.origin)
+
+def _runs(first, count):
+    """For runs of consecutive integers first[i] .. first[i] + count[i] - 1: (run of each, value of each)."""
+    run = np.repeat(np.arange(len(count)), count)
+    offset = np.arange(len(run)) - np.repeat(np.cumsum(count) - count, count)
+    return run, first[run] + offset
+
+
+def _frame_along(l):
+    """Rows a, b, l: an orthonormal frame whose third axis is the unit vector l."""
+    lx, ly, lz = (float(x) for x in l)
+    # a = unit(l x helper), helper the coordinate axis least along l.
+    a = (0.0, lz, -ly) if abs(lx) < 0.9 else (-lz, 0.0, lx)
+    scale = 1.0 / np.sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2])
+    ax, ay, az = a[0] * scale, a[1] * scale, a[2] * scale
+    b = (ly * az - lz * ay, lz * ax - lx * az, lx * ay - ly * ax)
+    return np.array(((ax, ay, az), b, (lx, ly, lz)))

@@ -1,7 +1,9 @@
 """Tiles: the image does not depend on how the raster is cut or how many
 threads render it, and memory stays bounded by the tile, not the raster."""
 
+import sys
 import tracemalloc
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -10,6 +12,8 @@ from raytrace_addon.core import AUX_OUTPUTS, Settings, render
 from raytrace_addon.core.camera import ORTHOGRAPHIC, Camera
 from raytrace_addon.core.demo import demo_camera, demo_scene
 from raytrace_addon.core.render import TileTracer
+
+render_module = sys.modules["raytrace_addon.core.render"]  # the package exports a function of the same name
 from raytrace_addon.core.scene import SceneData
 from raytrace_addon.core.shading import Lights, Materials
 from raytrace_addon.core.spheres import Shapes
@@ -30,6 +34,22 @@ def test_tile_size_and_threads_do_not_change_the_image():
         np.testing.assert_array_equal(result.rgba, reference.rgba)
         for name in AUX_OUTPUTS:
             np.testing.assert_array_equal(getattr(result, name), getattr(reference, name))
+
+
+@pytest.mark.parametrize("camera", [demo_camera(37, 23), replace(demo_camera(37, 23), projection=ORTHOGRAPHIC)],
+                         ids=["perspective", "orthographic"])
+def test_blocks_inside_a_tile_do_not_change_the_image(monkeypatch, camera):
+    """A tile is rendered in blocks of about BLOCK_SIDE x BLOCK_SIDE samples:
+    with BLOCK_SIDE = 6 and 2 x 2 samples, 3 x 3-pixel blocks (and ragged
+    ones at the tile's edges) give the image of one block per tile, exactly."""
+    scene = demo_scene()
+    settings = Settings(samples=2, tile_size=64, threads=1)
+    reference = render(camera, scene, settings, outputs=AUX_OUTPUTS)
+    monkeypatch.setattr(render_module, "BLOCK_SIDE", 6)
+    result = render(camera, scene, settings, outputs=AUX_OUTPUTS)
+    np.testing.assert_array_equal(result.rgba, reference.rgba)
+    for name in AUX_OUTPUTS:
+        np.testing.assert_array_equal(getattr(result, name), getattr(reference, name))
 
 
 @pytest.mark.parametrize("threads", [1, 2])
