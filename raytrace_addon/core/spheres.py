@@ -238,24 +238,31 @@ def nearest_hit(shapes, rays, method=ROBUST, dtype=np.float64, skip_object=None,
     return complete_hits(shapes, np.asarray(rays.origin), np.asarray(rays.direction), hit)
 
 
-def any_hit(shapes, rays, method=ROBUST, dtype=np.float64, skip_object=None, shape_subset=None):
+def any_hit(shapes, rays, method=ROBUST, dtype=np.float64, skip_object=None, shape_subset=None,
+            towards_point=None):
     """True for each ray that meets any shape in its [t_min, t_max]: shadow rays.
 
-    Rays of a sun (one shared direction, no t_max) meet all candidate spheres
-    at once by ParallelRays. Other rays, and ellipsoids, go by
-    shape_distances, and rays already blocked are not tested again (compaction).
+    Rays that share one direction (a sun's: no t_max) or head for one point
+    (towards_point: a point or spot light) meet all candidate spheres at once,
+    each sphere only the rays it can reach (ParallelRays, ConvergingRays).
+    Other rays, and ellipsoids, go by shape_distances one shape at a time,
+    rays already blocked not tested again.
     """
     n = len(rays)
     blocked = np.zeros(n, dtype=bool)
     candidates = np.arange(len(shapes)) if shape_subset is None else np.asarray(shape_subset)
-    parallel = ParallelRays.of(rays, dtype) if len(candidates) and method in METHODS else None
-    if parallel is not None:
-        spheres = candidates[shapes.is_sphere[candidates]]
-        met, which = parallel.blockers(shapes.centre[spheres], shapes.radius[spheres], method)
-        if skip_object is not None:
-            met = met[skip_object[met] != spheres[which]]
-        blocked[met] = True
-        candidates = candidates[~shapes.is_sphere[candidates]]
+    if n and len(candidates) and method in METHODS:
+        if towards_point is None:
+            bundle = ParallelRays.of(rays, dtype)
+        else:
+            bundle = ConvergingRays(rays, towards_point, dtype)
+        if bundle is not None:
+            spheres = candidates[shapes.is_sphere[candidates]]
+            met, which = bundle.blockers(shapes, spheres, method)
+            if skip_object is not None:
+                met = met[skip_object[met] != spheres[which]]
+            blocked[met] = True
+            candidates = candidates[~shapes.is_sphere[candidates]]
     open_rows = np.flatnonzero(~blocked)
     for k in candidates:
         if len(open_rows) == 0:
@@ -272,6 +279,80 @@ def any_hit(shapes, rays, method=ROBUST, dtype=np.float64, skip_object=None, sha
     return blocked
 
 
+class PlaneCells:
+    """Points of a plane sorted into a grid of cells, to find the points near many discs at once.
+
+    pairs() gives, for discs (cx, cy, reach), every point in a cell that a
+    disc's square of side 2 reach touches, as (point, disc) pairs: the cells
+    of each disc's column are one run of the sorted points, found by a search.
+    """
+
+    # At most 255 x 255 cells: a cell's key fits uint16, which numpy sorts by radix sort.
+    MAX_SIDE = 255
+    MAX_PAIRS = 1 << 18  # pairs per batch: bounded memory whatever the discs
+
+    def __init__(self, x, y):
+        self.side = int(min(self.MAX_SIDE, max(1.0, math.sqrt(len(x) / 2))))  # about 2 points a cell
+        self.low = (float(x.min()), float(y.min()))
+        self.high = (float(x.max()), float(y.max()))
+        self.scale = tuple(self.side / (hi - lo) if hi > lo else 0.0 for lo, hi in zip(self.low, self.high))
+        key = (self._cells(x, 0) * self.side + self._cells(y, 1)).astype(np.uint16)
+        self.order = np.argsort(key, kind="stable")  # the point of each sorted entry
+        self.key = key[self.order]
+
+    @property
+    def size(self):
+        """The largest coordinate, for rounding margins."""
+        return max(abs(v) for v in self.low + self.high)
+
+    def _cells(self, values, axis):
+        """Cell column (axis 0) or row (axis 1) of coordinates: floor of the scaled offset, clipped."""
+        position = (np.asarray(values, dtype=np.float64) - self.low[axis]) * self.scale[axis]
+        return np.clip(position, 0, self.side - 1).astype(np.int32)
+
+    def _cell_range(self, centre, reach, axis):
+        """First and last cell a disc's reach can touch, a cell wider each way for rounding."""
+        first = np.maximum(self._cells(centre - reach, axis) - 1, 0)
+        last = np.minimum(self._cells(centre + reach, axis) + 1, self.side - 1)
+        return first, last
+
+    def pairs(self, cx, cy, reach):
+        """Batches of (point index, disc index) arrays covering every point near each disc."""
+        column0, column1 = self._cell_range(cx, reach, 0)
+        row0, row1 = self._cell_range(cy, reach, 1)
+        # Segments: one per disc and cell column, a run of keys in the sorted points.
+        disc, column = _runs(column0, column1 - column0 + 1)
+        lo = (column * self.side + row0[disc]).astype(np.uint16)
+        hi = (column * self.side + row1[disc] + 1).astype(np.uint16)
+        start, stop = np.searchsorted(self.key, lo), np.searchsorted(self.key, hi)
+        length = stop - start
+        end = np.cumsum(length)
+        first = 0
+        while first < len(length):
+            last = max(first + 1, int(np.searchsorted(end, end[first] - length[first] + self.MAX_PAIRS, "right")))
+            segment, position = _runs(start[first:last], length[first:last])
+            yield self.order[position], disc[first:last][segment]
+            first = last
+
+
+def _runs(first, count):
+    """For runs of consecutive integers first[i] .. first[i] + count[i] - 1: (run of each, value of each)."""
+    run = np.repeat(np.arange(len(count)), count)
+    offset = np.arange(len(run)) - np.repeat(np.cumsum(count) - count, count)
+    return run, first[run] + offset
+
+
+def _collect(batches):
+    """Concatenate (point, sphere) batches of blocked rays."""
+    met, which = [], []
+    for points, spheres in batches:
+        met.append(points)
+        which.append(spheres)
+    if not met:
+        return np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp)
+    return np.concatenate(met), np.concatenate(which)
+
+
 class ParallelRays:
     """Rays p + t l, t >= t_min, sharing one direction l, seen along l.
 
@@ -282,32 +363,16 @@ class ParallelRays:
     distance, as in the robust roots. Textbook: the lecture's B = -2h,
     C = gap^2 + h^2 - R^2 and D = B^2 - 4AC, with the cancellation that brings.
     Coordinates are taken about one of the rays' points to keep them small.
-
-    The points are sorted into a grid of cells over that plane, so each
-    sphere is tested only against the points in the cells its disc can reach:
-    (sphere, point) pairs found by searching the sorted cells, all spheres at
-    once, a bounded number of pairs at a time.
+    The points are sorted into PlaneCells, so each sphere meets only the
+    points near its disc.
     """
 
-    # 255 x 255 cells: a cell's key fits uint16, which numpy sorts by radix sort.
-    MAX_SIDE = 255
-    MAX_PAIRS = 1 << 18
-
     def __init__(self, x, y, z, t_min, frame, origin):
+        self.x, self.y, self.z = x, y, z  # z: (p - origin).l
+        self.t_min = np.broadcast_to(t_min, x.shape)
         self.frame, self.origin = frame, origin
-        self.side = int(min(self.MAX_SIDE, max(1.0, math.sqrt(len(x) / 2))))
-        self.low = (float(x.min()), float(y.min()))
-        spans = (float(x.max()) - self.low[0], float(y.max()) - self.low[1])
-        self.scale = tuple(self.side / span if span > 0 else 0.0 for span in spans)
-        key = (self._cells(x, 0) * self.side + self._cells(y, 1)).astype(np.uint16)
-        order = np.argsort(key, kind="stable")
-        self.order = order  # ray index of each sorted point
-        self.key = key[order]
-        # z: (p - origin).l
-        self.x, self.y, self.z, self.t_min = x[order], y[order], z[order], np.broadcast_to(t_min, x.shape)[order]
-        # The coordinates' size, for the rounding margins of the reach.
+        self.cells = PlaneCells(x, y)
         self.eps = float(np.finfo(x.dtype).eps)
-        self.xy_size = max(abs(self.low[0]), abs(self.low[0] + spans[0]), abs(self.low[1]), abs(self.low[1] + spans[1]))
         self.z_size = max(abs(float(z.min())), abs(float(z.max())))
 
     @classmethod
@@ -328,77 +393,96 @@ class ParallelRays:
         x, y, z = (dot(relative, axis).astype(dtype, copy=False) for axis in frame)
         return cls(x, y, z, np.asarray(rays.t_min, dtype=dtype), frame.astype(dtype), origin)
 
-    def _cells(self, values, axis):
-        """Cell column (axis 0) or row (axis 1) of coordinates: floor of the scaled offset, clipped."""
-        position = (np.asarray(values, dtype=np.float64) - self.low[axis]) * self.scale[axis]
-        return np.clip(position, 0, self.side - 1).astype(np.int32)
-
-    def _cell_range(self, centre, reach, axis):
-        """First and last cell a disc's reach can touch, a cell wider each way for rounding."""
-        first = np.maximum(self._cells(centre - reach, axis) - 1, 0)
-        last = np.minimum(self._cells(centre + reach, axis) + 1, self.side - 1)
-        return first, last
-
-    def blockers(self, centres, radii, method=ROBUST):
-        """(ray index, sphere position) of every ray that meets one of these spheres."""
+    def blockers(self, shapes, spheres, method=ROBUST):
+        """(ray index, position in spheres) of every ray that meets one of these spheres."""
         dtype = self.x.dtype.type
-        relative = (np.asarray(centres, dtype=np.float64) - self.origin).astype(dtype)
+        relative = (shapes.centre[spheres] - self.origin).astype(dtype)
         cx, cy, cz = (dot(relative, axis) for axis in self.frame)
-        R = np.asarray(radii).astype(dtype)
+        R = shapes.radius[spheres].astype(dtype)
         # The reach is wider than the disc by more than either test's rounding:
         # the textbook D can pass up to a few eps (h^2 + R^2) beyond gap^2 = R^2.
         R64, h_size = R.astype(np.float64), np.abs(cz) + self.z_size
         reach = np.sqrt(R64 * R64 + 16.0 * self.eps * (R64 * R64 + h_size * h_size)) * (1.0 + 1e-3)
-        reach += 8.0 * self.eps * (np.abs(cx) + np.abs(cy) + self.xy_size)
-        column0, column1 = self._cell_range(cx, reach, 0)
-        row0, row1 = self._cell_range(cy, reach, 1)
-        # Segments: one per sphere and cell column, a run of keys in the sorted points.
-        sphere, column = _runs(column0, column1 - column0 + 1)
-        lo = (column * self.side + row0[sphere]).astype(np.uint16)
-        hi = (column * self.side + row1[sphere] + 1).astype(np.uint16)
-        start, stop = np.searchsorted(self.key, lo), np.searchsorted(self.key, hi)
-        length = stop - start
-        end = np.cumsum(length)
-        met, which = [], []
-        first = 0
-        while first < len(length):
-            # A bounded batch of pairs: segments first..last-1.
-            last = max(first + 1, int(np.searchsorted(end, end[first] - length[first] + self.MAX_PAIRS, "right")))
-            segment, position = _runs(start[first:last], length[first:last])
-            s = sphere[first:last][segment]
-            hits = self._pair_test(position, cx[s], cy[s], cz[s], R[s], method)
-            met.append(self.order[position[hits]])
-            which.append(s[hits])
-            first = last
-        if not met:
-            return np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp)
-        return np.concatenate(met), np.concatenate(which)
+        reach += 8.0 * self.eps * (np.abs(cx) + np.abs(cy) + self.cells.size)
+        return _collect(
+            (points[hits], disc[hits])
+            for points, disc in self.cells.pairs(cx, cy, reach)
+            for hits in [self._pair_test(points, cx[disc], cy[disc], cz[disc], R[disc], method)]
+        )
 
-    def _pair_test(self, position, cx, cy, cz, R, method):
-        """Which (sorted point, sphere) pairs meet: positions into the pair arrays."""
-        gap2 = self.x[position] - cx
+    def _pair_test(self, points, cx, cy, cz, R, method):
+        """Which (point, sphere) pairs meet: positions into the pair arrays."""
+        gap2 = self.x[points] - cx
         gap2 *= gap2
-        gy = self.y[position] - cy
+        gy = self.y[points] - cy
         gy *= gy
         gap2 += gy
         if method == TEXTBOOK:
-            h = cz - self.z[position]
+            h = cz - self.z[points]
             C = gap2 + h * h - R * R
             D = 4 * (h * h) - 4 * C
             with np.errstate(invalid="ignore"):
-                return np.flatnonzero((D >= 0) & (h + np.sqrt(D) / 2 >= self.t_min[position]))
+                return np.flatnonzero((D >= 0) & (h + np.sqrt(D) / 2 >= self.t_min[points]))
         near = np.flatnonzero(gap2 <= R * R)
-        R, g = R[near], gap2[near]
-        g = R * R - g
-        h = (cz[near] - self.z[position[near]]) - self.t_min[position[near]]  # along - t_min
+        points, R = points[near], R[near]
+        g = R * R - gap2[near]
+        h = (cz[near] - self.z[points]) - self.t_min[points]  # along - t_min
         return near[(h >= 0) | (g >= h * h)]
 
 
-def _runs(first, count):
-    """For runs of consecutive integers first[i] .. first[i] + count[i] - 1: (run of each, value of each)."""
-    run = np.repeat(np.arange(len(count)), count)
-    offset = np.arange(len(run)) - np.repeat(np.cumsum(count) - count, count)
-    return run, first[run] + offset
+class ConvergingRays:
+    """Rays from points p towards one point L (a point or spot light), seen from L.
+
+    A ray p -> L can meet a sphere (c, R) only if its direction from L,
+    u = (p - L) / |p - L|, is within asin(R / |c - L|) of s = (c - L) / |c - L|
+    (L outside the sphere). Projected onto the plane across the rays' mean
+    direction, which shortens every distance, such a u lies within the chord
+    2 sin(angle / 2) of s, so PlaneCells finds every ray a sphere can block;
+    each such (ray, sphere) pair is then decided by shape_distances' own
+    arithmetic, element by element.
+    """
+
+    def __init__(self, rays, towards_point, dtype):
+        self.rays, self.dtype = rays, dtype
+        self.light = np.asarray(towards_point, dtype=np.float64)
+        u = -np.asarray(rays.direction, dtype=np.float64)
+        mean = np.array([u[:, i].sum() for i in range(3)])
+        length = np.sqrt(mean @ mean)
+        self.frame = _frame_along(mean / length if length > 0 else np.array([0.0, 0.0, 1.0]))
+        self.cells = PlaneCells(dot(u, self.frame[0]), dot(u, self.frame[1]))
+        origin = np.asarray(rays.origin)
+        self.point_size = max(float(np.abs(origin[:, i]).max()) for i in range(3))
+
+    def blockers(self, shapes, spheres, method=ROBUST):
+        """(ray index, position in spheres) of every ray that meets one of these spheres."""
+        centre, R = shapes.centre[spheres], shapes.radius[spheres]
+        to_centre = centre - self.light
+        D = vectors.norm(to_centre)
+        # Rounding of the exact test in its float type: it can meet a ray a few
+        # eps of the coordinates beyond R.
+        eps = float(np.finfo(self.dtype).eps)
+        reach = R + 16.0 * eps * (vectors.norm(centre) + R + self.point_size + float(np.sqrt(self.light @ self.light)))
+        with np.errstate(invalid="ignore", divide="ignore"):
+            angle = np.where(D > reach, np.arcsin(np.minimum(1.0, reach / D)), np.pi)
+            s = to_centre / D[:, None]
+        s[~(D > reach)] = 0.0  # a sphere around L: every direction, about any centre
+        chord = 2.0 * np.sin(0.5 * angle) * (1.0 + 1e-6) + 1e-9
+        sx, sy = dot(s, self.frame[0]), dot(s, self.frame[1])
+        return _collect(
+            (points[hits], disc[hits])
+            for points, disc in self.cells.pairs(sx, sy, chord)
+            for hits in [np.flatnonzero(np.isfinite(self._pair_distances(points, spheres[disc], shapes, method)))]
+        )
+
+    def _pair_distances(self, points, k, shapes, method):
+        """shape_distances of each (ray, sphere) pair, the same arithmetic element by element."""
+        rays, dtype = self.rays, self.dtype
+        o = vectors.rows(np.asarray(rays.origin), points).astype(dtype)
+        d = vectors.rows(np.asarray(rays.direction), points).astype(dtype)
+        c = vectors.rows(shapes.centre, k).astype(dtype)
+        t_near, t_far = sphere_roots(o, d, c, shapes.radius[k].astype(dtype), method)
+        return first_root(t_near.astype(np.float64, copy=False), t_far.astype(np.float64, copy=False),
+                          rays.t_min[points], rays.t_max[points])
 
 
 def _frame_along(l):

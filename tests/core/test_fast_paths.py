@@ -1,8 +1,10 @@
 """The renderer's fast paths give what the per-ray definitions give.
 
 The perspective grid (core.primary) must reproduce viewing_rays + nearest_hit
-+ shade pixel for pixel, and sun shadow rays in the plane across l
-(spheres.ParallelRays) must block exactly the rays shape_distances says are blocked.
++ shade pixel for pixel, and shadow rays tested all spheres at once, a sun's
+in the plane across l (spheres.ParallelRays) and a point light's as seen from
+the light (spheres.ConvergingRays), must block exactly the rays
+shape_distances says are blocked.
 """
 
 import numpy as np
@@ -12,7 +14,7 @@ from raytrace_addon.core import Settings, render
 from raytrace_addon.core.camera import Rays, pixel_rays
 from raytrace_addon.core.demo import demo_camera, demo_scene
 from raytrace_addon.core.integrator import shade
-from raytrace_addon.core.spheres import Shapes, any_hit, nearest_hit, shape_distances
+from raytrace_addon.core.spheres import PlaneCells, Shapes, any_hit, nearest_hit, shape_distances
 
 
 def per_ray_render(camera, scene, settings):
@@ -60,3 +62,70 @@ def test_sun_shadow_rays_block_as_shape_distances_does(method, dtype):
         expected |= np.isfinite(t) & (skip != k)
     assert 0.2 * n < expected.sum() < 0.8 * n  # a mix of blocked and open rays
     np.testing.assert_array_equal(blocked, expected)
+
+
+def blocked_one_shape_at_a_time(shapes, rays, method, dtype, skip):
+    expected = np.zeros(len(rays), dtype=bool)
+    for k in range(len(shapes)):
+        t = shape_distances(shapes, k, rays.origin, rays.direction, rays.t_min, rays.t_max, method, dtype)
+        expected |= np.isfinite(t) & (skip != k)
+    return expected
+
+
+@pytest.mark.parametrize("dtype", [np.float64, np.float32])
+@pytest.mark.parametrize("method", ["robust", "textbook"])
+@pytest.mark.parametrize("light", [(0.5, -0.3, 0.2), (0.0, 0.0, 30.0), (3.1, 2.9, 3.05)],
+                         ids=["amid-the-spheres", "far-above", "inside-a-sphere"])
+def test_point_light_shadow_rays_block_as_shape_distances_does(light, method, dtype):
+    """Rays from points all around (and inside) the spheres to a point light,
+    which sits among them, far off, or inside one: every direction from the
+    light occurs, so the cells are tested where the projection folds."""
+    rng = np.random.default_rng(4)
+    centres = rng.uniform(-5, 5, (60, 3))
+    centres[0] = (3.0, 3.0, 3.0)  # radius 0.4 or more: it holds the third light
+    shapes = Shapes.spheres(centres, np.r_[0.4, rng.uniform(0.1, 1.0, 59)])
+    n = 4000
+    points = rng.uniform(-6, 6, (n, 3))
+    to_light = np.asarray(light) - points
+    distance = np.linalg.norm(to_light, axis=1)
+    t_min = rng.uniform(0.0, 0.5, n) * (rng.random(n) < 0.5)
+    rays = Rays(points, to_light / distance[:, None], t_min, distance)
+    skip = rng.integers(-1, len(shapes), n)
+    blocked = any_hit(shapes, rays, method, dtype, skip, towards_point=light)
+    expected = blocked_one_shape_at_a_time(shapes, rays, method, dtype, skip)
+    assert 0 < expected.sum() < n  # inside a sphere, only rays that skip it get through
+    np.testing.assert_array_equal(blocked, expected)
+
+
+def test_grazing_shadow_rays_are_found_by_the_cells(monkeypatch):
+    """Rays passing a sphere within a few ulps of its outline, to a sun and to a
+    point light: the cells' margins keep every pair the exact tests decide, so
+    any_hit gives what it gives with one cell (every ray against every sphere)."""
+    shapes = Shapes.spheres([[0.0, 0.0, 0.0], [4.0, 1.0, 0.0]], [1.0, 0.5])
+    rng = np.random.default_rng(5)
+    n = 2048  # 32 x 32 cells of 1/8 over [-2, 2]^2: the outline x = -1, y = -1 lies on cell edges
+    # In the plane z = -3, 1 +- a few ulps from the z axis (rays along +z graze
+    # sphere 0): a third on the outline's leftmost point (-1, 0), a third on its
+    # lowest (0, -1), both on cell edges, a third all round; two corners fix the cells.
+    offset = rng.integers(-64, 65, n) * np.finfo(np.float64).eps
+    across = rng.uniform(-1e-7, 1e-7, n)
+    angle = rng.uniform(0, 2 * np.pi, n)
+    side = rng.integers(0, 3, n)
+    x = np.where(side == 0, -1.0 + offset, np.where(side == 1, across, np.cos(angle) * (1 + offset)))
+    y = np.where(side == 0, across, np.where(side == 1, -1.0 + offset, np.sin(angle) * (1 + offset)))
+    x[:2], y[:2] = (-2.0, 2.0), (-2.0, 2.0)
+    points = np.column_stack((x, y, np.full(n, -3.0)))
+    sun = Rays(points, np.tile([0.0, 0.0, 1.0], (n, 1)), np.zeros(n), np.full(n, np.inf))
+    light = np.array([0.0, 0.0, 1e6])  # far along +z: the rays to it graze sphere 0 too
+    to_light = light - points
+    distance = np.linalg.norm(to_light, axis=1)
+    towards = Rays(points, to_light / distance[:, None], np.zeros(n), distance)
+    skip = np.full(n, -1)
+    cases = [(rays, method, dtype, towards_point) for rays, towards_point in ((sun, None), (towards, light))
+             for method in ("robust", "textbook") for dtype in (np.float64, np.float32)]
+    with_cells = [any_hit(shapes, *case[:3], skip, towards_point=case[3]) for case in cases]
+    monkeypatch.setattr(PlaneCells, "MAX_SIDE", 1)
+    for case, blocked in zip(cases, with_cells):
+        np.testing.assert_array_equal(blocked, any_hit(shapes, *case[:3], skip, towards_point=case[3]))
+    assert 0.3 < with_cells[0].mean() < 0.7  # the float64 robust sun test splits the grazing rays
+    np.testing.assert_array_equal(with_cells[4], blocked_one_shape_at_a_time(shapes, towards, "robust", np.float64, skip))
