@@ -22,8 +22,9 @@ def write_chart(path, results, scene):
         e = errors[f"{r['dtype']} {r['method']}"]["max_rel"]
         ax.scatter(r["median"], e, marker=MARKERS[(r["dtype"], r["method"])], s=60,
                    color=COLOURS.get(r["samples"], "black"), zorder=3)
+        # Robust labels below their points, textbook above: float32's two errors lie close together.
         ax.annotate(f"{r['dtype'][5:]} {r['method'][:4]} {r['samples'] ** 2}spp", (r["median"], e),
-                    textcoords="offset points", xytext=(6, 4), fontsize=7)
+                    textcoords="offset points", xytext=(6, -11 if r["method"] == "robust" else 4), fontsize=7)
     lines = [("--", "tab:gray"), (":", "tab:purple"), ("-.", "tab:green"), ((0, (5, 1, 1, 1)), "tab:olive"),
              ((0, (1, 1)), "tab:brown")]
     for (style, colour), r in zip(lines, [r for r in rows if r["kind"] == "baseline"]):

@@ -239,6 +239,39 @@ def results_markdown(results, chart_name=None):
     return "\n".join(parts)
 
 
+README_BEGIN = "<!-- bench results: written by `python -m raytrace_addon bench --docs docs --readme README.md` -->"
+README_END = "<!-- end of bench results -->"
+
+
+def readme_markdown(results, chart_path):
+    """The README's summary: the machine, the targets, the errors in one paragraph, the chart."""
+    errors = results["hard_case_errors"]
+    verify = results.get("verify", {})
+    parts = []
+    for key in ("float64 robust", "float64 textbook", "float32 robust", "float32 textbook"):
+        if key in errors:
+            genuine = sum(v["genuine"] for name, v in verify.items() if name.endswith(" " + key))
+            parts.append(f"{key} {_error(errors[key]['max_rel'])} ({genuine} genuine mismatches against ray_cast)")
+    return "\n".join([
+        f"Measured on {machine_markdown(results['machine'])} {results['mode'].capitalize()} run, "
+        f"medians of {results['runs']} runs; the targets' times from interleaved rounds:",
+        "",
+        targets_markdown(results["targets"]),
+        "",
+        "Errors on the hard cases (largest relative error of t): " + "; ".join(parts) + ".",
+        "",
+        f"![Time against error]({chart_path})",
+    ])
+
+
+def replace_readme_section(text, section):
+    """text with the part between README_BEGIN and README_END replaced by section."""
+    begin, end = text.find(README_BEGIN), text.find(README_END)
+    if begin < 0 or end < begin:
+        raise ValueError(f"the README has no section between {README_BEGIN!r} and {README_END!r}")
+    return text[:begin + len(README_BEGIN)] + "\n" + section + "\n" + text[end:]
+
+
 def _finite(value):
     if isinstance(value, float) and not np.isfinite(value):
         return None
@@ -259,15 +292,16 @@ def write_json(path, results):
 DOCS_INTRO = """# Benchmark: speed against error
 
 `.venv/bin/python -m raytrace_addon bench` (needs the bpy module and
-matplotlib: the project's `.venv`; a full run takes about 13 minutes here)
+matplotlib: the project's `.venv`; a full run takes about 11 minutes here)
 builds the same scenes in Blender and for our tracer, times both side by side
 and measures each configuration's error. It prints the folder it writes
 (`bench_out/` by default: `results.md`, `results.json`, `chart.png`).
 `--quick` takes a few minutes (640x480, 1 and 100 spheres, five configurations);
 the full run covers 1, 10, 100 and 1000 UV spheres (32 x 16) at 640x480 and
 1920x1080, shadows on and off, float32/float64 x textbook/robust x 1, 4, 16
-samples per pixel. `--docs docs` also rewrites this page and `docs/bench.png`;
-`--from bench_out/results.json` writes the outputs again without measuring.
+samples per pixel. `--docs docs` also rewrites this page and `docs/bench.png`,
+`--readme README.md` the README's summary; `--from bench_out/results.json`
+writes the outputs again without measuring.
 
 What is compared, in the same process on the same scene:
 
@@ -293,71 +327,8 @@ mismatches. Each time is the median of several runs; runs spreading more than
 target ratios come from extra interleaved rounds (every renderer once per
 round) rather than from measurements taken minutes apart.
 
-## How the core got fast
-
-Profiled with cProfile and per-function timers on the benchmark scene
-(1920x1080, 100 spheres, shadows on, float64, 1 sample, 1 thread). The machine
-was shared with other work, so single steps moved by up to 20 %; the first and
-last rows were measured side by side in one process (the skeleton's core from
-git, the same scene, median of 3).
-
-| step | 100 spheres, s | 1000 spheres, s |
-|---|---|---|
-| the skeleton (f357f81): rays per tile, every root from `robust_roots` (side by side with the last row) | 1.05 | 2.50 |
-| perspective rays on a separable grid (`core/primary.py`): per sphere only column terms, row terms and one product each, a handful of array passes per pixel; the hit rays' distances again by the per-ray formula, so every reported t is the one `nearest_hit` gives | 0.92 | 1.86 |
-| one-pass dot products (`einsum`) in the roots; sphere normals without gathering 3x3 matrices | 0.78 | - |
-| sun shadow rays tested in the plane across l (`spheres.ParallelRays`): a gap and one comparison per candidate sphere, exact roots only inside the disc | 0.69 | 0.85 |
-| blocks of 128 x 128 samples, tiles of 128 pixels (64 paid numpy's per-call cost too often; 256 let the shadow candidates grow) | 0.62 | 0.60 |
-| views instead of copies when every ray of a record hit; one P for a sun | 0.48 | 0.61 |
-| shadow sweep bounds column by column (numpy reduces an (n, 3) array along an axis ten times slower than column by column) | 0.41 | - |
-| a sun's Lambert term over all rows with a 0/1 weight, its l kept broadcast, 1-sample blocks written straight into the image | 0.30 | 0.43 |
-| now, side by side with the skeleton in one process: 2.8x and 4.3x faster (2 threads: 0.30 s and 0.59 s, 3.4x and 4.3x) | 0.37 | 0.59 |
-| 2 threads: the sun's shadow-ray coordinates by `einsum` instead of a matrix-vector product, which numpy hands to OpenBLAS, whose own threads then fought the two tile threads (2 threads, interleaved runs: 0.43-0.47 s before, 0.29-0.32 s after) | 0.29 (2 threads) | 0.47 (2 threads) |
-
-The fast paths give the image of the per-ray definitions bit for bit:
-`tests/core/test_fast_paths.py` renders through them and through
-`viewing_rays` + `nearest_hit` + `shade` ray by ray and compares every pixel
-exactly, and the explain tests compare the explained colour with the rendered
-pixel exactly. The sun shadow test agrees with `shape_distances` on every test
-ray; it could differ only for a ray tangent to a sphere within rounding.
-
-Threads: until the last row the 2-thread pool often lost to one thread. The
-cause was OpenBLAS: a large (n, 3) @ (3,) product in the sun's shadow rays
-started OpenBLAS's own threads inside each tile thread, four busy threads on
-two cores. With that product done by `einsum` the pool is 1.1x to 1.3x faster
-than one thread on a quiet machine; it still gains little while other work
-keeps a core busy, because numpy's per-call work holds the GIL for much of the
-time at these array sizes. 256-sample blocks were 11 % faster at 100 spheres
-and 60 % slower at 1000 (more shadow candidates per block); a bounding-box cull
-of the shadow candidates across l removed none that the swept ball kept. The
-grid in float32 changes only the intersection, which is no longer where the
-time goes (shading, shadow rays and the per-ray distances of the hit rays are).
-No library beyond numpy was tried.
-
-## The targets over five full runs
-
-The same machine, 12 Dec 2026, while other work came and went (load average
-at start and end); the first three runs were before the last speed-ups, the
-last two take the targets from interleaved rounds. 1920x1080, 100 spheres,
-shadows on, float64 robust 1 spp, 2 threads; ratio = baseline time / ours.
-
-| run (UTC) | load | vs scene.ray_cast (>= 50) | vs Cycles (>= 3) | vs Cycles, 0 bounces | vs Workbench (>= 1) | 1000 / 100 spheres (<= 2.5) |
-|---|---|---|---|---|---|---|
-| 13:07 | 4.0 - 1.7 | 62.8x | 4.16x | 3.11x | 1.02x | 1.32x |
-| 13:27 | 1.1 - 1.8 | 94.1x | 3.04x | 2.79x | 1.18x | 1.84x |
-| 13:40 | 0.6 - 1.7 | 123x | 2.81x | 2.66x | 0.96x | 1.48x |
-| 13:52 | 0.2 - 2.0 | 82.2x | 2.92x | 2.67x | 0.96x | 1.87x |
-| 14:05 | 0.9 - 2.0 | 61.8x | 2.11x | 1.87x | 0.73x | 1.32x |
-| 14:24 (below; after the OpenBLAS fix, no other work running) | 1.1 - 1.5 | 108x | 2.93x | 2.91x | 1.17x | 1.93x |
-
-So: the ray_cast loop, the 1000-sphere scaling and the memory bound are met
-with room. Against Workbench ours is at parity or ahead (1.17x in the last run,
-0.73x to 1.18x before the OpenBLAS fix). Against Cycles at 1 sample ours is
-2.9x faster in the last run, just short of the 3x target (3x or more in two
-earlier runs of six, measured under other load): that target is not reliably
-met. Our time moves most with the load (numpy under a contended GIL),
-Blender's C++ renderers much less. At 1000 spheres ours is the fastest
-renderer measured here.
+How the core got this fast, step by step with side-by-side measurements,
+and why two threads help only with large blocks: [speed.md](speed.md).
 
 ## Results
 """

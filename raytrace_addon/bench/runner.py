@@ -223,7 +223,7 @@ def targets(rows, memory, interleaved=None):
     return out
 
 
-def run(plan, out_dir, docs_dir=None):
+def run(plan, out_dir, docs_dir=None, readme=None):
     """Run `plan`; writes results.json, results.md and chart.png into out_dir. Returns results."""
     import bpy
 
@@ -303,12 +303,13 @@ def run(plan, out_dir, docs_dir=None):
                "hard_case_errors": errors, "verify": verify, "memory": memory,
                "interleaved": interleaved, "targets": targets(rows, memory, interleaved), "notes": notes,
                "chart_scene": list(plan.chart_scene)}
-    write_outputs(results, out_dir, docs_dir)
+    write_outputs(results, out_dir, docs_dir, readme)
     return results
 
 
-def write_outputs(results, out_dir, docs_dir=None):
-    """results.json, results.md and chart.png in out_dir; bench.md and bench.png in docs_dir."""
+def write_outputs(results, out_dir, docs_dir=None, readme=None):
+    """results.json, results.md and chart.png in out_dir; bench.md and bench.png in docs_dir;
+    the summary section of the readme (which needs docs_dir, for the chart)."""
     from .chart import write_chart
 
     os.makedirs(out_dir, exist_ok=True)
@@ -320,12 +321,18 @@ def write_outputs(results, out_dir, docs_dir=None):
         shutil.copyfile(os.path.join(out_dir, "chart.png"), os.path.join(docs_dir, "bench.png"))
         with open(os.path.join(docs_dir, "bench.md"), "w") as out:
             out.write(report.docs_markdown(results, "bench.png"))
+    if readme:
+        chart = os.path.relpath(os.path.join(docs_dir, "bench.png"), os.path.dirname(os.path.abspath(readme)))
+        with open(readme) as source:
+            text = report.replace_readme_section(source.read(), report.readme_markdown(results, chart))
+        with open(readme, "w") as out:
+            out.write(text)
 
 
-def rewrite(json_path, out_dir, docs_dir=None):
+def rewrite(json_path, out_dir, docs_dir=None, readme=None):
     """The outputs again from a results.json (no measuring): after editing the report's text."""
     with open(json_path) as source:
         results = json.load(source)
     results.setdefault("chart_scene", list(TARGET_SCENE if results["mode"] == "full" else QUICK.chart_scene))
-    write_outputs(results, out_dir, docs_dir)
+    write_outputs(results, out_dir, docs_dir, readme)
     return results

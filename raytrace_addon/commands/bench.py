@@ -1,4 +1,4 @@
-"""python -m raytrace_addon bench [--quick] [-o DIR] [--docs DIR]"""
+"""python -m raytrace_addon bench [--quick] [-o DIR] [--docs DIR [--readme README.md]] [--from RESULTS.json]"""
 
 import os
 import sys
@@ -11,6 +11,8 @@ def add_arguments(parser):
                         help="a few minutes: 640x480, 1 and 100 spheres, five configurations")
     parser.add_argument("-o", "--output", default="bench_out", help="folder for results.md, results.json, chart.png")
     parser.add_argument("--docs", metavar="DIR", help="also write DIR/bench.md and DIR/bench.png (e.g. docs)")
+    parser.add_argument("--readme", metavar="FILE",
+                        help="with --docs: also rewrite FILE's bench results section (e.g. README.md)")
     parser.add_argument("--from", dest="source", metavar="RESULTS.json",
                         help="measure nothing: write the outputs again from an earlier run's results.json")
 
@@ -19,12 +21,16 @@ def run(args):
     try:
         if args.docs and not os.path.isdir(args.docs):
             raise CommandError(f"--docs {args.docs}: no such folder")
+        if args.readme:
+            if not args.docs:
+                raise CommandError("--readme needs --docs (the README shows the chart from there)")
+            check_readme(args.readme)
         if args.source:
             if not os.path.isfile(args.source):
                 raise CommandError(f"--from {args.source}: no such file")
             from ..bench import runner
 
-            results = runner.rewrite(args.source, args.output, args.docs)
+            results = runner.rewrite(args.source, args.output, args.docs, args.readme)
         else:
             try:
                 import bpy  # noqa: F401
@@ -32,7 +38,7 @@ def run(args):
                 raise CommandError(f"the benchmark needs bpy (Blender as a module, or run it inside Blender): {error}")
             from ..bench import runner
 
-            results = runner.run(runner.QUICK if args.quick else runner.FULL, args.output, args.docs)
+            results = runner.run(runner.QUICK if args.quick else runner.FULL, args.output, args.docs, args.readme)
     except CommandError as error:
         print(f"raytrace_addon bench: {error}", file=sys.stderr)
         return 1
@@ -41,3 +47,16 @@ def run(args):
         print(f"  {met:12} {target['target']}: {target['measured']}")
     print(f"wrote {os.path.abspath(args.output)}")
     return 0
+
+
+def check_readme(path):
+    """Fail before measuring, not after the whole run, if the README cannot take the results."""
+    from ..bench import report
+
+    try:
+        with open(path) as readme:
+            report.replace_readme_section(readme.read(), "")
+    except OSError as error:
+        raise CommandError(f"--readme {path}: {error.strerror}")
+    except ValueError as error:
+        raise CommandError(f"--readme {path}: {error}")

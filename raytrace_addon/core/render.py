@@ -110,11 +110,12 @@ class TileTracer:
         self.frames = None
         if camera.is_perspective:
             self.frames = SphereFrames(camera, scene.shapes, settings.method, settings.float_type)
-        self.tiles = tiles_of(camera, int(settings.tile_size))
+        tile_size = int(settings.tile_size or self.block_side)
+        self.tiles = tiles_of(camera, tile_size)
         self.result = allocate_result(camera, self.outputs, len(self.tiles))
         # One row of a tile's pixels before anything is hit: background, and alpha 0 when transparent.
         empty = np.append(np.asarray(scene.background, dtype=np.float32), 0.0 if settings.transparent else 1.0)
-        self.empty_pixels = np.tile(empty.astype(np.float32), (int(settings.tile_size), 1))
+        self.empty_pixels = np.tile(empty.astype(np.float32), (tile_size, 1))
 
     def shapes_in(self, tile):
         b = self.bounds
@@ -262,9 +263,14 @@ class TileTracer:
         for name in self.outputs:
             getattr(self.result, name)[region] = values[name].reshape((h, w) + values[name].shape[1:])
 
+    @property
+    def block_side(self):
+        """Pixels across a block of about BLOCK_SIDE x BLOCK_SIDE samples."""
+        return max(1, BLOCK_SIDE // self.samples_per_axis)
+
     def render_tile(self, tile):
         """Render one tile, in blocks of about BLOCK_SIDE x BLOCK_SIDE samples."""
-        side = max(1, BLOCK_SIDE // self.samples_per_axis)
+        side = self.block_side
         render_block = self.render_grid_block if self.frames is not None else self.render_ray_block
         for j0 in range(tile.j0, tile.j1, side):
             for i0 in range(tile.i0, tile.i1, side):

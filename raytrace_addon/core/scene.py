@@ -32,7 +32,12 @@ class SceneData:
 
 @dataclass(frozen=True)
 class Settings:
-    """How to trace. samples: k for k x k stratified samples per pixel."""
+    """How to trace. samples: k for k x k stratified samples per pixel.
+
+    tile_size: the side of a tile in pixels; None: about 512 x 512 samples a
+    tile (512 pixels at 1 sample, 128 at 4 x 4), so a tile takes about as long
+    whatever the samples, and progress and Esc come as often.
+    """
 
     samples: int = 1
     dtype: str = "float64"
@@ -40,7 +45,7 @@ class Settings:
     shadows: bool = True
     specular: bool = True
     reflection_depth: int = 2
-    tile_size: int = 512
+    tile_size: int = None
     threads: int = 2
     transparent: bool = False  # alpha = coverage instead of 1
 
@@ -53,7 +58,7 @@ class Settings:
             raise ValueError("samples must be at least 1")
         if int(self.reflection_depth) < 0:
             raise ValueError("reflection_depth must be at least 0")
-        if int(self.tile_size) < 1:
+        if self.tile_size is not None and int(self.tile_size) < 1:
             raise ValueError("tile_size must be at least 1")
         if int(self.threads) < 1:
             raise ValueError("threads must be at least 1")

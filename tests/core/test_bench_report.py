@@ -1,6 +1,10 @@
-"""Benchmark bookkeeping: timing statistics and the machine record."""
+"""Benchmark bookkeeping: timing statistics, the machine record, the README section."""
 
-from raytrace_addon.bench.report import SPREAD_WARNING, machine, summarise
+import pytest
+
+from raytrace_addon.__main__ import main
+from raytrace_addon.bench.report import (README_BEGIN, README_END, SPREAD_WARNING, machine, replace_readme_section,
+                                         summarise)
 
 
 def test_summarise_takes_the_median_and_flags_wide_spreads():
@@ -13,3 +17,27 @@ def test_summarise_takes_the_median_and_flags_wide_spreads():
 def test_machine_names_cpu_cores_and_numpy():
     info = machine()
     assert info["cpu"] and info["cores"] >= 1 and info["numpy"]
+
+
+def test_the_readme_section_is_replaced_between_its_markers_only():
+    text = f"# Title\nbefore\n{README_BEGIN}\nold table\n{README_END}\nafter\n"
+    new = replace_readme_section(text, "new table")
+    assert new == f"# Title\nbefore\n{README_BEGIN}\nnew table\n{README_END}\nafter\n"
+    assert replace_readme_section(new, "new table") == new
+    with pytest.raises(ValueError, match="no section"):
+        replace_readme_section("# no markers\n", "new table")
+
+
+@pytest.mark.parametrize("make_args, message", [
+    (lambda d: ["--readme", str(d / "README.md")], "--readme needs --docs"),
+    (lambda d: ["--docs", str(d), "--readme", str(d / "missing.md")], "No such file"),
+    (lambda d: ["--docs", str(d), "--readme", str(d / "plain.md")], "no section"),
+])
+def test_bench_refuses_a_readme_it_cannot_write_before_measuring(tmp_path, capsys, make_args, message):
+    """Checked before any measuring (these runs would need bpy and minutes otherwise)."""
+    (tmp_path / "README.md").write_text(f"{README_BEGIN}\n{README_END}\n")
+    (tmp_path / "plain.md").write_text("# a README without the markers\n")
+    before = {p.name: p.read_text() for p in tmp_path.iterdir()}
+    assert main(["bench", *make_args(tmp_path)]) == 1
+    assert message in capsys.readouterr().err
+    assert {p.name: p.read_text() for p in tmp_path.iterdir()} == before

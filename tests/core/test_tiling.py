@@ -52,6 +52,16 @@ def test_blocks_inside_a_tile_do_not_change_the_image(monkeypatch, camera):
         np.testing.assert_array_equal(getattr(result, name), getattr(reference, name))
 
 
+@pytest.mark.parametrize("samples, side", [(1, 512), (2, 256), (4, 128), (5, 102)])
+def test_default_tiles_hold_about_the_same_number_of_samples(samples, side):
+    """tile_size None: BLOCK_SIDE // k pixels a side, so a tile's work (and the
+    wait for progress or Esc) does not grow with the samples per pixel."""
+    camera = demo_camera(1920, 1080)
+    tiles = TileTracer(camera, demo_scene(), Settings(samples=samples)).tiles
+    assert (tiles[0].i1 - tiles[0].i0, tiles[0].j1 - tiles[0].j0) == (side, side) == (render_module.BLOCK_SIDE // samples,) * 2
+    assert len(tiles) == -(-1920 // side) * -(-1080 // side)
+
+
 @pytest.mark.parametrize("threads", [1, 2])
 def test_stopping_early_counts_and_bounds_the_rendered_tiles(threads):
     """Tiles come back one by one, each already counted in tiles_done; stopping
