@@ -527,6 +527,7 @@ def read_scene(scene, depsgraph=None):
     render_depsgraph = getattr(depsgraph, "mode", "VIEWPORT") == "RENDER"
     visible_collections = render_visible_collections(depsgraph.view_layer)
     fits = {}
+    terms = {}  # material pointer (0: none) -> (kd, ks, p, km): spheres often share materials
     seen = set()
     for instance in depsgraph.object_instances:
         obj = instance.object
@@ -570,7 +571,11 @@ def read_scene(scene, depsgraph=None):
                 break
             out.centres.append(shape[0])
             out.matrices.append(shape[1])
-            out.terms.append(material_terms(object_material(obj, material_index)))
+            material = object_material(obj, material_index)
+            pointer = 0 if material is None else material.as_pointer()
+            if pointer not in terms:
+                terms[pointer] = material_terms(material)
+            out.terms.append(terms[pointer])
             out.sources.append({
                 "name": name, "object": original, "matrix_world": matrix,
                 "inner_radius_fraction": fit.inner_radius_fraction,
