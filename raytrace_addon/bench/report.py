@@ -296,7 +296,7 @@ matplotlib: the project's `.venv`; a full run takes about 11 minutes here)
 builds the same scenes in Blender and for our tracer, times both side by side
 and measures each configuration's error. It prints the folder it writes
 (`bench_out/` by default: `results.md`, `results.json`, `chart.png`).
-`--quick` takes a few minutes (640x480, 1 and 100 spheres, five configurations);
+`--quick` takes about 10 seconds (640x480, 1 and 100 spheres, five configurations);
 the full run covers 1, 10, 100 and 1000 UV spheres (32 x 16) at 640x480 and
 1920x1080, shadows on and off, float32/float64 x textbook/robust x 1, 4, 16
 samples per pixel. `--docs docs` also rewrites this page and `docs/bench.png`,

@@ -225,14 +225,12 @@ def targets(rows, memory, interleaved=None):
 
 def run(plan, out_dir, docs_dir=None, readme=None):
     """Run `plan`; writes results.json, results.md and chart.png into out_dir. Returns results."""
-    import bpy
-
+    from ..blender import bench_scenes as blender_side
     from ..blender.scene import read_scene
-    from . import blender_side
 
     os.makedirs(out_dir, exist_ok=True)
     info = report.machine()
-    info["blender"] = bpy.app.version_string
+    info["blender"] = blender_side.blender_version()
     notes = [
         "Ours: core.render on the scene read from Blender (read_scene), Lambert with one sun, "
         "no specular, no mirrors, 2 threads unless marked; read_scene itself is not timed.",
@@ -252,7 +250,7 @@ def run(plan, out_dir, docs_dir=None, readme=None):
     rows, verify, readings = [], {}, {}
     for n, nx, ny in plan.scenes:
         scene = blender_side.build_scene(n, nx, ny)
-        depsgraph = bpy.context.evaluated_depsgraph_get()
+        depsgraph = blender_side.evaluated_depsgraph()
         reading = read_scene(scene, depsgraph)
         camera, data = reading.camera, reading.data
         readings[(n, nx, ny)] = (camera, data) if (n, nx, ny, True) in (TARGET_SCENE, BIG_SCENE) else None

@@ -8,7 +8,7 @@ from . import CommandError
 
 def add_arguments(parser):
     parser.add_argument("--quick", action="store_true",
-                        help="a few minutes: 640x480, 1 and 100 spheres, five configurations")
+                        help="about 10 seconds: 640x480, 1 and 100 spheres, five configurations")
     parser.add_argument("-o", "--output", default="bench_out", help="folder for results.md, results.json, chart.png")
     parser.add_argument("--docs", metavar="DIR", help="also write DIR/bench.md and DIR/bench.png (e.g. docs)")
     parser.add_argument("--readme", metavar="FILE",

@@ -1,7 +1,6 @@
-"""The Blender half of the benchmark: the same scene in bpy, and Blender's own timings.
+"""The Blender half of the benchmark (raytrace_addon.bench): the same scene in bpy, and Blender's own timings.
 
-The only bench module that imports bpy/mathutils; the bench command loads it,
-nothing in the add-on does. Baselines:
+Only the bench command loads it; nothing in the add-on does. Baselines:
 - scene.ray_cast called per primary ray from Python,
 - one world-space mathutils BVHTree (built from the evaluated meshes) cast per ray,
 - Cycles on the CPU at 1 sample, no denoising, no adaptive sampling,
@@ -16,10 +15,18 @@ import numpy as np
 from mathutils import Matrix, Vector
 from mathutils.bvhtree import BVHTree
 
-from . import scenes
+from ..bench import scenes
 
 SEGMENTS = 32
 RINGS = 16
+
+
+def blender_version():
+    return bpy.app.version_string
+
+
+def evaluated_depsgraph():
+    return bpy.context.evaluated_depsgraph_get()
 
 
 def _matrix(u, v, w, origin):
