@@ -205,7 +205,6 @@ class TileTracer:
         complete_hits(self.scene.shapes, camera.e[None, :], d, hit)
         return rows, Rays(np.broadcast_to(camera.e, (n, 3)), d, t_min, t_max), hit
 
-
     def render_grid_block(self, tile):
         k = self.samples_per_axis
         h, w = tile.j1 - tile.j0, tile.i1 - tile.i0

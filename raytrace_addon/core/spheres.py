@@ -316,6 +316,18 @@ class PlaneCells:
         last = np.minimum(self._cells(centre + reach, axis) + 1, self.side - 1)
         return first, last
 
+    def meeting_pairs(self, cx, cy, reach, meet):
+        """(point index, disc index) of the pairs near each other that meet(points, discs) keeps.
+
+        meet gets a batch of pairs and returns the positions in it that meet.
+        """
+        points, discs = [np.zeros(0, dtype=np.intp)], [np.zeros(0, dtype=np.intp)]
+        for batch_points, batch_discs in self.pairs(cx, cy, reach):
+            kept = meet(batch_points, batch_discs)
+            points.append(batch_points[kept])
+            discs.append(batch_discs[kept])
+        return np.concatenate(points), np.concatenate(discs)
+
     def pairs(self, cx, cy, reach):
         """Batches of (point index, disc index) arrays covering every point near each disc."""
         column0, column1 = self._cell_range(cx, reach, 0)
@@ -340,17 +352,6 @@ def _runs(first, count):
     run = np.repeat(np.arange(len(count)), count)
     offset = np.arange(len(run)) - np.repeat(np.cumsum(count) - count, count)
     return run, first[run] + offset
-
-
-def _collect(batches):
-    """Concatenate (point, sphere) batches of blocked rays."""
-    met, which = [], []
-    for points, spheres in batches:
-        met.append(points)
-        which.append(spheres)
-    if not met:
-        return np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp)
-    return np.concatenate(met), np.concatenate(which)
 
 
 class ParallelRays:
@@ -404,11 +405,8 @@ class ParallelRays:
         R64, h_size = R.astype(np.float64), np.abs(cz) + self.z_size
         reach = np.sqrt(R64 * R64 + 16.0 * self.eps * (R64 * R64 + h_size * h_size)) * (1.0 + 1e-3)
         reach += 8.0 * self.eps * (np.abs(cx) + np.abs(cy) + self.cells.size)
-        return _collect(
-            (points[hits], disc[hits])
-            for points, disc in self.cells.pairs(cx, cy, reach)
-            for hits in [self._pair_test(points, cx[disc], cy[disc], cz[disc], R[disc], method)]
-        )
+        return self.cells.meeting_pairs(
+            cx, cy, reach, lambda points, disc: self._pair_test(points, cx[disc], cy[disc], cz[disc], R[disc], method))
 
     def _pair_test(self, points, cx, cy, cz, R, method):
         """Which (point, sphere) pairs meet: positions into the pair arrays."""
@@ -468,11 +466,9 @@ class ConvergingRays:
         s[~(D > reach)] = 0.0  # a sphere around L: every direction, about any centre
         chord = 2.0 * np.sin(0.5 * angle) * (1.0 + 1e-6) + 1e-9
         sx, sy = dot(s, self.frame[0]), dot(s, self.frame[1])
-        return _collect(
-            (points[hits], disc[hits])
-            for points, disc in self.cells.pairs(sx, sy, chord)
-            for hits in [np.flatnonzero(np.isfinite(self._pair_distances(points, spheres[disc], shapes, method)))]
-        )
+        return self.cells.meeting_pairs(
+            sx, sy, chord,
+            lambda points, disc: np.flatnonzero(np.isfinite(self._pair_distances(points, spheres[disc], shapes, method))))
 
     def _pair_distances(self, points, k, shapes, method):
         """shape_distances of each (ray, sphere) pair, the same arithmetic element by element."""

@@ -20,11 +20,6 @@ def empty(n, dtype=np.float64):
     return np.empty((3, n), dtype=dtype).T
 
 
-def full(n, value, dtype=np.float64):
-    """An (n, 3) array of one value, stored column by column."""
-    return np.full((3, n), value, dtype=dtype).T
-
-
 def rows(vectors, index):
     """vectors[index] for an (m, 3) array and an integer index array, stored column by column."""
     return np.take(vectors.T, index, axis=1).T

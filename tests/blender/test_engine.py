@@ -2,9 +2,7 @@
 compositor, animation frames, and headless blender -b runs."""
 
 import os
-import shutil
 import subprocess
-import sys
 
 import numpy as np
 import pytest

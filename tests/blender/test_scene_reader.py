@@ -111,7 +111,7 @@ def test_non_spheres_are_skipped_and_named_once(empty_scene):
     add_hemisphere(empty_scene)
     bumpy = add_uv_sphere(empty_scene, "Bumpy", (3.0, 0.0, 0.0), segments=16, rings=8)
     bumpy.data.vertices[10].co *= 1.01
-    coarse = add_uv_sphere(empty_scene, "Coarse", (-3.0, 0.0, 0.0), segments=3, rings=8)
+    add_uv_sphere(empty_scene, "Coarse", (-3.0, 0.0, 0.0), segments=3, rings=8)
     smooth = add_uv_sphere(empty_scene, "Smoothed", (0.0, 0.0, 3.0), segments=16, rings=8)
     # A Subdivision Surface pulls the vertices inwards unevenly: no longer on one sphere.
     smooth.modifiers.new("Subdivision", "SUBSURF").levels = 1

@@ -17,7 +17,6 @@ import pytest
 
 from raytrace_addon.__main__ import main
 from raytrace_addon.core import Lights, Materials, SceneData, Settings, Shapes, render
-from raytrace_addon.core.camera import ORTHOGRAPHIC, Camera
 from raytrace_addon.core.demo import demo_camera, demo_scene
 from raytrace_addon.core.explain import explain_pixel, explain_ray, format_explanation, lecture_pixel_ray
 from raytrace_addon.core.practice import explain_practice, practice
