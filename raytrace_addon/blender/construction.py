@@ -361,12 +361,8 @@ def _poll_camera(cls, context):
     return True
 
 
-class RAYTRACE_OT_draw_construction(bpy.types.Operator):
-    """Draw the camera frame, image plane, pixel grid and the chosen pixel's ray, hits, n and l into the scene"""
-
-    bl_idname = "raytrace.draw_construction"
-    bl_label = "Draw Construction"
-    bl_options = {"REGISTER", "UNDO"}
+class _PixelOperator:
+    """The pixel (i, j) an operator works on; it needs the scene's camera."""
 
     i: bpy.props.IntProperty(name="i", description="Column of the pixel (0 = left)", default=0, min=0)
     j: bpy.props.IntProperty(name="j", description="Row of the pixel (0 = bottom)", default=0, min=0)
@@ -374,6 +370,14 @@ class RAYTRACE_OT_draw_construction(bpy.types.Operator):
     @classmethod
     def poll(cls, context):
         return _poll_camera(cls, context)
+
+
+class RAYTRACE_OT_draw_construction(_PixelOperator, bpy.types.Operator):
+    """Draw the camera frame, image plane, pixel grid and the chosen pixel's ray, hits, n and l into the scene"""
+
+    bl_idname = "raytrace.draw_construction"
+    bl_label = "Draw Construction"
+    bl_options = {"REGISTER", "UNDO"}
 
     def execute(self, context):
         def draw(scene, i, j, depsgraph, **settings):
@@ -406,18 +410,11 @@ class RAYTRACE_OT_clear_construction(bpy.types.Operator):
         return {"FINISHED"}
 
 
-class RAYTRACE_OT_explain_pixel(bpy.types.Operator):
+class RAYTRACE_OT_explain_pixel(_PixelOperator, bpy.types.Operator):
     """The lecture's solution steps for one pixel, with this scene's numbers (read-out in the panel and console)"""
 
     bl_idname = "raytrace.explain_pixel"
     bl_label = "Explain Pixel"
-
-    i: bpy.props.IntProperty(name="i", description="Column of the pixel (0 = left)", default=0, min=0)
-    j: bpy.props.IntProperty(name="j", description="Row of the pixel (0 = bottom)", default=0, min=0)
-
-    @classmethod
-    def poll(cls, context):
-        return _poll_camera(cls, context)
 
     def execute(self, context):
         def explain(scene, i, j, depsgraph, **settings):

@@ -59,16 +59,21 @@ class VIEW3D_PT_raytrace(RaytracePanel, bpy.types.Panel):
     bl_category = "Ray Tracer"
 
 
-class VIEWLAYER_PT_raytrace_passes(bpy.types.Panel):
-    bl_label = "Passes"
+class EnginePropertiesPanel:
+    """A Properties editor panel shown only while our engine is the render engine."""
+
     bl_space_type = "PROPERTIES"
     bl_region_type = "WINDOW"
-    bl_context = "view_layer"
     COMPAT_ENGINES = {ENGINE_ID}
 
     @classmethod
     def poll(cls, context):
         return context.engine in cls.COMPAT_ENGINES
+
+
+class VIEWLAYER_PT_raytrace_passes(EnginePropertiesPanel, bpy.types.Panel):
+    bl_label = "Passes"
+    bl_context = "view_layer"
 
     def draw(self, context):
         layout = self.layout
@@ -82,18 +87,15 @@ class VIEWLAYER_PT_raytrace_passes(bpy.types.Panel):
         col.prop(view_layer, "use_pass_object_index")
 
 
-class DATA_PT_raytrace_light(bpy.types.Panel):
+class DATA_PT_raytrace_light(EnginePropertiesPanel, bpy.types.Panel):
     """What the tracer reads of a light: type, colour and power become the textbook's P."""
 
     bl_label = "Light"
-    bl_space_type = "PROPERTIES"
-    bl_region_type = "WINDOW"
     bl_context = "data"
-    COMPAT_ENGINES = {ENGINE_ID}
 
     @classmethod
     def poll(cls, context):
-        return context.light is not None and context.engine in cls.COMPAT_ENGINES
+        return context.light is not None and super().poll(context)
 
     def draw(self, context):
         layout = self.layout

@@ -249,13 +249,18 @@ def test_collection_and_geometry_nodes_instances(empty_scene):
 # --- visibility ---------------------------------------------------------------
 
 
+def add_hidden_spheres(scene):
+    """A camera and five spheres: shown, hidden for renders, eye closed, viewport off, a holdout."""
+    look_at_origin(scene)
+    add_uv_sphere(scene, "Shown", (0.0, 0.0, 0.0))
+    add_uv_sphere(scene, "NotRendered", (2.0, 0.0, 0.0)).hide_render = True
+    add_uv_sphere(scene, "EyeClosed", (-2.0, 0.0, 0.0)).hide_set(True)
+    add_uv_sphere(scene, "ViewportOff", (0.0, 0.0, 2.0)).hide_viewport = True
+    add_uv_sphere(scene, "Holdout", (0.0, 0.0, -2.0)).is_holdout = True
+
+
 def test_visibility_in_renders(empty_scene):
-    look_at_origin(empty_scene)
-    add_uv_sphere(empty_scene, "Shown", (0.0, 0.0, 0.0))
-    add_uv_sphere(empty_scene, "NotRendered", (2.0, 0.0, 0.0)).hide_render = True
-    add_uv_sphere(empty_scene, "EyeClosed", (-2.0, 0.0, 0.0)).hide_set(True)
-    add_uv_sphere(empty_scene, "ViewportOff", (0.0, 0.0, 2.0)).hide_viewport = True
-    add_uv_sphere(empty_scene, "Holdout", (0.0, 0.0, -2.0)).is_holdout = True
+    add_hidden_spheres(empty_scene)
     add_uv_sphere(empty_scene, "NoCamera", (2.0, 0.0, 2.0)).visible_camera = False
     hidden = bpy.data.collections.new("Hidden")
     hidden.hide_render = True
@@ -287,12 +292,7 @@ class ReadingEngine(bpy.types.RenderEngine):
 
 def test_visibility_in_a_render_depsgraph(empty_scene):
     """F12 hands the engine a render depsgraph: viewport-hidden objects are in it, render-hidden ones not."""
-    look_at_origin(empty_scene)
-    add_uv_sphere(empty_scene, "Shown", (0.0, 0.0, 0.0))
-    add_uv_sphere(empty_scene, "NotRendered", (2.0, 0.0, 0.0)).hide_render = True
-    add_uv_sphere(empty_scene, "EyeClosed", (-2.0, 0.0, 0.0)).hide_set(True)
-    add_uv_sphere(empty_scene, "ViewportOff", (0.0, 0.0, 2.0)).hide_viewport = True
-    add_uv_sphere(empty_scene, "Holdout", (0.0, 0.0, -2.0)).is_holdout = True
+    add_hidden_spheres(empty_scene)
     bpy.utils.register_class(ReadingEngine)
     try:
         empty_scene.render.engine = ReadingEngine.bl_idname
