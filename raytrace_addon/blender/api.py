@@ -10,6 +10,7 @@ import bpy
 import numpy as np
 
 from ..core import AUX_OUTPUTS, Camera, Settings, render
+from ..core.errors import SettingTypeError
 from .scene import SceneReading, read_scene
 
 SETTING_NAMES = tuple(f.name for f in fields(Settings))
@@ -53,14 +54,19 @@ def settings_from_scene(scene):
     }
 
 
+def check_setting_names(settings):
+    """Refuse keyword arguments that are not core.Settings fields (a TypeError, as Python does)."""
+    unknown = sorted(set(settings) - set(SETTING_NAMES))
+    if unknown:
+        raise SettingTypeError(f"unknown setting(s) {', '.join(unknown)}; choose from {', '.join(SETTING_NAMES)}")
+
+
 def trace_scene(scene=None, depsgraph=None, **settings):
     """Trace `scene` (default: the context's) through `depsgraph` (default: its evaluated one).
 
     settings: core.Settings fields; they override the scene's own scene.raytrace.
     """
-    unknown = sorted(set(settings) - set(SETTING_NAMES))
-    if unknown:
-        raise TypeError(f"unknown setting(s) {', '.join(unknown)}; choose from {', '.join(SETTING_NAMES)}")
+    check_setting_names(settings)
     if scene is None:
         scene = bpy.context.scene
     reading = read_scene(scene, depsgraph)

@@ -21,7 +21,8 @@ import numpy as np
 from mathutils import Matrix
 
 from ..core.explain import format_explanation
-from .explain import ExplainError, explain_pixel, read_and_explain_pixel
+from ..core.errors import UserError
+from .explain import explain_pixel, read_and_explain_pixel
 
 COLLECTION_NAME = "Raytrace Construction"
 MAX_GRID_LINES = 32
@@ -340,12 +341,12 @@ def _settings_of(scene):
 
 def _run_on_pixel(operator, context, action):
     """Run action(scene, i, j, depsgraph, **settings) for the operator's pixel; keep its explanation
-    for the panel, and turn an ExplainError into the operator's error report."""
+    for the panel, and turn a UserError into the operator's error report."""
     scene = context.scene
     i, j = _pixel(operator, scene)
     try:
         explanation = action(scene, i, j, context.evaluated_depsgraph_get(), **_settings_of(scene))
-    except ExplainError as error:
+    except UserError as error:
         operator.report({"ERROR"}, str(error))
         return {"CANCELLED"}
     LAST_EXPLANATION[scene.name_full] = explanation

@@ -5,18 +5,18 @@ block, so the Render Result fills in tile by tile and a cancelled render keeps
 exactly the tiles that were finished.
 """
 
+import traceback
+
 import bpy
 import numpy as np
 
-from ..core import CameraError, GeometryError, Settings, TileTracer
+from ..core import Settings, TileTracer
+from ..core.errors import UserError, internal_error_message
 from . import images
 from .api import settings_from_scene
-from .scene import SceneError, read_scene
+from .scene import read_scene
 
 ENGINE_ID = "RAYTRACE_EUVW"
-
-# Errors with a message meant for the user; anything else is a bug.
-USER_ERRORS = (SceneError, CameraError, GeometryError, images.ImageError, ValueError)
 
 # Built-in panels whose settings the tracer honours (camera, lights, world and
 # material colour, output and colour management): they get our engine added to
@@ -71,16 +71,25 @@ class RaytraceRenderEngine(bpy.types.RenderEngine):
             self.register_pass(scene, renderlayer, "IndexOB", 1, "X", "VALUE")
 
     def render(self, depsgraph):
+        """A UserError becomes the render's error message; anything else is reported as a bug."""
+        try:
+            self.render_frame(depsgraph)
+        except UserError as error:
+            self.fail(str(error))
+        except Exception as error:
+            traceback.print_exc()
+            self.fail(f"{internal_error_message(error)}; the traceback is in the system console")
+
+    def fail(self, message):
+        self.error_set(message)
+        self.report({"ERROR"}, message)
+
+    def render_frame(self, depsgraph):
         scene = depsgraph.scene
         view_layer = depsgraph.view_layer
-        try:
-            reading = read_scene(scene, depsgraph)
-            settings = engine_settings(scene)
-            tracer = TileTracer(reading.camera, reading.data, settings, pass_outputs(view_layer))
-        except USER_ERRORS as error:
-            self.error_set(str(error))
-            self.report({"ERROR"}, str(error))
-            return
+        reading = read_scene(scene, depsgraph)
+        settings = engine_settings(scene)
+        tracer = TileTracer(reading.camera, reading.data, settings, pass_outputs(view_layer))
         camera = reading.camera
         if (camera.nx, camera.ny) != (self.resolution_x, self.resolution_y):
             self.report({"ERROR"}, f"raster {camera.nx} x {camera.ny} differs from the render size "

@@ -6,34 +6,28 @@ functions: the explained colour is the pixel trace_scene renders.
 """
 
 from ..core import Settings
+from ..core.errors import UserError, check_count
 from ..core.explain import explain_pixel as core_explain_pixel
 from ..core.explain import explain_ray as core_explain_ray
 
 
-class ExplainError(Exception):
+class ExplainError(UserError, ValueError):
     """A scene or pixel that cannot be explained; the message is for the user."""
 
 
 def reading_and_settings(scene, depsgraph, settings):
     """read_scene's reading and the core Settings trace_scene would use."""
-    from .api import SETTING_NAMES, settings_from_scene
-    from .scene import SceneError, read_scene
+    from .api import check_setting_names, settings_from_scene
+    from .scene import read_scene
 
-    unknown = sorted(set(settings) - set(SETTING_NAMES))
-    if unknown:
-        raise TypeError(f"unknown setting(s) {', '.join(unknown)}; choose from {', '.join(SETTING_NAMES)}")
+    check_setting_names(settings)
     if scene is None or depsgraph is None:
         import bpy
 
         scene = scene if scene is not None else bpy.context.scene
         depsgraph = depsgraph if depsgraph is not None else bpy.context.evaluated_depsgraph_get()
-    try:
-        reading = read_scene(scene, depsgraph)
-        chosen = Settings(**{**settings_from_scene(scene), **settings})
-    except SceneError as error:
-        raise ExplainError(str(error)) from None
-    except ValueError as error:
-        raise ExplainError(f"invalid setting: {error}") from None
+    reading = read_scene(scene, depsgraph)
+    chosen = Settings(**{**settings_from_scene(scene), **settings})
     return reading, chosen
 
 
@@ -57,7 +51,7 @@ def read_and_explain_pixel(scene, i, j, depsgraph, settings):
     """(SceneReading, explanation) of pixel (i, j): explain_pixel, with the reading it used."""
     reading, chosen = reading_and_settings(scene, depsgraph, settings)
     camera = reading.camera
-    i, j = int(i), int(j)
+    i, j = check_count("i", i), check_count("j", j)
     if not (0 <= i < camera.nx and 0 <= j < camera.ny):
         raise ExplainError(f"pixel ({i}, {j}) is outside the {camera.nx} x {camera.ny} raster")
     return reading, _with_reading(core_explain_pixel(camera, reading.data, i, j, chosen), reading)
@@ -66,8 +60,5 @@ def read_and_explain_pixel(scene, i, j, depsgraph, settings):
 def explain_ray(scene=None, origin=(0.0, 0.0, 0.0), end=(0.0, 0.0, -1.0), depsgraph=None, **settings):
     """The lecture's steps for the ray from origin through end point s in a Blender scene."""
     reading, chosen = reading_and_settings(scene, depsgraph, settings)
-    try:
-        explanation = core_explain_ray(reading.data, origin, end, chosen, camera=reading.camera)
-    except ValueError as error:
-        raise ExplainError(str(error)) from None
+    explanation = core_explain_ray(reading.data, origin, end, chosen, camera=reading.camera)
     return _with_reading(explanation, reading)

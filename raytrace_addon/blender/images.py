@@ -7,6 +7,8 @@ which is also Blender's pixel order, so no flipping happens anywhere.
 import bpy
 import numpy as np
 
+from ..core.errors import UserError
+
 # Names of the scene-linear Rec.709 colour space: Blender 4.0 renamed it.
 _LINEAR_NAMES = ("Linear Rec.709", "Linear")
 
@@ -14,7 +16,7 @@ _LINEAR_NAMES = ("Linear Rec.709", "Linear")
 MISS_DEPTH = 1e10
 
 
-class ImageError(Exception):
+class ImageError(UserError):
     """An image that cannot be written (a user-facing message)."""
 
 

@@ -13,7 +13,8 @@ from bpy.props import EnumProperty, StringProperty
 
 from ..core import TileTracer
 from . import images, verify
-from .engine import USER_ERRORS, engine_settings, skipped_message
+from ..core.errors import UserError, internal_error_message
+from .engine import engine_settings, skipped_message
 from .properties import VIEW_MODES
 from .scene import SceneError, read_scene
 
@@ -118,7 +119,7 @@ class RAYTRACE_OT_render_image(bpy.types.Operator):
             job = RenderJob(context.scene, context.evaluated_depsgraph_get(), mode, name)
             job.step()
             image = job.publish()
-        except USER_ERRORS + (verify.VerifyError,) as error:
+        except UserError as error:
             self.report({"ERROR"}, str(error))
             return {"CANCELLED"}
         except Exception as error:  # a bug: the console gets the traceback, the user one line
@@ -143,7 +144,7 @@ class RAYTRACE_OT_render_image(bpy.types.Operator):
         try:
             self.job = RenderJob(context.scene, context.evaluated_depsgraph_get(), mode, name)
             images.show_in_image_editor(self.job.image, context.window_manager)
-        except USER_ERRORS as error:
+        except UserError as error:
             self.report({"ERROR"}, str(error))
             return {"CANCELLED"}
         except Exception as error:
@@ -167,7 +168,7 @@ class RAYTRACE_OT_render_image(bpy.types.Operator):
         try:
             finished = self.job.step(_TICK_BUDGET)
             image = self.job.publish()
-        except USER_ERRORS as error:
+        except UserError as error:
             self.job.cancel()
             self.end_modal(context)
             self.report({"ERROR"}, str(error))
@@ -205,7 +206,7 @@ class RAYTRACE_OT_render_image(bpy.types.Operator):
 
     def internal_error(self, error):
         traceback.print_exc()
-        self.report({"ERROR"}, f"Ray Tracer failed: {type(error).__name__}: {error} (details in the system console)")
+        self.report({"ERROR"}, f"Ray Tracer failed: {internal_error_message(error)}; the traceback is in the system console")
         return {"CANCELLED"}
 
 

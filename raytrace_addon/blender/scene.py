@@ -14,6 +14,7 @@ import numpy as np
 
 from ..core import Camera, Lights, Materials, SceneData, Shapes
 from ..core.camera import ORTHOGRAPHIC, PERSPECTIVE
+from ..core.errors import UserError
 
 # --- sphere recognition -------------------------------------------------------
 
@@ -42,7 +43,7 @@ CAMERA_SHEAR_TOLERANCE = 1e-5
 GEOMETRY_TYPES = {"MESH", "CURVE", "SURFACE", "META", "FONT", "CURVES", "POINTCLOUD", "VOLUME", "GPENCIL", "GREASEPENCIL"}
 
 
-class SceneError(Exception):
+class SceneError(UserError):
     """A scene the tracer cannot read; the message is for the user."""
 
 

@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..core.errors import UserError
 from ..core.hit import MISS
 from ..core.integrator import secondary_rays, shadow_candidates
 from ..core.scene import Settings
@@ -65,7 +66,7 @@ OTHER_OBJECT = -2  # an object the reading does not model
 UNMATCHED = -3  # an object we model, but no instance of it sits where Blender's does
 
 
-class VerifyError(Exception):
+class VerifyError(UserError):
     """A scene that cannot be verified (a user-facing message)."""
 
 

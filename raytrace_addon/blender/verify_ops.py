@@ -11,9 +11,9 @@ import bpy
 from bpy.props import IntProperty, StringProperty
 
 from . import images
-from .engine import USER_ERRORS
+from ..core.errors import UserError, internal_error_message
 from .operators import scene_poll
-from .verify import IMAGE_NAME, VerifyError, verify_scene
+from .verify import IMAGE_NAME, verify_scene
 
 
 class RAYTRACE_OT_verify(bpy.types.Operator):
@@ -39,12 +39,12 @@ class RAYTRACE_OT_verify(bpy.types.Operator):
                 context.scene, context.evaluated_depsgraph_get(),
                 max_rays=self.max_rays or None, image_name=self.image_name or IMAGE_NAME,
             )
-        except USER_ERRORS + (VerifyError,) as error:
+        except UserError as error:
             self.report({"ERROR"}, str(error))
             return {"CANCELLED"}
         except Exception as error:  # a bug: the console gets the traceback, the user one line
             traceback.print_exc()
-            self.report({"ERROR"}, f"Verify failed: {type(error).__name__}: {error} (details in the system console)")
+            self.report({"ERROR"}, f"Verify failed: {internal_error_message(error)}; the traceback is in the system console")
             return {"CANCELLED"}
         lines = report.summary()
         for line in lines[1:]:

@@ -9,8 +9,10 @@ import contextlib
 import os
 import sys
 
+from ..core.errors import UserError
 
-class CommandError(Exception):
+
+class CommandError(UserError):
     """A user-facing failure: printed as one line, exit status 1."""
 
 

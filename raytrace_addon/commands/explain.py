@@ -5,6 +5,7 @@ import math
 import os
 import sys
 
+from ..core.errors import UserError
 from . import CommandError, blender_quiet, check_output, open_blend, require_bpy
 
 DEMOS = ("practice1", "practice2", "practice3")
@@ -95,14 +96,14 @@ def demo_scene_explanations(args, settings):
 
 def blend_explanations(args, settings):
     scene = open_blend(args.blend, "explaining a .blend file")
-    from ..blender.explain import ExplainError, explain_pixel, explain_ray
+    from ..blender.explain import explain_pixel, explain_ray
 
     try:
         if args.ray is not None:
             origin, end = _ray(args.ray)
             return f"{args.blend}, scene {scene.name!r}", [explain_ray(scene, origin, end, **settings)]
         return f"{args.blend}, scene {scene.name!r}", [explain_pixel(scene, *args.pixel, **settings)]
-    except ExplainError as error:
+    except UserError as error:
         raise CommandError(str(error)) from None
 
 
@@ -138,7 +139,7 @@ def run(args):
             header, explanations = blend_explanations(args, settings)
         else:
             header, explanations = demo_scene_explanations(args, settings)
-    except (CommandError, ValueError) as error:
+    except UserError as error:
         print(f"raytrace_addon explain: {error}", file=sys.stderr)
         return 1
     try:

@@ -9,6 +9,7 @@ without bpy, core.demo's arrays go through the numpy core alone.
 import importlib.util
 import sys
 
+from ..core.errors import UserError
 from . import CommandError, addon_registered, check_output, open_blend
 
 DEMO_SAMPLES = 2
@@ -46,12 +47,12 @@ def render_blend(args):
 def trace_with_addon(scene, settings, label):
     """trace_scene's rgba, the add-on registered meanwhile; skipped objects named on stderr."""
     from ..blender.api import trace_scene
-    from ..blender.engine import USER_ERRORS, skipped_message
+    from ..blender.engine import skipped_message
 
     try:
         with addon_registered():
             result = trace_scene(scene, **settings)
-    except USER_ERRORS as error:
+    except UserError as error:
         raise CommandError(f"{label}: {error}") from None
     if result.skipped:
         print(f"raytrace_addon render: {skipped_message(result.skipped)}", file=sys.stderr)

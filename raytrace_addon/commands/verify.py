@@ -8,6 +8,7 @@ status 0 when nothing disagrees beyond what the meshes and float32 explain,
 
 import sys
 
+from ..core.errors import UserError
 from . import CommandError, addon_registered, check_output, open_blend, require_bpy
 
 GENUINE_EXIT = 3
@@ -47,15 +48,14 @@ def check_arguments(args):
 
 def verify(args):
     scene = open_scene(args)
-    from ..blender.engine import USER_ERRORS
-    from ..blender.verify import VerifyError, verify_scene
+    from ..blender.verify import verify_scene
 
     settings = {key: value for key, value in (
         ("samples", args.samples), ("dtype", args.precision), ("method", args.method)) if value is not None}
     try:
         with addon_registered():
             return verify_scene(scene, max_rays=args.max_rays, image_name=None, **settings)
-    except USER_ERRORS + (VerifyError,) as error:
+    except UserError as error:
         raise CommandError(f"{args.blend or 'demo scene'}: {error}") from None
 
 

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import vectors
+from .errors import UserError
 
 PERSPECTIVE = "PERSPECTIVE"
 ORTHOGRAPHIC = "ORTHOGRAPHIC"
@@ -27,7 +28,7 @@ PROJECTIONS = (PERSPECTIVE, ORTHOGRAPHIC)
 _MIN_FRAME_VOLUME = 1e-9
 
 
-class CameraError(ValueError):
+class CameraError(UserError, ValueError):
     """A camera description that cannot make viewing rays."""
 
 

@@ -25,6 +25,7 @@ from dataclasses import replace
 import numpy as np
 
 from .camera import Rays, viewing_rays
+from .errors import SettingError
 from .hit import MISS, HitRecord
 from .integrator import secondary_rays, shade, shadow_candidates
 from .render import Tile, TileTracer
@@ -301,7 +302,7 @@ def explain_pixel(camera, scene, i, j, settings=None, ray_length=1.0, notes=()):
     settings = _settings(settings)
     i, j = int(i), int(j)
     if not (0 <= i < camera.nx and 0 <= j < camera.ny):
-        raise ValueError(f"pixel ({i}, {j}) is outside the {camera.nx} x {camera.ny} raster")
+        raise SettingError(f"pixel ({i}, {j}) is outside the {camera.nx} x {camera.ny} raster")
     u, v, origin, end, d = lecture_pixel_ray(camera, i, j, ray_length)
     rays, hit, rendered = renderer_pixel(camera, scene, settings, i, j)
     explanation = _explain(scene, settings, rays, origin, end, d, list(notes), hit)
@@ -320,7 +321,7 @@ def explain_ray(scene, origin, end, settings=None, camera=None, notes=()):
     d = end - origin
     length = float(np.linalg.norm(d))
     if not (np.isfinite(length) and length > 0):
-        raise ValueError("a ray needs an end point different from its origin")
+        raise SettingError("a ray needs an end point different from its origin")
     rays = Rays(origin[None], (d / length)[None], np.zeros(1), np.full(1, np.inf))
     explanation = _explain(scene, settings, rays, origin, end, d, list(notes))
     explanation["query"] = {"kind": "ray"}

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .camera import ORTHOGRAPHIC, Camera, CameraError
+from .errors import SettingError
 from .explain import explain_pixel, explain_ray
 from .scene import SceneData
 from .shading import Lights, Materials
@@ -156,7 +157,7 @@ def practice(name):
     try:
         return PRACTICES[name]()
     except KeyError:
-        raise ValueError(f"unknown practice problem {name!r}; choose from {', '.join(PRACTICE_NAMES)}") from None
+        raise SettingError(f"unknown practice problem {name!r}; choose from {', '.join(PRACTICE_NAMES)}") from None
 
 
 def explain_practice(problem, settings=None):

@@ -16,6 +16,7 @@ import numpy as np
 
 from . import vectors
 from .camera import Rays, block_rays, perspective_directions, sample_offsets, sphere_raster_bounds
+from .errors import SettingError
 from .hit import MISS, HitRecord
 from .integrator import shade
 from .primary import SphereFrames, grid_hits, own_shape_distances
@@ -73,7 +74,7 @@ def allocate_result(camera, outputs, n_tiles):
     result = RenderResult(rgba=np.zeros((ny, nx, 4), dtype=np.float32), tiles_total=n_tiles)
     for name in outputs:
         if name not in AUX_OUTPUTS:
-            raise ValueError(f"unknown render output {name!r}; choose from {AUX_OUTPUTS}")
+            raise SettingError(f"unknown render output {name!r}; choose from {AUX_OUTPUTS}")
         if name == "distance":
             buffer = np.full((ny, nx), np.inf)
         elif name == "object_index":

@@ -8,6 +8,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .errors import check_choice, check_count, check_flag
+from .limits import MAX_REFLECTION_DEPTH, MAX_SAMPLES
 from .shading import Lights, Materials
 from .spheres import METHODS, ROBUST, Shapes
 
@@ -50,18 +52,21 @@ class Settings:
     transparent: bool = False  # alpha = coverage instead of 1
 
     def __post_init__(self):
-        if self.dtype not in ("float32", "float64"):
-            raise ValueError(f"dtype must be float32 or float64, not {self.dtype!r}")
-        if self.method not in METHODS:
-            raise ValueError(f"method must be one of {METHODS}, not {self.method!r}")
-        if int(self.samples) < 1:
-            raise ValueError("samples must be at least 1")
-        if int(self.reflection_depth) < 0:
-            raise ValueError("reflection_depth must be at least 0")
-        if self.tile_size is not None and int(self.tile_size) < 1:
-            raise ValueError("tile_size must be at least 1")
-        if int(self.threads) < 1:
-            raise ValueError("threads must be at least 1")
+        # Checked and normalised here, so every front end refuses the same values in the same words:
+        # np.int64 and np.bool_ are accepted, 2.5 samples, "3" samples, shadows="no" and True samples are not.
+        checked = {
+            "samples": check_count("samples", self.samples, 1, MAX_SAMPLES),
+            "dtype": check_choice("dtype", self.dtype, ("float32", "float64")),
+            "method": check_choice("method", self.method, METHODS),
+            "shadows": check_flag("shadows", self.shadows),
+            "specular": check_flag("specular", self.specular),
+            "reflection_depth": check_count("reflection_depth", self.reflection_depth, 0, MAX_REFLECTION_DEPTH),
+            "tile_size": None if self.tile_size is None else check_count("tile_size", self.tile_size, 1),
+            "threads": check_count("threads", self.threads, 1),
+            "transparent": check_flag("transparent", self.transparent),
+        }
+        for name, value in checked.items():
+            object.__setattr__(self, name, value)
 
     @property
     def float_type(self):

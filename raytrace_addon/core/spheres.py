@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import vectors
+from .errors import UserError
 from .hit import MISS, HitRecord
 from .vectors import dot
 
@@ -32,7 +33,7 @@ METHODS = (ROBUST, TEXTBOOK)
 _SPHERE_TOLERANCE = 1e-9
 
 
-class GeometryError(ValueError):
+class GeometryError(UserError, ValueError):
     """Shape data that cannot be intersected."""
 
 

@@ -18,6 +18,7 @@ from construction_scene import build_scene, datablock_counts, scene_state  # noq
 import raytrace_addon  # noqa: E402
 from raytrace_addon.__main__ import main  # noqa: E402
 from raytrace_addon.blender.explain import ExplainError, explain_ray  # noqa: E402
+from raytrace_addon.core.errors import UserError  # noqa: E402
 
 
 def sample_pixels(result):
@@ -71,7 +72,7 @@ def test_clear_errors():
     with pytest.raises(ExplainError, match="outside the 48 x 32 raster"):
         raytrace_addon.explain_pixel(scene, 0, 32)
     scene.camera = None
-    with pytest.raises(ExplainError):
+    with pytest.raises(UserError, match="no active camera"):
         raytrace_addon.explain_pixel(scene, 0, 0)
     with pytest.raises(TypeError, match="unknown setting"):
         raytrace_addon.explain_pixel(build_scene(), 0, 0, colour="red")

@@ -1,0 +1,66 @@
+"""How much a render may ask for, checked before anything is allocated.
+
+The limits are Blender's own where Blender has one (the render size, the add-on's
+scene.raytrace properties), so the API, the command line and the panel refuse
+the same requests. The memory check compares an estimate of the frame's buffers
+with the memory the machine has free, so a request that cannot fit is refused in
+one line instead of ending in a MemoryError half-way.
+"""
+
+import os
+
+from .errors import SettingError
+
+# scene.raytrace.samples has max=32 (k x k = 1024 samples a pixel); reflection_depth max=16.
+MAX_SAMPLES = 32
+MAX_REFLECTION_DEPTH = 16
+
+# Blender's RenderSettings.resolution_x / resolution_y accept 4 .. 65536 (values outside are clamped).
+MIN_RESOLUTION = 4
+MAX_RESOLUTION = 65536
+
+# Bytes per pixel of each whole-frame buffer of a RenderResult (core.render.allocate_result):
+# rgba float32 x 4, distance float64, object_index int32, the 3-vectors float64 x 3.
+FRAME_BYTES = {"rgba": 16, "distance": 8, "object_index": 4,
+               "position": 24, "normal": 24, "origin": 24, "direction": 24}
+
+# Working memory of the tiles in flight besides the frame (measured peak of a 1 x 1 sample
+# render of 1000 spheres at 2 threads stays below this).
+WORKING_BYTES = 512 * 2**20
+
+
+def frame_bytes(nx, ny, outputs=()):
+    """Bytes of the frame buffers of an nx x ny render with these aux outputs."""
+    return nx * ny * (FRAME_BYTES["rgba"] + sum(FRAME_BYTES[name] for name in outputs))
+
+
+def available_memory():
+    """Bytes the system can give without swapping (Linux: MemAvailable), else its physical memory, else None."""
+    try:
+        with open("/proc/meminfo") as meminfo:
+            for line in meminfo:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    try:
+        return os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (AttributeError, OSError, ValueError):
+        return None  # no way to know here (Windows): only Blender's limits are checked
+
+
+def _gib(n):
+    return f"{n / 2**30:.1f} GiB"
+
+
+def check_memory(needed, what, available=None):
+    """Refuse `what` if it needs more bytes than are available."""
+    available = available_memory() if available is None else available
+    if available is not None and needed > available:
+        raise SettingError(f"{what} needs about {_gib(needed)} of memory, and {_gib(available)} is free")
+
+
+def check_render_size(nx, ny, outputs=(), extra_bytes_per_pixel=0):
+    """Refuse a raster whose buffers cannot fit in memory; say how much it needs."""
+    needed = frame_bytes(nx, ny, outputs) + nx * ny * extra_bytes_per_pixel + WORKING_BYTES
+    check_memory(needed, f"a {nx} x {ny} render")
