@@ -42,11 +42,20 @@ def read_pixels(path):
 
 
 def route_to_output(scene, socket):
-    """Compositor: Render Layers' `socket` straight to the output (Blender 5 uses node groups)."""
-    if hasattr(scene, "compositing_node_group"):
+    """Compositor: Render Layers' `socket` straight to the output.
+
+    Blender 5.0 takes a node group in Scene.compositing_node_group; 5.3 keeps that
+    only until 6.0 and takes the group as a compositor effect (Scene.compositor_effects);
+    before 5.0 the scene has its own node tree.
+    """
+    properties = scene.bl_rna.properties  # hasattr would read the deprecated property
+    if "compositor_effects" in properties or "compositing_node_group" in properties:
         tree = bpy.data.node_groups.new("Route", "CompositorNodeTree")
         tree.interface.new_socket("Image", in_out="OUTPUT", socket_type="NodeSocketColor")
-        scene.compositing_node_group = tree
+        if "compositor_effects" in properties:
+            scene.compositor_effects.new(name="Route").node_group = tree
+        else:
+            scene.compositing_node_group = tree
         sink = tree.nodes.new("NodeGroupOutput").inputs[0]
     else:
         scene.use_nodes = True
