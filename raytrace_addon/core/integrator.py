@@ -5,11 +5,14 @@ off, no shadow rays; no specular material, no highlight pass; no mirror, no
 reflected rays. Every pass works on the compacted rows that still need it.
 """
 
+import math
+
 import numpy as np
 
 from . import vectors
 from .camera import Rays
-from .shading import SUN, blinn_phong, lambert, light_directions, light_P, mirror_direction
+from .shading import (SUN, blinn_phong, lambert, light_directions, light_P, mirror_direction, refraction,
+                      sample_light)
 from .spheres import any_hit, candidates_in_sweep, nearest_hit
 from .vectors import dot
 
@@ -37,8 +40,14 @@ def secondary_rays(points, directions, normal_out, object_index, t_max, dtype):
     return Rays(points, directions, t_min, np.broadcast_to(t_max, len(points)).astype(np.float64)), skip
 
 
-def shade(scene, settings, rays, hit, depth=0):
-    """Colour (n, 3) of rays with their nearest hits."""
+def shade(scene, settings, rays, hit, depth=0, transmissions=0, light_samples=None):
+    """Colour (n, 3) of rays with their nearest hits.
+
+    depth, transmissions: reflections and refractions each ray has taken
+    (scalars or (n,) arrays). light_samples: (n, 2) points of [0, 1)^2, the
+    place on each light with an extent that each ray's shading samples
+    (shading.sample_light), or None for the lights' centres (hard shadows).
+    """
     rows = np.flatnonzero(hit.hit)
     if len(rows) == 0:
         return np.broadcast_to(scene.background, (len(rays), 3)).copy()
@@ -48,24 +57,32 @@ def shade(scene, settings, rays, hit, depth=0):
     k = hit.object_index[rows]
     p, d, n_out = (v if every_ray_hit else vectors.rows(v, rows)
                    for v in (hit.position, np.asarray(rays.direction), hit.normal))
-    # Shade the side the ray sees (the camera may be inside a sphere).
+    uv = None
+    if light_samples is not None:
+        uv = light_samples if every_ray_hit else light_samples[rows]
+    # Shade the side the ray sees (the camera may be inside a sphere, a ray inside glass).
     sees_outside = dot(n_out, d) < 0
     n = n_out if sees_outside.all() else np.where(sees_outside[:, None], n_out, -n_out)
     materials = scene.materials
+    lights = scene.lights
     kd = vectors.rows(materials.kd, k)
     L = kd * scene.ambient
     specular_rows = settings.specular and materials.has_specular
     dtype = settings.float_type
-    for light in range(len(scene.lights)):
-        l, distance = light_directions(scene.lights, light, p)
+    for light in range(len(lights)):
+        sampled = uv is not None and lights.is_soft(light)
+        if sampled:
+            l, distance, sampled_P = sample_light(lights, light, p, uv)
+        else:
+            l, distance = light_directions(lights, light, p)
         n_dot_l = dot(n, l)
         lit = np.flatnonzero(n_dot_l > 0)
         if len(lit) == 0:
             continue
-        sun = scene.lights.kind[light] == SUN
+        sun = lights.kind[light] == SUN and not sampled
         # A sun's l is one vector: kept broadcast, not gathered (any_hit sees the shared direction at once).
         towards = np.broadcast_to(l[0], (len(lit), 3)) if sun else vectors.rows(l, lit)
-        P = light_P(scene.lights, light, towards, distance[lit])
+        P = vectors.rows(sampled_P, lit) if sampled else light_P(lights, light, towards, distance[lit])
         if sun:
             if not P[0].max() > 0:  # a sun brings the same P to every point
                 continue
@@ -74,12 +91,13 @@ def shade(scene, settings, rays, hit, depth=0):
             if not carries.all():
                 lit, P, towards = lit[carries], P[carries], towards[carries]
         shadowed = None
-        if settings.shadows and len(lit):
+        if settings.shadows and lights.casts_shadow[light] and len(lit):
             points = vectors.rows(p, lit)
             shadow, skip = secondary_rays(points, towards, vectors.rows(n_out, lit), k[lit], distance[lit], dtype)
-            subset = shadow_candidates(scene, light, points)
+            subset = shadow_candidates(scene, light, points, sampled)
+            one_point = sun or sampled or lights.kind[light] == SUN
             blocked = any_hit(scene.shapes, shadow, settings.method, dtype, skip, subset,
-                              towards_point=None if sun else scene.lights.position[light])
+                              towards_point=None if one_point else lights.position[light])
             shadowed = lit[blocked]
             lit = lit[~blocked]
             P = np.broadcast_to(P[0], (len(lit), 3)) if sun else P[~blocked]
@@ -96,14 +114,16 @@ def shade(scene, settings, rays, hit, depth=0):
         if specular_rows:
             L[lit] += blinn_phong(vectors.rows(materials.ks, k[lit]), materials.p[k[lit]], P,
                                   vectors.rows(n, lit), vectors.rows(l, lit), -vectors.rows(d, lit))
-    if materials.has_mirror and depth < settings.reflection_depth:
-        km = materials.km[k]
-        mirror = np.flatnonzero(km.max(axis=1) > 0)
-        if len(mirror):
-            r = mirror_direction(d[mirror], n[mirror])
-            bounce, skip = secondary_rays(p[mirror], r, n_out[mirror], k[mirror], np.inf, dtype)
+    if materials.has_mirror or materials.has_glass:
+        depth = np.broadcast_to(depth, len(rays))[rows]
+        transmissions = np.broadcast_to(transmissions, len(rays))[rows]
+        bounces = secondary_bounces(scene, settings, p, d, n, n_out, k, sees_outside, depth, transmissions)
+        if bounces is not None:
+            bounce, skip, weight, to_row, bounce_depth, bounce_transmissions = bounces
             bounce_hit = nearest_hit(scene.shapes, bounce, settings.method, dtype, skip)
-            L[mirror] += km[mirror] * shade(scene, settings, bounce, bounce_hit, depth + 1)
+            seen = shade(scene, settings, bounce, bounce_hit, bounce_depth, bounce_transmissions,
+                         None if uv is None else uv[to_row])
+            np.add.at(L, to_row, weight * seen)
     if every_ray_hit:
         return L
     colour = vectors.empty(len(rays))
@@ -112,9 +132,54 @@ def shade(scene, settings, rays, hit, depth=0):
     return colour
 
 
-def shadow_candidates(scene, light, points):
-    """Shapes that can lie between these points and the light."""
+def secondary_bounces(scene, settings, p, d, n, n_out, k, sees_outside, depth, transmissions):
+    """The rays that leave these hits, as one batch: mirror and glass reflections, glass refractions.
+
+    Whitted's scheme: a mirror reflects km; glass of weight w reflects w F kr
+    and refracts w (1 - F) kt (shading.refraction: Snell's law and the exact
+    Fresnel F, 1 under total internal reflection). The glass is entered where
+    the ray sees the outside (d . n_out < 0), so the relative index is IOR
+    there and 1 / IOR inside. A reflection counts against reflection_depth, a
+    refraction against transmission_depth. Returns (rays, skip, weight (m, 3),
+    row of each ray, its depth, its transmissions), or None when no ray goes on.
+    """
+    materials = scene.materials
+    reflect_weight = vectors.rows(materials.km, k) if materials.has_mirror else np.zeros((len(k), 3))
+    refract_rows = np.zeros(0, dtype=np.intp)
+    glass = np.flatnonzero(materials.transmission[k] > 0) if materials.has_glass else refract_rows
+    if len(glass):
+        kg = k[glass]
+        w = materials.transmission[kg]
+        ior = materials.ior[kg]
+        eta = np.where(sees_outside[glass], ior, 1.0 / ior)
+        refracted, F = refraction(vectors.rows(d, glass), vectors.rows(n, glass), eta)
+        reflect_weight[glass] += (w * F)[:, None] * vectors.rows(materials.kr, kg)
+        refract_weight = (w * (1.0 - F))[:, None] * vectors.rows(materials.kt, kg)
+        goes_on = (refract_weight.max(axis=1) > 0) & (transmissions[glass] < settings.transmission_depth)
+        refract_rows = glass[goes_on]
+        refracted, refract_weight = refracted[goes_on], refract_weight[goes_on]
+    reflect_rows = np.flatnonzero((reflect_weight.max(axis=1) > 0) & (depth < settings.reflection_depth))
+    if len(reflect_rows) == 0 and len(refract_rows) == 0:
+        return None
+    to_row = np.concatenate((reflect_rows, refract_rows))
+    directions = np.concatenate((mirror_direction(vectors.rows(d, reflect_rows), vectors.rows(n, reflect_rows)),
+                                 refracted if len(refract_rows) else np.zeros((0, 3))))
+    weight = np.concatenate((vectors.rows(reflect_weight, reflect_rows),
+                             refract_weight if len(refract_rows) else np.zeros((0, 3))))
+    rays, skip = secondary_rays(vectors.rows(p, to_row), directions, vectors.rows(n_out, to_row), k[to_row],
+                                np.inf, settings.float_type)
+    reflected = np.arange(len(to_row)) < len(reflect_rows)
+    return (rays, skip, weight, to_row, depth[to_row] + reflected, transmissions[to_row] + ~reflected)
+
+
+def shadow_candidates(scene, light, points, sampled=False):
+    """Shapes that cast shadows and can lie between these points and the light (or the
+    points of it they sample, when `sampled`)."""
     lights = scene.lights
     if lights.kind[light] == SUN:
-        return candidates_in_sweep(scene.shapes, points, direction=-lights.direction[light])
-    return candidates_in_sweep(scene.shapes, points, towards_point=lights.position[light])
+        spread = math.tan(0.5 * lights.angle[light]) if sampled else 0.0
+        candidates = candidates_in_sweep(scene.shapes, points, direction=-lights.direction[light], spread=spread)
+    else:
+        candidates = candidates_in_sweep(scene.shapes, points, towards_point=lights.position[light],
+                                         extent=lights.extent(light) if sampled else 0.0)
+    return candidates[scene.casts_shadow[candidates]]

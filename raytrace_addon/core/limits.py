@@ -14,6 +14,8 @@ from .errors import SettingError
 # scene.raytrace.samples has max=32 (k x k = 1024 samples a pixel); reflection_depth max=16.
 MAX_SAMPLES = 32
 MAX_REFLECTION_DEPTH = 16
+# Cycles' transmission bounces go up to 1024; each depth is one batch, so deep glass costs only its rays.
+MAX_TRANSMISSION_DEPTH = 1024
 
 # Blender's RenderSettings.resolution_x / resolution_y accept 4 .. 65536 (values outside are clamped).
 MIN_RESOLUTION = 4

@@ -19,6 +19,7 @@ from .camera import Rays, block_rays, perspective_directions, sample_offsets, sp
 from .errors import SettingError
 from .hit import MISS, HitRecord
 from .integrator import shade
+from .shading import light_strata
 from .primary import SphereFrames, grid_hits, own_shape_distances
 from .spheres import complete_hits, shape_distances
 
@@ -106,6 +107,9 @@ class TileTracer:
             else:
                 self.offsets = np.vstack((self.offsets, [[0.5, 0.5]]))
                 self.centre_sample = len(self.offsets) - 1
+        lights = scene.lights
+        # Lights with an extent are sampled, one point per sample, only when there are k x k > 1 samples.
+        self.samples_lights = k > 1 and any(lights.is_soft(index) for index in range(len(lights)))
         self.bounds = sphere_raster_bounds(camera, scene.shapes.centre, scene.shapes.radius)
         self.samples_per_axis = k
         self.frames = None
@@ -229,7 +233,8 @@ class TileTracer:
             colour[:] = self.scene.background
             if len(rows):
                 rows, rays, hit = self.grid_hit_record(U, V, tau, index, rows)
-                colour[rows] = shade(self.scene, self.settings, rays, hit)
+                colour[rows] = shade(self.scene, self.settings, rays, hit,
+                                     light_samples=self.grid_light_samples(tile, k, rows))
             # Samples of a pixel in sample_offsets' order, so the mean adds them as the ray path does.
             per_pixel = colour.reshape(h, k, w, k, 3).transpose(0, 2, 1, 3, 4).reshape(h, w, k * k, 3)
             block[..., :3] = per_pixel.mean(axis=2)
@@ -242,6 +247,27 @@ class TileTracer:
             else:
                 U, V, tau, index = self.grid_primary(tile, 1)
             self.write_grid_outputs(region, U, V, tau, index)
+
+    def grid_light_samples(self, tile, k, rows):
+        """light_strata of the grid rays `rows` (flat indices of the tile's k x k grid), or None."""
+        if not self.samples_lights:
+            return None
+        r, c = np.divmod(rows, (tile.i1 - tile.i0) * k)
+        return light_strata(tile.i0 + c // k, tile.j0 + r // k, (r % k) * k + c % k, k)
+
+    def ray_light_samples(self, block):
+        """light_strata of a ray block's samples (pixel by pixel, sample_offsets' order), or None.
+
+        The extra centre sample of an even k (aux outputs only) sees the lights' centres.
+        """
+        if not self.samples_lights:
+            return None
+        k = self.samples_per_axis
+        jj, ii, s = np.meshgrid(np.arange(block.j0, block.j1), np.arange(block.i0, block.i1),
+                                np.arange(len(self.offsets)), indexing="ij")
+        uv = light_strata(ii.ravel(), jj.ravel(), s.ravel(), k)
+        uv[s.ravel() >= k * k] = 0.5
+        return uv
 
     def write_grid_outputs(self, region, U, V, tau, index):
         """The aux outputs of the pixel-centre grid (one ray per pixel)."""
@@ -281,7 +307,7 @@ class TileTracer:
         """A block by the general path: every sample's viewing ray, nearest_hit's arithmetic."""
         rays = self.tile_rays(block)
         hit = self.primary_hits(block, rays)
-        colour = shade(self.scene, self.settings, rays, hit)
+        colour = shade(self.scene, self.settings, rays, hit, light_samples=self.ray_light_samples(block))
         h, w, s = block.j1 - block.j0, block.i1 - block.i0, len(self.offsets)
         colour = colour.reshape(h, w, s, 3)[:, :, : self.colour_samples]
         covered = hit.hit.reshape(h, w, s)[:, :, : self.colour_samples]

@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .errors import check_choice, check_count, check_flag
-from .limits import MAX_REFLECTION_DEPTH, MAX_SAMPLES
+from .limits import MAX_REFLECTION_DEPTH, MAX_SAMPLES, MAX_TRANSMISSION_DEPTH
 from .shading import Lights, Materials
 from .spheres import METHODS, ROBUST, Shapes
 
@@ -22,8 +22,12 @@ class SceneData:
     ambient: np.ndarray = field(default_factory=lambda: np.zeros(3))  # Ia
     background: np.ndarray = field(default_factory=lambda: np.zeros(3))
     names: tuple = ()
+    casts_shadow: np.ndarray = None  # (n,) bool per shape; None: every shape casts shadows
 
     def __post_init__(self):
+        n = len(self.shapes)
+        self.casts_shadow = (np.ones(n, dtype=bool) if self.casts_shadow is None
+                             else np.broadcast_to(np.asarray(self.casts_shadow, dtype=bool), (n,)).copy())
         self.ambient = np.asarray(self.ambient, dtype=np.float64).reshape(3)
         self.background = np.asarray(self.background, dtype=np.float64).reshape(3)
         if len(self.materials.kd) != len(self.shapes):
@@ -47,6 +51,7 @@ class Settings:
     shadows: bool = True
     specular: bool = True
     reflection_depth: int = 2
+    transmission_depth: int = 12  # refractions a path may take (Cycles' default transmission bounces)
     tile_size: int = None
     threads: int = 2
     transparent: bool = False  # alpha = coverage instead of 1
@@ -61,6 +66,8 @@ class Settings:
             "shadows": check_flag("shadows", self.shadows),
             "specular": check_flag("specular", self.specular),
             "reflection_depth": check_count("reflection_depth", self.reflection_depth, 0, MAX_REFLECTION_DEPTH),
+            "transmission_depth": check_count("transmission_depth", self.transmission_depth, 0,
+                                              MAX_TRANSMISSION_DEPTH),
             "tile_size": None if self.tile_size is None else check_count("tile_size", self.tile_size, 1),
             "threads": check_count("threads", self.threads, 1),
             "transparent": check_flag("transparent", self.transparent),

@@ -160,17 +160,22 @@ def shape_distances(shapes, k, origin, direction, t_min, t_max, method=ROBUST, d
     return first_root(t_near.astype(np.float64, copy=False), t_far.astype(np.float64, copy=False), t_min, t_max)
 
 
-def candidates_in_sweep(shapes, points, towards_point=None, direction=None):
+def candidates_in_sweep(shapes, points, towards_point=None, direction=None, extent=0.0, spread=0.0):
     """Indices of shapes that could block segments from `points` to a light.
 
     The segments either converge on one point (a point or spot light) or run
     along one direction to infinity (a sun). Either way they stay inside the
     ball around `points` swept along one segment from the ball's centre, so a
     shape whose bounding sphere is farther from that segment than the two radii
-    together cannot block any of them.
+    together cannot block any of them. Sampled lights widen the sweep: segments
+    ending anywhere within `extent` of the light's point stay within the larger
+    of the two radii (here their sum); rays within a cone of half angle a
+    about `direction` drift at most tan(a) = `spread` across per unit along.
     """
     if len(shapes) == 0 or len(points) == 0:
         return np.zeros(0, dtype=np.intp)
+    if not np.isfinite(spread):
+        return np.arange(len(shapes))
     # Column by column: numpy reduces an (n, 3) array along either axis ten times slower.
     lo = np.array([points[:, i].min() for i in range(3)])
     hi = np.array([points[:, i].max() for i in range(3)])
@@ -188,7 +193,7 @@ def candidates_in_sweep(shapes, points, towards_point=None, direction=None):
     across = to_shape - along[:, None] * direction
     gap = np.sqrt(dot(across, across))
     # The slack covers rounding in gap, so culling never drops a real blocker.
-    reach = (shapes.radius + ball_radius) * (1.0 + 1e-6)
+    reach = (shapes.radius + ball_radius + extent + along * spread) * (1.0 + 1e-6)
     return np.flatnonzero(gap <= reach)
 
 

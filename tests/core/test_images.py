@@ -326,9 +326,9 @@ def test_reflection_depth_limit(monkeypatch, depth):
     depths = []
     original = integrator.shade
 
-    def counting_shade(scene, settings, rays, hit, depth=0):
-        depths.append(depth)
-        return original(scene, settings, rays, hit, depth)
+    def counting_shade(scene, settings, rays, hit, depth=0, *more):
+        depths.append(int(np.max(depth)))  # per ray, in a batch of one depth here
+        return original(scene, settings, rays, hit, depth, *more)
 
     monkeypatch.setattr(integrator, "shade", counting_shade)
     shapes = Shapes.spheres([(0.0, 0.0, 0.0), (0.0, 0.0, 3.0)], [1.0, 1.0])
