@@ -4,16 +4,14 @@ Reads the scene (scene.read_scene), traces it with the core and hands back
 plain numpy arrays; it never writes to bpy.data.
 """
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
 import bpy
 import numpy as np
 
-from ..core import AUX_OUTPUTS, Camera, Settings, render
-from ..core.errors import SettingTypeError
+from ..core import AUX_OUTPUTS, Camera, render
+from .convert import SETTING_NAMES, check_setting_names, resolve_settings, scene_setting_keys  # noqa: F401  (API)
 from .scene import SceneReading, read_scene
-
-SETTING_NAMES = tuple(f.name for f in fields(Settings))
 
 
 @dataclass
@@ -41,24 +39,12 @@ class TraceResult:
 
 def settings_from_scene(scene):
     """core.Settings keys from scene.raytrace, or {} where the add-on's properties are not registered."""
-    props = getattr(scene, "raytrace", None)
-    if props is None:
-        return {}
-    return {
-        "samples": int(props.samples),
-        "dtype": str(props.precision),
-        "method": str(props.method),
-        "shadows": bool(props.shadows),
-        "specular": bool(props.specular),
-        "reflection_depth": int(props.reflection_depth),
-    }
+    return scene_setting_keys(getattr(scene, "raytrace", None))
 
 
-def check_setting_names(settings):
-    """Refuse keyword arguments that are not core.Settings fields (a TypeError, as Python does)."""
-    unknown = sorted(set(settings) - set(SETTING_NAMES))
-    if unknown:
-        raise SettingTypeError(f"unknown setting(s) {', '.join(unknown)}; choose from {', '.join(SETTING_NAMES)}")
+def scene_settings(scene, overrides=None, film_transparent=None):
+    """convert.resolve_settings for `scene`: its scene.raytrace, then `overrides` (TypeError for unknown names)."""
+    return resolve_settings(getattr(scene, "raytrace", None), overrides, film_transparent)
 
 
 def trace_scene(scene=None, depsgraph=None, **settings):
@@ -66,11 +52,10 @@ def trace_scene(scene=None, depsgraph=None, **settings):
 
     settings: core.Settings fields; they override the scene's own scene.raytrace.
     """
-    check_setting_names(settings)
     if scene is None:
         scene = bpy.context.scene
+    chosen = scene_settings(scene, settings)
     reading = read_scene(scene, depsgraph)
-    chosen = Settings(**{**settings_from_scene(scene), **settings})
     result = render(reading.camera, reading.data, chosen, outputs=AUX_OUTPUTS)
     return TraceResult(
         rgba=result.rgba, distance=result.distance, position=result.position, normal=result.normal,

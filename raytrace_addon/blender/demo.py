@@ -13,46 +13,11 @@ from mathutils import Matrix, Vector
 
 from ..core.demo import demo_camera, demo_scene
 from ..core.shading import POINT, SUN
-from .scene import MAX_PHONG_EXPONENT, POINT_FACTOR, SUN_FACTOR, surface_terms
+from .convert import light_strength, principled_parameters
 
 # Fine enough that the mesh stays within 0.24 % of the analytic sphere (1 - d_min, facts.md),
 # which keeps verify's silhouette band thin.
 SEGMENTS, RINGS = 64, 32
-# Relative agreement demanded of the inverted material in float64, before
-# Blender's float32 sockets round it: only algebra lies between the two.
-INVERSION_TOLERANCE = 1e-9
-# The largest dielectric F0 of Blender's sliders: Specular 1 (3.x), or Specular
-# IOR Level 1 at IOR 1.5 (4.x, 5.0).
-MAX_F0 = 0.08
-
-
-def principled_parameters(kd, ks, p, km):
-    """Base colour, metallic, roughness and F0 that scene.surface_terms maps to (kd, ks, p, km).
-
-    Inverts docs/scene.md's rules: p = 2 / roughness^4 - 2 (roughness 0 for the
-    clamped p = 1000, a perfect mirror), km = metallic (1 - roughness) base,
-    kd = base (1 - metallic), ks = ((1 - metallic) F0 + metallic base) (p + 8) / 8.
-    Raises ValueError when no Principled BSDF with its sliders in range (base
-    colour and metallic in [0, 1], F0 in [0, MAX_F0]) has these terms.
-    """
-    kd, ks, km = (np.asarray(a, dtype=np.float64) for a in (kd, ks, km))
-    p = float(p)
-    roughness = 0.0 if p >= MAX_PHONG_EXPONENT else (2.0 / (p + 2.0)) ** 0.25
-    metal = km / (1.0 - roughness)  # metallic * base
-    base = kd + metal
-    metallic = float(metal.sum() / base.sum()) if base.sum() > 0.0 else 0.0
-    lobe = ks * 8.0 / (p + 8.0)  # (1 - metallic) F0 + metallic base
-    f0 = float(np.mean(lobe - metal) / (1.0 - metallic)) if metallic < 1.0 else 0.0
-    terms = surface_terms(base, metallic, roughness, f0)
-    in_range = (0.0 <= base.min() and base.max() <= 1.0 and 0.0 <= metallic <= 1.0
-                and 0.0 <= f0 <= MAX_F0 * (1.0 + INVERSION_TOLERANCE))
-    same = all(np.allclose(got, want, rtol=INVERSION_TOLERANCE, atol=1e-12)
-               for got, want in zip(terms, (kd, ks, p, km)))
-    if not (in_range and same):
-        raise ValueError(f"kd {kd}, ks {ks}, p {p}, km {km}: no Principled BSDF has these terms (docs/scene.md)")
-    return base, metallic, roughness, f0
-
-
 def principled_material(name, kd, ks, p, km):
     """A node material whose Principled BSDF the scene reader reads as kd, ks, p, km."""
     base, metallic, roughness, f0 = principled_parameters(kd, ks, p, km)
@@ -120,23 +85,20 @@ def add_camera(scene, camera, data):
 
 def add_light(scene, name, lights, k):
     """A sun or point light whose colour x power is the core light's P (docs/scene.md, 'Lights')."""
-    P = lights.P[k]
-    brightest = float(P.max())
-    if lights.kind[k] == SUN:
-        light = bpy.data.lights.new(name, "SUN")
-        light.energy = brightest / SUN_FACTOR
+    kind = {SUN: "SUN", POINT: "POINT"}.get(lights.kind[k])
+    if kind is None:
+        raise ValueError(f"light {name}: the demo builder makes suns and point lights only")
+    colour, energy = light_strength(lights.P[k], kind)
+    light = bpy.data.lights.new(name, kind)
+    light.energy, light.color = energy, colour
+    if kind == "SUN":
         light.angle = 0.0  # a parallel light, as the core's sun
         # A sun shines along its -z.
         rotation = Vector(-lights.direction[k]).to_track_quat("Z", "Y").to_matrix()
         matrix = affine(np.array(rotation), (0.0, 0.0, 0.0))
-    elif lights.kind[k] == POINT:
-        light = bpy.data.lights.new(name, "POINT")
-        light.energy = brightest / POINT_FACTOR
+    else:
         light.shadow_soft_size = 0.0  # a point source, as the core's
         matrix = affine(np.eye(3), lights.position[k])
-    else:
-        raise ValueError(f"light {name}: the demo builder makes suns and point lights only")
-    light.color = P / brightest
     return add_object(scene, name, light, matrix)
 
 

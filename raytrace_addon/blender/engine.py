@@ -10,10 +10,10 @@ import traceback
 import bpy
 import numpy as np
 
-from ..core import Settings, TileTracer
+from ..core import TileTracer
 from ..core.errors import UserError, internal_error_message
 from . import images
-from .api import settings_from_scene
+from .api import scene_settings
 from .scene import read_scene
 
 ENGINE_ID = "RAYTRACE_EUVW"
@@ -30,9 +30,7 @@ _added_to = []
 
 def engine_settings(scene, **overrides):
     """core.Settings for a render of `scene`: its scene.raytrace and film transparency, then `overrides`."""
-    keys = settings_from_scene(scene)
-    keys["transparent"] = bool(scene.render.film_transparent)
-    return Settings(**{**keys, **overrides})
+    return scene_settings(scene, overrides, film_transparent=scene.render.film_transparent)
 
 
 def pass_outputs(view_layer):

@@ -5,7 +5,6 @@ settings rules), and explained by core.explain, which uses the renderer's own
 functions: the explained colour is the pixel trace_scene renders.
 """
 
-from ..core import Settings
 from ..core.errors import UserError, check_count
 from ..core.explain import explain_pixel as core_explain_pixel
 from ..core.explain import explain_ray as core_explain_ray
@@ -17,17 +16,16 @@ class ExplainError(UserError, ValueError):
 
 def reading_and_settings(scene, depsgraph, settings):
     """read_scene's reading and the core Settings trace_scene would use."""
-    from .api import check_setting_names, settings_from_scene
+    from .api import scene_settings
     from .scene import read_scene
 
-    check_setting_names(settings)
     if scene is None or depsgraph is None:
         import bpy
 
         scene = scene if scene is not None else bpy.context.scene
         depsgraph = depsgraph if depsgraph is not None else bpy.context.evaluated_depsgraph_get()
+    chosen = scene_settings(scene, settings)  # unknown names and bad values: SettingTypeError, SettingError
     reading = read_scene(scene, depsgraph)
-    chosen = Settings(**{**settings_from_scene(scene), **settings})
     return reading, chosen
 
 

@@ -11,45 +11,14 @@ construction of its first query. `python -m raytrace_addon explain --demo NAME
 
 import bpy
 import bmesh  # noqa: I001  (bmesh exists only once bpy is imported)
-import numpy as np
 from mathutils import Matrix, Vector
 
 from ..core.practice import explain_practice
 from .construction import draw_construction_for
-from .scene import SUN_FACTOR
-
-SENSOR_WIDTH = 36.0
-
-
-def camera_settings(camera):
-    """Blender camera and render settings that give a core.Camera's window and raster.
-
-    The fitted side (the wider one in pixels times aspect, as sensor fit AUTO
-    chooses) spans ortho_scale, or 1 at d = lens / sensor; shift moves the
-    window's centre by that side.
-    """
-    pixel_w, pixel_h = (camera.r - camera.l) / camera.nx, (camera.t - camera.b) / camera.ny
-    aspect = pixel_w / pixel_h
-    aspect_x, aspect_y = (aspect, 1.0) if aspect >= 1.0 else (1.0, 1.0 / aspect)
-    width, height = camera.r - camera.l, camera.t - camera.b
-    side = width if camera.nx * aspect_x >= camera.ny * aspect_y else height
-    settings = {
-        "type": "PERSP" if camera.is_perspective else "ORTHO",
-        "sensor_fit": "AUTO", "sensor_width": SENSOR_WIDTH,
-        "shift_x": 0.5 * (camera.l + camera.r) / side, "shift_y": 0.5 * (camera.b + camera.t) / side,
-        "clip_start": max(camera.clip_start, 1e-6),
-        "clip_end": camera.clip_end if np.isfinite(camera.clip_end) else 1e6,
-    }
-    if camera.is_perspective:
-        settings["lens"] = SENSOR_WIDTH * camera.d / side
-    else:
-        settings["ortho_scale"] = side
-    return settings, (camera.nx, camera.ny), (aspect_x, aspect_y)
-
+from .convert import camera_settings, frame_matrix, light_strength
 
 def _frame_matrix(camera):
-    basis = np.column_stack((camera.u, camera.v, camera.w))
-    return Matrix.Translation(tuple(camera.e)) @ Matrix(basis.tolist()).to_4x4()
+    return Matrix(frame_matrix(camera).tolist())
 
 
 def build_practice(problem, scene):
@@ -78,10 +47,8 @@ def build_practice(problem, scene):
         scene.collection.objects.link(sphere)
     lights = problem.scene.lights
     for k in range(len(lights)):
-        brightest = float(lights.P[k].max())
         sun = bpy.data.lights.new(f"Sun {k}", "SUN")
-        sun.color = tuple(lights.P[k] / brightest)
-        sun.energy = brightest / SUN_FACTOR  # the reader's P = colour * energy * SUN_FACTOR
+        sun.color, sun.energy = light_strength(lights.P[k], "SUN")
         sun_object = bpy.data.objects.new(f"Sun {k}", sun)
         # A sun shines along its local -Z.
         sun_object.rotation_euler = Vector(tuple(lights.direction[k])).to_track_quat("-Z", "Y").to_euler()

@@ -6,15 +6,16 @@ instances) and never writes to bpy.data. docs/scene.md explains every rule and
 formula used here.
 """
 
-import math
 from dataclasses import dataclass, field
 
 import bpy
 import numpy as np
 
 from ..core import Camera, Lights, Materials, SceneData, Shapes
-from ..core.camera import ORTHOGRAPHIC, PERSPECTIVE
-from ..core.errors import UserError
+from .convert import (
+    WHITE, SceneError, camera_frame, image_window, light_terms, principled_f0, projection_of, render_size,
+    surface_terms,
+)
 
 # --- sphere recognition -------------------------------------------------------
 
@@ -36,15 +37,8 @@ SPHERE_SPREAD_TOLERANCE = 1e-4
 UNIFORM_SCALE_TOLERANCE = 1e-6
 # Below this ratio of smallest to largest singular value a transform is flat.
 ZERO_SCALE_RATIO = 1e-12
-# A camera frame whose normalised axes are further than this from orthogonal
-# (a parent scaled non-uniformly and rotated: Blender renders a skewed image).
-CAMERA_SHEAR_TOLERANCE = 1e-5
 
 GEOMETRY_TYPES = {"MESH", "CURVE", "SURFACE", "META", "FONT", "CURVES", "POINTCLOUD", "VOLUME", "GPENCIL", "GREASEPENCIL"}
-
-
-class SceneError(UserError):
-    """A scene the tracer cannot read; the message is for the user."""
 
 
 @dataclass
@@ -67,63 +61,6 @@ class SceneReading:
 # --- camera -----------------------------------------------------------------
 
 
-def render_size(render):
-    """nx, ny as Blender renders them: resolution * percentage / 100, truncated."""
-    nx = render.resolution_x * render.resolution_percentage // 100
-    ny = render.resolution_y * render.resolution_percentage // 100
-    return max(nx, 1), max(ny, 1)
-
-
-def image_window(projection, nx, ny, pixel_aspect, sensor_fit, sensor_width, sensor_height,
-                 lens, ortho_scale, shift_x, shift_y):
-    """(l, r, b, t, d) of Blender's view plane (BKE_camera_params_compute_viewplane).
-
-    The fitted side of the frame spans 1 (perspective, at d = lens / sensor, as
-    Camera.view_frame draws it) or ortho_scale (orthographic, world units).
-    Shift moves the window by shift times that fitted side.
-    """
-    aspect_x, aspect_y = pixel_aspect
-    width, height = nx * aspect_x, ny * aspect_y
-    if sensor_fit == "AUTO":
-        horizontal = width >= height
-    else:
-        horizontal = sensor_fit == "HORIZONTAL"
-    # AUTO fits the sensor width to the longer side; VERTICAL uses the height.
-    sensor = sensor_height if sensor_fit == "VERTICAL" else sensor_width
-    if horizontal:
-        half_x, half_y = 0.5, 0.5 * height / width
-    else:
-        half_x, half_y = 0.5 * width / height, 0.5
-    scale = ortho_scale if projection == ORTHOGRAPHIC else 1.0
-    l, r = scale * (shift_x - half_x), scale * (shift_x + half_x)
-    b, t = scale * (shift_y - half_y), scale * (shift_y + half_y)
-    d = 1.0 if projection == ORTHOGRAPHIC else lens / sensor
-    return l, r, b, t, d
-
-
-def camera_frame(matrix_world):
-    """e, u, v, w and whether the frame is mirrored, from a camera's world matrix.
-
-    Blender normalises each axis and keeps its sign, so a mirrored camera
-    (an odd number of negative scales) renders a mirrored image: its frame is
-    left-handed, and the core's Camera takes it as mirrored=True.
-    """
-    m = np.asarray(matrix_world, dtype=np.float64)
-    e = m[:3, 3].copy()
-    axes = m[:3, :3]
-    lengths = np.linalg.norm(axes, axis=0)
-    if not np.isfinite(m).all() or lengths.min() <= ZERO_SCALE_RATIO * max(lengths.max(), 1e-300):
-        raise SceneError("the camera is scaled to zero along an axis: it has no view")
-    u, v, w = (axes[:, k] / lengths[k] for k in range(3))
-    shear = max(abs(u @ v), abs(v @ w), abs(w @ u))
-    if shear > CAMERA_SHEAR_TOLERANCE:
-        raise SceneError(
-            "the camera's axes are not perpendicular (a parent scaled non-uniformly and rotated): "
-            "Blender would render a skewed view that a camera frame u, v, w cannot describe"
-        )
-    return e, u, v, w, bool(np.cross(u, v) @ w < 0)
-
-
 def read_camera(scene, depsgraph):
     """core.Camera of the scene's active camera, evaluated at the current frame."""
     camera_object = scene.camera
@@ -135,14 +72,14 @@ def read_camera(scene, depsgraph):
     data = evaluated.data
     if data.type == "PANO":
         raise SceneError(f"camera '{camera_object.name}' is panoramic: only perspective and orthographic cameras trace")
-    projection = ORTHOGRAPHIC if data.type == "ORTHO" else PERSPECTIVE
+    projection = projection_of(data.type)
     render = scene.render
-    nx, ny = render_size(render)
+    nx, ny = render_size(render.resolution_x, render.resolution_y, render.resolution_percentage)
     l, r, b, t, d = image_window(
         projection, nx, ny, (render.pixel_aspect_x, render.pixel_aspect_y), data.sensor_fit,
         data.sensor_width, data.sensor_height, data.lens, data.ortho_scale, data.shift_x, data.shift_y,
     )
-    e, u, v, w, mirrored = camera_frame(np.array(evaluated.matrix_world))
+    e, u, v, w, mirrored = camera_frame(np.array(evaluated.matrix_world), f"camera '{camera_object.name}'")
     if not data.clip_end > data.clip_start >= 0.0:
         raise SceneError(f"camera '{camera_object.name}' needs 0 <= clip start < clip end")
     return Camera(e, u, v, w, l, r, b, t, nx, ny, projection=projection, d=d,
@@ -266,11 +203,6 @@ def shape_from_fit(fit, matrix_world):
 
 # --- materials --------------------------------------------------------------
 
-# Phong exponents from roughness stay in this range: p -> inf is a point highlight.
-MAX_PHONG_EXPONENT = 1000.0
-WHITE = (1.0, 1.0, 1.0)
-
-
 def _input(node, *names):
     for name in names:
         socket = node.inputs.get(name)
@@ -287,31 +219,12 @@ def _value(node, names, default):
     return tuple(value)[:3] if hasattr(value, "__len__") else float(value)
 
 
-def principled_f0(node):
-    """Dielectric reflectance at normal incidence of a Principled BSDF.
-
-    Blender 3.x: Specular s with F0 = 0.08 s. Blender 4.x: IOR and Specular IOR
-    Level s with F0 = ((IOR - 1) / (IOR + 1))^2 * 2 s. Both give 0.04 by default.
-    """
+def node_f0(node):
+    """F0 of a Principled BSDF node, from the inputs of its Blender version (convert.principled_f0)."""
     level = _input(node, "Specular IOR Level")
     if level is not None:
-        ior = _value(node, ("IOR",), 1.5)
-        return ((ior - 1.0) / (ior + 1.0)) ** 2 * 2.0 * float(level.default_value)
-    return 0.08 * _value(node, ("Specular",), 0.5)
-
-
-def surface_terms(base, metallic, roughness, f0):
-    """kd, ks, p, km from Principled-style parameters (docs/scene.md, 'Materials')."""
-    base = np.asarray(base, dtype=np.float64)
-    metallic = min(max(metallic, 0.0), 1.0)
-    roughness = min(max(roughness, 0.0), 1.0)
-    alpha = roughness * roughness
-    p = MAX_PHONG_EXPONENT if alpha == 0.0 else min(max(2.0 / (alpha * alpha) - 2.0, 1.0), MAX_PHONG_EXPONENT)
-    kd = base * (1.0 - metallic)
-    # Normalised Blinn-Phong: a reflectance F0 peaks at F0 (p + 8) / 8 times P.
-    ks = ((1.0 - metallic) * f0 + metallic * base) * (p + 8.0) / 8.0
-    km = metallic * (1.0 - roughness) * base
-    return kd, ks, p, km
+        return principled_f0(ior=_value(node, ("IOR",), 1.5), specular_ior_level=float(level.default_value))
+    return principled_f0(specular=_value(node, ("Specular",), 0.5))
 
 
 def uses_nodes(block):
@@ -346,11 +259,11 @@ def material_terms(material):
         if principled is not None:
             return surface_terms(
                 _value(principled, ("Base Color",), WHITE), _value(principled, ("Metallic",), 0.0),
-                _value(principled, ("Roughness",), 0.5), principled_f0(principled),
+                _value(principled, ("Roughness",), 0.5), node_f0(principled),
             )
     return surface_terms(
         tuple(material.diffuse_color)[:3], material.metallic, material.roughness,
-        0.08 * material.specular_intensity,
+        principled_f0(specular=material.specular_intensity),
     )
 
 
@@ -379,46 +292,13 @@ def fit_mesh(mesh):
 
 # --- lights and world -------------------------------------------------------
 
-# Blender light power -> the core's P (docs/scene.md, 'Lights'). Cycles: a point
-# light of power W has intensity W / (4 pi) per steradian, and a white Lambert
-# surface turns irradiance E into radiance E / pi; the core's lambert is
-# kd P (n.l), so P = W / (4 pi^2) at unit distance. A sun of strength S (W/m^2)
-# gives P = S / pi. An area light of power W radiates W cos(theta) / pi per
-# steradian: approximated by a hemisphere spot of P = W / pi^2.
-POINT_FACTOR = 1.0 / (4.0 * math.pi ** 2)
-SUN_FACTOR = 1.0 / math.pi
-AREA_FACTOR = 1.0 / math.pi ** 2
-
-
-def light_colour(light):
-    colour = np.array(tuple(light.color)[:3], dtype=np.float64)
-    if getattr(light, "use_temperature", False):
-        colour = colour * np.array(tuple(light.temperature_color)[:3])
-    return colour
-
-
 def light_entry(light, matrix_world):
-    """A core light dict for a Blender light, and a note if it is approximated."""
-    m = np.asarray(matrix_world, dtype=np.float64)
-    position = m[:3, 3]
-    direction = -m[:3, 2]
-    power = float(light.energy) * 2.0 ** float(getattr(light, "exposure", 0.0))
-    colour = light_colour(light)
-    if light.type == "SUN":
-        return {"kind": "SUN", "P": colour * power * SUN_FACTOR, "direction": direction}, None
-    if light.type == "POINT":
-        return {"kind": "POINT", "P": colour * power * POINT_FACTOR, "position": position}, None
-    if light.type == "SPOT":
-        return {
-            "kind": "SPOT", "P": colour * power * POINT_FACTOR, "position": position, "direction": direction,
-            "spot_cos": math.cos(0.5 * light.spot_size), "spot_blend": float(light.spot_blend),
-        }, None
-    if light.type == "AREA":
-        return {
-            "kind": "SPOT", "P": colour * power * AREA_FACTOR, "position": position, "direction": direction,
-            "spot_cos": 0.0, "spot_blend": 0.0,
-        }, "an area light is traced as a point light shining into its front half-space"
-    return None, f"light type {light.type} is not supported"
+    """A core light dict for a Blender light, and a note if it is approximated (convert.light_terms)."""
+    colour = tuple(light.color)[:3]
+    if getattr(light, "use_temperature", False):
+        colour = np.array(colour) * np.array(tuple(light.temperature_color)[:3])
+    spot = (light.spot_size, light.spot_blend) if light.type == "SPOT" else (None, None)
+    return light_terms(light.type, colour, light.energy, getattr(light, "exposure", 0.0), matrix_world, *spot)
 
 
 def world_colour(world):

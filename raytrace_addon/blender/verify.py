@@ -760,7 +760,7 @@ def verify_scene(scene=None, depsgraph=None, max_rays=None, image_name=IMAGE_NAM
     settings: core.Settings fields for our trace (as trace_scene). Writes the
     class picture into the image `image_name` (None: no image). Returns a VerifyReport.
     """
-    from .api import settings_from_scene, trace_scene
+    from .api import scene_settings, trace_scene
 
     if scene is None or depsgraph is None:
         import bpy
@@ -771,7 +771,7 @@ def verify_scene(scene=None, depsgraph=None, max_rays=None, image_name=IMAGE_NAM
     start = time.perf_counter()
     result = trace_scene(scene, depsgraph, **settings)  # validates the settings' names
     traced = time.perf_counter() - start
-    chosen = Settings(**{**settings_from_scene(scene), **settings})
+    chosen = scene_settings(scene, settings)
     report = verify_result(result, scene, depsgraph, chosen, max_rays)
     report.time_ours = traced
     report.rays_ours = result.distance.size * chosen.samples ** 2

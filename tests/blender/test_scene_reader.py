@@ -15,9 +15,8 @@ import bmesh  # noqa: E402
 from mathutils import Vector  # noqa: E402
 
 from raytrace_addon import trace_scene
-from raytrace_addon.blender.scene import (
-    AREA_FACTOR, POINT_FACTOR, SUN_FACTOR, read_scene, surface_terms,
-)
+from raytrace_addon.blender.convert import AREA_FACTOR, POINT_FACTOR, SUN_FACTOR, surface_terms
+from raytrace_addon.blender.scene import read_scene
 
 
 def reading(scene):

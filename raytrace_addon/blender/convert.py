@@ -1,0 +1,308 @@
+"""Blender's values <-> the core's terms, both directions in one place (bpy-free).
+
+The scene reader (scene.py) reads values out of bpy and calls the Blender -> core
+half; the scene builders (demo, practice, bench, tests) call the core -> Blender
+half, so that what they build reads back as what they meant. Every function here
+takes and returns plain numbers, tuples and numpy arrays (a settings group is
+read by attribute), so all of it is tested without bpy (tests/core/test_convert.py).
+docs/scene.md states each rule with its reason and measurement.
+
+- camera: render_size, image_window, camera_frame <-> camera_settings, frame_matrix
+- materials: principled_f0, surface_terms <-> principled_parameters
+- lights: light_terms <-> light_strength, and the power factors
+- settings: resolve_settings, the one place scene.raytrace and overrides become core.Settings
+"""
+
+import math
+from dataclasses import fields
+
+import numpy as np
+
+from ..core.camera import ORTHOGRAPHIC, PERSPECTIVE
+from ..core.errors import SettingTypeError, UserError
+from ..core.scene import Settings
+
+
+class SceneError(UserError):
+    """A scene the tracer cannot read; the message is for the user."""
+
+
+# --- camera -------------------------------------------------------------------
+
+# Below this ratio of smallest to largest axis length a camera's frame is flat.
+ZERO_SCALE_RATIO = 1e-12
+# A camera frame whose normalised axes are further than this from orthogonal
+# (a parent scaled non-uniformly and rotated: Blender renders a skewed image).
+CAMERA_SHEAR_TOLERANCE = 1e-5
+# The sensor width the core -> Blender direction builds cameras with (Blender's default).
+SENSOR_WIDTH = 36.0
+
+
+def render_size(resolution_x, resolution_y, percentage):
+    """nx, ny as Blender renders them: resolution * percentage // 100 (integer arithmetic)."""
+    nx = resolution_x * percentage // 100
+    ny = resolution_y * percentage // 100
+    return max(nx, 1), max(ny, 1)
+
+
+def image_window(projection, nx, ny, pixel_aspect, sensor_fit, sensor_width, sensor_height,
+                 lens, ortho_scale, shift_x, shift_y):
+    """(l, r, b, t, d) of Blender's view plane (BKE_camera_params_compute_viewplane).
+
+    The fitted side of the frame spans 1 (perspective, at d = lens / sensor, as
+    Camera.view_frame draws it) or ortho_scale (orthographic, world units).
+    Shift moves the window by shift times that fitted side.
+    """
+    aspect_x, aspect_y = pixel_aspect
+    width, height = nx * aspect_x, ny * aspect_y
+    if sensor_fit == "AUTO":
+        horizontal = width >= height
+    else:
+        horizontal = sensor_fit == "HORIZONTAL"
+    # AUTO fits the sensor width to the longer side; VERTICAL uses the height.
+    sensor = sensor_height if sensor_fit == "VERTICAL" else sensor_width
+    if horizontal:
+        half_x, half_y = 0.5, 0.5 * height / width
+    else:
+        half_x, half_y = 0.5 * width / height, 0.5
+    scale = ortho_scale if projection == ORTHOGRAPHIC else 1.0
+    l, r = scale * (shift_x - half_x), scale * (shift_x + half_x)
+    b, t = scale * (shift_y - half_y), scale * (shift_y + half_y)
+    d = 1.0 if projection == ORTHOGRAPHIC else lens / sensor
+    return l, r, b, t, d
+
+
+def camera_frame(matrix_world, name="the camera"):
+    """e, u, v, w and whether the frame is mirrored, from a camera's 4x4 world matrix.
+
+    Blender normalises each axis and keeps its sign, so a mirrored camera
+    (an odd number of negative scales) renders a mirrored image: its frame is
+    left-handed, and the core's Camera takes it as mirrored=True.
+    Raises SceneError for a matrix that is not finite, flat or sheared.
+    """
+    m = np.asarray(matrix_world, dtype=np.float64)
+    if not np.isfinite(m).all():
+        raise SceneError(f"{name}'s world matrix is not finite (a NaN or infinite location, rotation or scale): "
+                         "it has no view")
+    e = m[:3, 3].copy()
+    axes = m[:3, :3]
+    lengths = np.linalg.norm(axes, axis=0)
+    if not np.isfinite(lengths).all():
+        raise SceneError(f"{name} is scaled beyond floating point: it has no view")
+    if lengths.min() <= ZERO_SCALE_RATIO * max(lengths.max(), 1e-300):
+        raise SceneError(f"{name} is scaled to zero along an axis: it has no view")
+    u, v, w = (axes[:, k] / lengths[k] for k in range(3))
+    shear = max(abs(u @ v), abs(v @ w), abs(w @ u))
+    if shear > CAMERA_SHEAR_TOLERANCE:
+        raise SceneError(
+            f"{name}'s axes are not perpendicular (a parent scaled non-uniformly and rotated): "
+            "Blender would render a skewed view that a camera frame u, v, w cannot describe"
+        )
+    return e, u, v, w, bool(np.cross(u, v) @ w < 0)
+
+
+def camera_settings(camera):
+    """Blender camera data, raster and pixel aspect that give a core.Camera's window (the inverse of image_window).
+
+    Returns (camera data properties, (nx, ny), (pixel_aspect_x, pixel_aspect_y)).
+    The fitted side (the wider one in pixels times aspect, as sensor fit AUTO
+    chooses) spans ortho_scale, or 1 at d = lens / sensor; shift moves the
+    window's centre by that side.
+    """
+    pixel_w, pixel_h = (camera.r - camera.l) / camera.nx, (camera.t - camera.b) / camera.ny
+    aspect = pixel_w / pixel_h
+    aspect_x, aspect_y = (aspect, 1.0) if aspect >= 1.0 else (1.0, 1.0 / aspect)
+    width, height = camera.r - camera.l, camera.t - camera.b
+    side = width if camera.nx * aspect_x >= camera.ny * aspect_y else height
+    settings = {
+        "type": "PERSP" if camera.is_perspective else "ORTHO",
+        "sensor_fit": "AUTO", "sensor_width": SENSOR_WIDTH,
+        "shift_x": 0.5 * (camera.l + camera.r) / side, "shift_y": 0.5 * (camera.b + camera.t) / side,
+        "clip_start": max(camera.clip_start, 1e-6),
+        "clip_end": camera.clip_end if np.isfinite(camera.clip_end) else 1e6,
+    }
+    if camera.is_perspective:
+        settings["lens"] = SENSOR_WIDTH * camera.d / side
+    else:
+        settings["ortho_scale"] = side
+    return settings, (camera.nx, camera.ny), (aspect_x, aspect_y)
+
+
+def frame_matrix(camera):
+    """The 4x4 world matrix (numpy) of a camera object with frame e, u, v, w (the inverse of camera_frame)."""
+    m = np.eye(4)
+    m[:3, 0], m[:3, 1], m[:3, 2], m[:3, 3] = camera.u, camera.v, camera.w, camera.e
+    return m
+
+
+def projection_of(camera_type):
+    """The core's projection for a Blender camera type 'PERSP' or 'ORTHO' (the reader refuses 'PANO')."""
+    return ORTHOGRAPHIC if camera_type == "ORTHO" else PERSPECTIVE
+
+
+# --- materials ------------------------------------------------------------------
+
+# Phong exponents from roughness stay in this range: p -> inf is a point highlight.
+MAX_PHONG_EXPONENT = 1000.0
+WHITE = (1.0, 1.0, 1.0)
+# Relative agreement demanded of an inverted material in float64, before
+# Blender's float32 sockets round it: only algebra lies between the two.
+INVERSION_TOLERANCE = 1e-9
+# The largest dielectric F0 of Blender's sliders: Specular 1 (3.x), or Specular
+# IOR Level 1 at IOR 1.5 (4.x, 5.0).
+MAX_F0 = 0.08
+# F0 = 0.08 x Specular in Blender 3.x's Principled BSDF and in a material's viewport settings.
+SPECULAR_F0 = 0.08
+
+
+def principled_f0(ior=None, specular_ior_level=None, specular=None):
+    """Dielectric reflectance at normal incidence of a Principled BSDF.
+
+    Blender 4.x and 5.0 (specular_ior_level given): F0 = ((IOR - 1) / (IOR + 1))^2 * 2 level.
+    Blender 3.x: F0 = 0.08 * Specular. Both give 0.04 by default.
+    """
+    if specular_ior_level is not None:
+        ior = 1.5 if ior is None else float(ior)
+        return ((ior - 1.0) / (ior + 1.0)) ** 2 * 2.0 * float(specular_ior_level)
+    return SPECULAR_F0 * (0.5 if specular is None else float(specular))
+
+
+def phong_exponent(roughness):
+    """p = 2 / alpha^2 - 2 with alpha = roughness^2 (Blender's GGX alpha), clamped to [1, 1000]."""
+    alpha = roughness * roughness
+    if alpha == 0.0:
+        return MAX_PHONG_EXPONENT
+    return min(max(2.0 / (alpha * alpha) - 2.0, 1.0), MAX_PHONG_EXPONENT)
+
+
+def surface_terms(base, metallic, roughness, f0):
+    """kd, ks, p, km from Principled-style parameters (docs/scene.md, 'Materials')."""
+    base = np.asarray(base, dtype=np.float64)
+    metallic = min(max(float(metallic), 0.0), 1.0)
+    roughness = min(max(float(roughness), 0.0), 1.0)
+    p = phong_exponent(roughness)
+    kd = base * (1.0 - metallic)
+    # Normalised Blinn-Phong: a reflectance F0 peaks at F0 (p + 8) / 8 times P.
+    ks = ((1.0 - metallic) * f0 + metallic * base) * (p + 8.0) / 8.0
+    km = metallic * (1.0 - roughness) * base
+    return kd, ks, p, km
+
+
+def principled_parameters(kd, ks, p, km):
+    """Base colour, metallic, roughness and F0 that surface_terms maps to (kd, ks, p, km).
+
+    Inverts docs/scene.md's rules: p = 2 / roughness^4 - 2 (roughness 0 for the
+    clamped p = 1000, a perfect mirror), km = metallic (1 - roughness) base,
+    kd = base (1 - metallic), ks = ((1 - metallic) F0 + metallic base) (p + 8) / 8.
+    Raises ValueError when no Principled BSDF with its sliders in range (base
+    colour and metallic in [0, 1], F0 in [0, MAX_F0]) has these terms.
+    """
+    kd, ks, km = (np.asarray(a, dtype=np.float64) for a in (kd, ks, km))
+    p = float(p)
+    roughness = 0.0 if p >= MAX_PHONG_EXPONENT else (2.0 / (p + 2.0)) ** 0.25
+    metal = km / (1.0 - roughness)  # metallic * base
+    base = kd + metal
+    metallic = float(metal.sum() / base.sum()) if base.sum() > 0.0 else 0.0
+    lobe = ks * 8.0 / (p + 8.0)  # (1 - metallic) F0 + metallic base
+    f0 = float(np.mean(lobe - metal) / (1.0 - metallic)) if metallic < 1.0 else 0.0
+    terms = surface_terms(base, metallic, roughness, f0)
+    in_range = (0.0 <= base.min() and base.max() <= 1.0 and 0.0 <= metallic <= 1.0
+                and 0.0 <= f0 <= MAX_F0 * (1.0 + INVERSION_TOLERANCE))
+    same = all(np.allclose(got, want, rtol=INVERSION_TOLERANCE, atol=1e-12)
+               for got, want in zip(terms, (kd, ks, p, km)))
+    if not (in_range and same):
+        raise ValueError(f"kd {kd}, ks {ks}, p {p}, km {km}: no Principled BSDF has these terms (docs/scene.md)")
+    return base, metallic, roughness, f0
+
+
+# --- lights -----------------------------------------------------------------------
+
+# Blender light power -> the core's P (docs/scene.md, 'Lights'). Cycles: a point
+# light of power W has intensity W / (4 pi) per steradian, and a white Lambert
+# surface turns irradiance E into radiance E / pi; the core's lambert is
+# kd P (n.l), so P = W / (4 pi^2) at unit distance. A sun of strength S (W/m^2)
+# gives P = S / pi. An area light of power W radiates W cos(theta) / pi per
+# steradian: approximated by a hemisphere spot of P = W / pi^2.
+POINT_FACTOR = 1.0 / (4.0 * math.pi ** 2)
+SUN_FACTOR = 1.0 / math.pi
+AREA_FACTOR = 1.0 / math.pi ** 2
+POWER_FACTORS = {"SUN": SUN_FACTOR, "POINT": POINT_FACTOR, "SPOT": POINT_FACTOR, "AREA": AREA_FACTOR}
+AREA_NOTE = "an area light is traced as a point light shining into its front half-space"
+
+
+def light_terms(light_type, colour, energy, exposure, matrix_world, spot_size=None, spot_blend=None):
+    """A core light dict for a Blender light's values, and a note if it is approximated.
+
+    colour: the light's colour (times its blackbody colour when it uses a
+    temperature); energy and exposure: its power (W, or W/m^2 for a sun) and 2^exposure.
+    Returns (None, reason) for a light type the tracer does not model.
+    """
+    m = np.asarray(matrix_world, dtype=np.float64)
+    factor = POWER_FACTORS.get(light_type)
+    if factor is None:
+        return None, f"light type {light_type} is not supported"
+    P = np.asarray(colour, dtype=np.float64)[:3] * float(energy) * 2.0 ** float(exposure) * factor
+    position, direction = m[:3, 3].copy(), -m[:3, 2]
+    if light_type == "SUN":
+        return {"kind": "SUN", "P": P, "direction": direction}, None
+    if light_type == "POINT":
+        return {"kind": "POINT", "P": P, "position": position}, None
+    if light_type == "SPOT":
+        return {"kind": "SPOT", "P": P, "position": position, "direction": direction,
+                "spot_cos": math.cos(0.5 * float(spot_size)), "spot_blend": float(spot_blend)}, None
+    return {"kind": "SPOT", "P": P, "position": position, "direction": direction,
+            "spot_cos": 0.0, "spot_blend": 0.0}, AREA_NOTE
+
+
+def light_strength(P, light_type):
+    """(colour, energy) of a Blender light whose light_terms give the core's P (the inverse direction).
+
+    The colour is P over its largest component (Blender's colours stay in [0, 1]).
+    """
+    P = np.asarray(P, dtype=np.float64)
+    brightest = float(P.max())
+    if not brightest > 0.0:
+        return (0.0, 0.0, 0.0), 0.0
+    return tuple(P / brightest), brightest / POWER_FACTORS[light_type]
+
+
+# --- settings -----------------------------------------------------------------------
+
+SETTING_NAMES = tuple(f.name for f in fields(Settings))
+
+
+def check_setting_names(settings):
+    """Refuse keyword arguments that are not core.Settings fields (a TypeError, as Python does)."""
+    unknown = sorted(set(settings) - set(SETTING_NAMES))
+    if unknown:
+        raise SettingTypeError(f"unknown setting(s) {', '.join(unknown)}; choose from {', '.join(SETTING_NAMES)}")
+
+
+def scene_setting_keys(props):
+    """core.Settings keys from a scene.raytrace settings group; {} for None (the add-on not registered)."""
+    if props is None:
+        return {}
+    return {
+        "samples": int(props.samples),
+        "dtype": str(props.precision),
+        "method": str(props.method),
+        "shadows": bool(props.shadows),
+        "specular": bool(props.specular),
+        "reflection_depth": int(props.reflection_depth),
+    }
+
+
+def resolve_settings(props=None, overrides=None, film_transparent=None):
+    """The core.Settings of a trace: scene.raytrace (props; None where the add-on is not
+    registered), then the render's film transparency (engine renders only), then `overrides`.
+
+    The one place where settings are resolved: the API, the engine, verify and
+    explain all call it. Raises SettingTypeError (a TypeError) for an unknown
+    override name, and core.Settings' SettingError for a value it refuses.
+    """
+    overrides = dict(overrides or {})
+    check_setting_names(overrides)
+    keys = scene_setting_keys(props)
+    if film_transparent is not None:
+        keys["transparent"] = bool(film_transparent)
+    return Settings(**{**keys, **overrides})
