@@ -3,6 +3,7 @@ clean register/unregister cycles, and the legacy add-on that Blender 3.4 loads."
 
 import json
 import os
+import shutil
 import subprocess
 import sys
 import textwrap
@@ -59,6 +60,50 @@ def test_zip_validates_and_holds_only_the_add_on(built_zip):
     top = {name.split("/")[0] for name in names}
     assert top == {"blender_manifest.toml", "__init__.py", "raytrace_addon"}, top
     assert not [n for n in names if "__pycache__" in n or n.endswith(".pyc") or "/." in "/" + n]
+    # The benchmark is a developer tool (the bpy module from a checkout), not part of the add-on.
+    assert not [n for n in names if n.startswith("raytrace_addon/bench/") or "bench_scenes" in n]
+    assert not [n for n in names if n.endswith(".zip") or n.startswith("dist/")]
+
+
+def add_on_source(folder):
+    """The files Blender's tool packs, copied into folder (which then acts as a fresh clone)."""
+    folder.mkdir()
+    for name in ("blender_manifest.toml", "__init__.py"):
+        shutil.copy(os.path.join(ROOT, name), folder / name)
+    shutil.copytree(os.path.join(ROOT, "raytrace_addon"), folder / "raytrace_addon",
+                    ignore=shutil.ignore_patterns("__pycache__"))
+    return folder
+
+
+def test_a_rebuild_into_dist_packs_neither_dist_nor_zips(tmp_path):
+    needs_extensions()
+    source = add_on_source(tmp_path / "source")
+    dist = source / "dist"
+    dist.mkdir()
+    # A stray zip deeper in the tree must stay out too ("/*.zip" caught only the top level).
+    (source / "raytrace_addon" / "old.zip").write_bytes(b"PK\x05\x06" + bytes(18))
+    listings = []
+    for _ in range(2):
+        run = subprocess.run([sys.executable, extension_tool(), "build", "--source-dir", str(source),
+                              "--output-dir", str(dist)], capture_output=True, text=True, timeout=120)
+        assert run.returncode == 0, run.stdout + run.stderr
+        (path,) = dist.glob("raytrace_addon-*.zip")
+        listings.append(sorted(zipfile.ZipFile(path).namelist()))
+    assert listings[0] == listings[1]
+    assert not [n for n in listings[1] if n.endswith(".zip") or n.startswith("dist/")], listings[1]
+
+
+def test_dev_build_makes_its_output_folder(tmp_path):
+    # The README's build command on a fresh clone: Blender's tool does not create dist/.
+    needs_extensions()
+    venv = os.environ.get("RAYTRACE_VENV", os.path.join(ROOT, ".venv"))
+    if not os.path.exists(os.path.join(venv, "bin", "python")):
+        pytest.skip(f"./dev build uses the project's virtual environment, and {venv} does not exist")
+    out = tmp_path / "fresh" / "dist"
+    run = subprocess.run([os.path.join(ROOT, "dev"), "build", str(out)], capture_output=True, text=True,
+                         timeout=300, env=dict(os.environ, RAYTRACE_VENV=venv))
+    assert run.returncode == 0, run.stdout + run.stderr
+    assert len(list(out.glob("raytrace_addon-*.zip"))) == 1
 
 
 INSTALL_SCRIPT = textwrap.dedent("""
@@ -69,6 +114,17 @@ INSTALL_SCRIPT = textwrap.dedent("""
     bpy.ops.extensions.package_install_files(filepath=zip_path, repo="user_default", enable_on_install=True)
     result["enabled"] = module in bpy.context.preferences.addons
     result["engine"] = hasattr(bpy.types, "RAYTRACE_OT_render_image") and hasattr(bpy.types.Scene, "raytrace")
+    # Every module the zip ships imports without the benchmark, which it does not ship.
+    import importlib, os, pkgutil
+    package = importlib.import_module(module + ".raytrace_addon")
+    result["bench_shipped"] = os.path.exists(os.path.join(package.__path__[0], "bench"))
+    result["import_errors"] = []
+    for info in pkgutil.walk_packages(package.__path__, package.__name__ + "."):
+        if not info.name.endswith("__main__"):
+            try:
+                importlib.import_module(info.name)
+            except Exception as error:
+                result["import_errors"].append(f"{info.name}: {error!r}")
     bpy.ops.wm.read_homefile(use_empty=True)
     scene = bpy.context.scene
     cam = bpy.data.objects.new("Camera", bpy.data.cameras.new("Camera"))
@@ -101,8 +157,8 @@ def test_zip_installs_enables_renders_and_disables(built_zip, tmp_path):
     lines = [line for line in run.stdout.splitlines() if line.startswith("RESULT ")]
     assert run.returncode == 0 and lines, run.stdout[-3000:] + run.stderr[-3000:]
     result = json.loads(lines[0][len("RESULT "):])
-    assert result == {"enabled": True, "engine": True, "image": [16, 12], "disabled": True,
-                      "left": [], "scene_property": False}
+    assert result == {"enabled": True, "engine": True, "bench_shipped": False, "import_errors": [],
+                      "image": [16, 12], "disabled": True, "left": [], "scene_property": False}
     assert out_png.exists()
     assert (tmp_path / "user" / "extensions" / "user_default" / "raytrace_addon" / "blender_manifest.toml").exists()
 
