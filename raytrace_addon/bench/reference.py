@@ -14,8 +14,7 @@ from fractions import Fraction
 
 import numpy as np
 
-from ..core.primary import own_shape_distances
-from ..core.spheres import Shapes
+from ..core.spheres import Shapes, own_shape_distances
 
 DIGITS = 60
 

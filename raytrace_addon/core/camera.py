@@ -18,6 +18,7 @@ import numpy as np
 
 from . import vectors
 from .errors import UserError
+from .rays import Rays
 
 PERSPECTIVE = "PERSPECTIVE"
 ORTHOGRAPHIC = "ORTHOGRAPHIC"
@@ -148,22 +149,6 @@ class Camera:
         return i, j
 
 
-@dataclass
-class Rays:
-    """A batch of rays: unit directions, and the distance range to search."""
-
-    origin: np.ndarray  # (n, 3)
-    direction: np.ndarray  # (n, 3), unit length
-    t_min: np.ndarray  # (n,)
-    t_max: np.ndarray  # (n,)
-
-    def __len__(self):
-        return len(self.direction)
-
-    def subset(self, index):
-        return Rays(self.origin[index], self.direction[index], self.t_min[index], self.t_max[index])
-
-
 def sample_offsets(samples_per_axis):
     """k x k stratified sample positions inside a pixel, in [0, 1)^2.
 
@@ -185,6 +170,11 @@ def viewing_rays(camera, i, j):
     turned into distances along each ray.
     """
     u, v = camera.pixel_uv(i, j)
+    return rays_through(camera, u, v)
+
+
+def rays_through(camera, u, v):
+    """Viewing rays through image-plane points (u, v) (paired 1-D arrays)."""
     n = u.shape[0]
     if camera.is_perspective:
         direction, length = perspective_directions(camera, u, v)
@@ -199,6 +189,53 @@ def viewing_rays(camera, i, j):
     t_min = camera.clip_start / depth_per_distance
     t_max = camera.clip_end / depth_per_distance
     return Rays(origin, direction, t_min, t_max)
+
+
+@dataclass(frozen=True)
+class CameraRays:
+    """The viewing rays of the pixel block [i0, i1) x [j0, j1), k x k samples a pixel, as a grid.
+
+    The samples form a grid whose columns share u and whose rows share v:
+    column c is sample c % k of pixel i0 + c // k, row r likewise, and ray
+    (r, c) is number r * len(U) + c. The aggregate traces a perspective
+    camera's grid by separable formulas (core.accel.camera_grid).
+    """
+
+    camera: Camera
+    i0: int
+    i1: int
+    j0: int
+    j1: int
+    k: int = 1
+
+    @property
+    def U(self):
+        return self.camera.pixel_uv(self._positions(self.i0, self.i1), 0.0)[0]
+
+    @property
+    def V(self):
+        return self.camera.pixel_uv(0.0, self._positions(self.j0, self.j1))[1]
+
+    def _positions(self, first, last):
+        offsets = (np.arange(self.k) + 0.5) / self.k
+        return (np.arange(first, last)[:, None] + offsets).ravel()
+
+    @property
+    def shape(self):
+        """(rows, columns) of the sample grid."""
+        return ((self.j1 - self.j0) * self.k, (self.i1 - self.i0) * self.k)
+
+    def __len__(self):
+        rows, columns = self.shape
+        return rows * columns
+
+    def rays(self, index=None):
+        """The general Rays of the grid's rays `index` (flat indices; all of them by default)."""
+        U, V = self.U, self.V
+        if index is None:
+            return rays_through(self.camera, np.tile(U, len(V)), np.repeat(V, len(U)))
+        r, c = np.divmod(index, len(U))
+        return rays_through(self.camera, U[c], V[r])
 
 
 def perspective_directions(camera, U, V):

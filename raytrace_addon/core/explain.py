@@ -24,9 +24,10 @@ from dataclasses import replace
 
 import numpy as np
 
-from .camera import Rays, viewing_rays
+from .camera import CameraRays
 from .errors import SettingError
-from .hit import MISS, HitRecord
+from .hit import HitRecord
+from .rays import Rays
 from .integrator import secondary_rays, shade, shadow_candidates
 from .render import Tile, TileTracer
 from .scene import Settings
@@ -222,22 +223,16 @@ def shading_steps(scene, settings, rays, hit, depth=0):
 def renderer_pixel(camera, scene, settings, i, j):
     """Pixel (i, j) as the renderer makes it: a one-pixel tile of its TileTracer.
 
-    Returns the centre ray and its hit, as the renderer's primary path (the
-    perspective grid, or per-ray for orthographic) decides them, and the
-    pixel's rendered colour (float32, the mean of its k x k samples).
+    Returns the centre ray and its hit, as the renderer's aggregate finds them
+    for camera rays, and the pixel's rendered colour (float32, the mean of its
+    k x k samples).
     """
     tile = Tile(i, i + 1, j, j + 1)
     centre = TileTracer(camera, scene, replace(settings, samples=1))
-    if centre.frames is not None:
-        U, V, tau, index = centre.grid_primary(tile, 1)
-        rows = np.flatnonzero(index.ravel() != MISS)
-        if len(rows):
-            rows, rays, hit = centre.grid_hit_record(U, V, tau, index, rows)
-        if not len(rows):
-            rays, hit = viewing_rays(camera, np.array([i + 0.5]), np.array([j + 0.5])), HitRecord.empty(1)
-    else:
-        rays = centre.tile_rays(tile)
-        hit = centre.primary_hits(tile, rays)
+    batch = CameraRays(camera, i, i + 1, j, j + 1, 1)
+    rows, rays, hit = centre.aggregate.hits_only(batch)
+    if not len(rows):
+        rays, hit = batch.rays(), HitRecord.empty(1)
     tracer = centre if int(settings.samples) == 1 else TileTracer(camera, scene, settings)
     tracer.render_tile(tile)
     return rays, hit, tracer.result.rgba[j, i, :3].copy()

@@ -4,6 +4,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import vectors
+from .vectors import dot
+
 MISS = -1
 
 
@@ -15,6 +18,7 @@ class HitRecord:
     position: (n, 3) world-space hit point (nan for a miss).
     normal: (n, 3) unit outward normal (nan for a miss).
     object_index: (n,) int32, MISS (-1) for a miss.
+    The 3-vectors are stored column by column (core.vectors), as empty() makes them.
     """
 
     distance: np.ndarray
@@ -24,12 +28,11 @@ class HitRecord:
 
     @classmethod
     def empty(cls, n):
-        return cls(
-            distance=np.full(n, np.inf),
-            position=np.full((n, 3), np.nan),
-            normal=np.full((n, 3), np.nan),
-            object_index=np.full(n, MISS, dtype=np.int32),
-        )
+        """The record of n rays that have met nothing yet: the one memory layout of a record."""
+        position, normal = vectors.empty(n), vectors.empty(n)
+        position[:] = np.nan
+        normal[:] = np.nan
+        return cls(np.full(n, np.inf), position, normal, np.full(n, MISS, dtype=np.int32))
 
     @property
     def hit(self):
@@ -37,3 +40,19 @@ class HitRecord:
 
     def __len__(self):
         return len(self.distance)
+
+    def take(self, rows):
+        """The record of the rays `rows` (an index array), in that order."""
+        return HitRecord(self.distance[rows], vectors.rows(self.position, rows), vectors.rows(self.normal, rows),
+                         self.object_index[rows])
+
+    def facing(self, direction):
+        """The normal on the side the ray sees, and whether that is the outside (n . d < 0).
+
+        The camera may be inside a shape, and a refracted ray travels inside one:
+        shading uses the side facing the ray.
+        """
+        outside = dot(self.normal, direction) < 0
+        if outside.all():
+            return self.normal, outside
+        return np.where(outside[:, None], self.normal, -self.normal), outside

@@ -10,10 +10,11 @@ import math
 import numpy as np
 
 from . import vectors
-from .camera import Rays
+from .aggregate import Aggregate
+from .rays import ParallelRays, Rays, RaysToPoint
 from .shading import (SUN, blinn_phong, lambert, light_directions, light_P, mirror_direction, refraction,
                       sample_light)
-from .spheres import any_hit, candidates_in_sweep, nearest_hit
+from .spheres import candidates_in_sweep
 from .vectors import dot
 
 # A secondary ray that starts on a shape and goes into it (seen from inside)
@@ -40,96 +41,124 @@ def secondary_rays(points, directions, normal_out, object_index, t_max, dtype):
     return Rays(points, directions, t_min, np.broadcast_to(t_max, len(points)).astype(np.float64)), skip
 
 
-def shade(scene, settings, rays, hit, depth=0, transmissions=0, light_samples=None):
-    """Colour (n, 3) of rays with their nearest hits.
+class Integrator:
+    """The colour of rays from their hits: one scene, its settings, and one aggregate of its shapes.
 
-    depth, transmissions: reflections and refractions each ray has taken
-    (scalars or (n,) arrays). light_samples: (n, 2) points of [0, 1)^2, the
-    place on each light with an extent that each ray's shading samples
-    (shading.sample_light), or None for the lights' centres (hard shadows).
+    Shadow rays go to the aggregate typed by their light: a sun's as
+    ParallelRays, a point or spot light's as RaysToPoint, rays to points
+    sampled on a light with an extent as general Rays. Only the shapes that
+    cast shadows (scene.casts_shadow) are asked to block them.
     """
-    rows = np.flatnonzero(hit.hit)
-    if len(rows) == 0:
-        return np.broadcast_to(scene.background, (len(rays), 3)).copy()
-    every_ray_hit = len(rows) == len(rays)  # the renderer hands over hits only: views, not copies
-    if every_ray_hit:
-        rows = slice(None)
-    k = hit.object_index[rows]
-    p, d, n_out = (v if every_ray_hit else vectors.rows(v, rows)
-                   for v in (hit.position, np.asarray(rays.direction), hit.normal))
-    uv = None
-    if light_samples is not None:
-        uv = light_samples if every_ray_hit else light_samples[rows]
-    # Shade the side the ray sees (the camera may be inside a sphere, a ray inside glass).
-    sees_outside = dot(n_out, d) < 0
-    n = n_out if sees_outside.all() else np.where(sees_outside[:, None], n_out, -n_out)
-    materials = scene.materials
-    lights = scene.lights
-    kd = vectors.rows(materials.kd, k)
-    L = kd * scene.ambient
-    specular_rows = settings.specular and materials.has_specular
-    dtype = settings.float_type
-    for light in range(len(lights)):
-        sampled = uv is not None and lights.is_soft(light)
+
+    def __init__(self, scene, settings, aggregate=None):
+        self.scene = scene
+        self.settings = settings
+        self.aggregate = aggregate or Aggregate(scene.shapes, settings.method, settings.float_type,
+                                                shadow_casters=scene.casts_shadow)
+
+    def shadow_batch(self, light, sampled, points, towards, normal_out, k, distance):
+        """The typed shadow rays from points towards a light, and the shape each skips."""
+        shadow, skip = secondary_rays(points, towards, normal_out, k, distance, self.settings.float_type)
+        lights = self.scene.lights
         if sampled:
-            l, distance, sampled_P = sample_light(lights, light, p, uv)
-        else:
-            l, distance = light_directions(lights, light, p)
-        n_dot_l = dot(n, l)
-        lit = np.flatnonzero(n_dot_l > 0)
-        if len(lit) == 0:
-            continue
-        sun = lights.kind[light] == SUN and not sampled
-        # A sun's l is one vector: kept broadcast, not gathered (any_hit sees the shared direction at once).
-        towards = np.broadcast_to(l[0], (len(lit), 3)) if sun else vectors.rows(l, lit)
-        P = vectors.rows(sampled_P, lit) if sampled else light_P(lights, light, towards, distance[lit])
-        if sun:
-            if not P[0].max() > 0:  # a sun brings the same P to every point
+            return shadow, skip
+        if lights.kind[light] == SUN:
+            return ParallelRays(shadow.origin, shadow.direction, shadow.t_min, shadow.t_max), skip
+        return RaysToPoint(shadow.origin, shadow.direction, shadow.t_min, shadow.t_max, lights.position[light]), skip
+
+    def shade(self, rays, hit, depth=0, transmissions=0, light_samples=None):
+        """Colour (n, 3) of rays with their nearest hits.
+
+        depth, transmissions: reflections and refractions each ray has taken
+        (scalars or (n,) arrays). light_samples: (n, 2) points of [0, 1)^2, the
+        place on each light with an extent that each ray's shading samples
+        (shading.sample_light), or None for the lights' centres (hard shadows).
+        """
+        scene, settings = self.scene, self.settings
+        rows = np.flatnonzero(hit.hit)
+        if len(rows) == 0:
+            return np.broadcast_to(scene.background, (len(rays), 3)).copy()
+        every_ray_hit = len(rows) == len(rays)  # the renderer hands over hits only: views, not copies
+        if every_ray_hit:
+            rows = slice(None)
+        here = hit if every_ray_hit else hit.take(rows)
+        k, p, n_out = here.object_index, here.position, here.normal
+        d = np.asarray(rays.direction)
+        d = d if every_ray_hit else vectors.rows(d, rows)
+        uv = None
+        if light_samples is not None:
+            uv = light_samples if every_ray_hit else light_samples[rows]
+        # Shade the side the ray sees (the camera may be inside a sphere, a ray inside glass).
+        n, sees_outside = here.facing(d)
+        materials = scene.materials
+        lights = scene.lights
+        kd = vectors.rows(materials.kd, k)
+        L = kd * scene.ambient
+        specular_rows = settings.specular and materials.has_specular
+        dtype = settings.float_type
+        for light in range(len(lights)):
+            sampled = uv is not None and lights.is_soft(light)
+            if sampled:
+                l, distance, sampled_P = sample_light(lights, light, p, uv)
+            else:
+                l, distance = light_directions(lights, light, p)
+            n_dot_l = dot(n, l)
+            lit = np.flatnonzero(n_dot_l > 0)
+            if len(lit) == 0:
                 continue
-        else:
-            carries = P.max(axis=1) > 0
-            if not carries.all():
-                lit, P, towards = lit[carries], P[carries], towards[carries]
-        shadowed = None
-        if settings.shadows and lights.casts_shadow[light] and len(lit):
-            points = vectors.rows(p, lit)
-            shadow, skip = secondary_rays(points, towards, vectors.rows(n_out, lit), k[lit], distance[lit], dtype)
-            subset = shadow_candidates(scene, light, points, sampled)
-            one_point = sun or sampled or lights.kind[light] == SUN
-            blocked = any_hit(scene.shapes, shadow, settings.method, dtype, skip, subset,
-                              towards_point=None if one_point else lights.position[light])
-            shadowed = lit[blocked]
-            lit = lit[~blocked]
-            P = np.broadcast_to(P[0], (len(lit), 3)) if sun else P[~blocked]
-        if len(lit) == 0:
-            continue
-        if sun:
-            # One P for every row: Lambert over all rows, weight 0 where unlit or shadowed, no gathers.
-            weight = np.maximum(0.0, n_dot_l)
-            if shadowed is not None:
-                weight[shadowed] = 0.0
-            L += lambert(kd, P[0], weight)
-        else:
-            L[lit] += lambert(vectors.rows(kd, lit), P, n_dot_l[lit])
-        if specular_rows:
-            L[lit] += blinn_phong(vectors.rows(materials.ks, k[lit]), materials.p[k[lit]], P,
-                                  vectors.rows(n, lit), vectors.rows(l, lit), -vectors.rows(d, lit))
-    if materials.has_mirror or materials.has_glass:
-        depth = np.broadcast_to(depth, len(rays))[rows]
-        transmissions = np.broadcast_to(transmissions, len(rays))[rows]
-        bounces = secondary_bounces(scene, settings, p, d, n, n_out, k, sees_outside, depth, transmissions)
-        if bounces is not None:
-            bounce, skip, weight, to_row, bounce_depth, bounce_transmissions = bounces
-            bounce_hit = nearest_hit(scene.shapes, bounce, settings.method, dtype, skip)
-            seen = shade(scene, settings, bounce, bounce_hit, bounce_depth, bounce_transmissions,
-                         None if uv is None else uv[to_row])
-            np.add.at(L, to_row, weight * seen)
-    if every_ray_hit:
-        return L
-    colour = vectors.empty(len(rays))
-    colour[:] = scene.background
-    colour[rows] = L
-    return colour
+            sun = lights.kind[light] == SUN and not sampled
+            # A sun's l is one vector: kept broadcast, not gathered (any_hit sees the shared direction at once).
+            towards = np.broadcast_to(l[0], (len(lit), 3)) if sun else vectors.rows(l, lit)
+            P = vectors.rows(sampled_P, lit) if sampled else light_P(lights, light, towards, distance[lit])
+            if sun:
+                if not P[0].max() > 0:  # a sun brings the same P to every point
+                    continue
+            else:
+                carries = P.max(axis=1) > 0
+                if not carries.all():
+                    lit, P, towards = lit[carries], P[carries], towards[carries]
+            shadowed = None
+            if settings.shadows and lights.casts_shadow[light] and len(lit):
+                shadow, skip = self.shadow_batch(light, sampled, vectors.rows(p, lit), towards,
+                                                 vectors.rows(n_out, lit), k[lit], distance[lit])
+                blocked = self.aggregate.occluded(shadow, skip)
+                shadowed = lit[blocked]
+                lit = lit[~blocked]
+                P = np.broadcast_to(P[0], (len(lit), 3)) if sun else P[~blocked]
+            if len(lit) == 0:
+                continue
+            if sun:
+                # One P for every row: Lambert over all rows, weight 0 where unlit or shadowed, no gathers.
+                weight = np.maximum(0.0, n_dot_l)
+                if shadowed is not None:
+                    weight[shadowed] = 0.0
+                L += lambert(kd, P[0], weight)
+            else:
+                L[lit] += lambert(vectors.rows(kd, lit), P, n_dot_l[lit])
+            if specular_rows:
+                L[lit] += blinn_phong(vectors.rows(materials.ks, k[lit]), materials.p[k[lit]], P,
+                                      vectors.rows(n, lit), vectors.rows(l, lit), -vectors.rows(d, lit))
+        if materials.has_mirror or materials.has_glass:
+            depth = np.broadcast_to(depth, len(rays))[rows]
+            transmissions = np.broadcast_to(transmissions, len(rays))[rows]
+            bounces = secondary_bounces(scene, settings, p, d, n, n_out, k, sees_outside, depth, transmissions)
+            if bounces is not None:
+                bounce, skip, weight, to_row, bounce_depth, bounce_transmissions = bounces
+                bounce_hit = self.aggregate.nearest_hit(bounce, skip)
+                seen = self.shade(bounce, bounce_hit, bounce_depth, bounce_transmissions,
+                                  None if uv is None else uv[to_row])
+                np.add.at(L, to_row, weight * seen)
+        if every_ray_hit:
+            return L
+        colour = vectors.empty(len(rays))
+        colour[:] = scene.background
+        colour[rows] = L
+        return colour
+
+
+def shade(scene, settings, rays, hit, depth=0, transmissions=0, light_samples=None):
+    """Colour (n, 3) of rays with their nearest hits (an Integrator of its own)."""
+    return Integrator(scene, settings).shade(rays, hit, depth, transmissions, light_samples)
 
 
 def secondary_bounces(scene, settings, p, d, n, n_out, k, sees_outside, depth, transmissions):

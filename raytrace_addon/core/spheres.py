@@ -13,6 +13,12 @@ Two ways to find the roots of A t^2 + B t + C = 0:
   perpendicular distance to the centre, and the two roots from
   q = -(b' + sign(b') sqrt(...)) as c/q and q/a, so neither root is a
   difference of nearly equal numbers.
+
+The nearest-root rule (first_root) picks the root a ray meets first in its
+range. This module is the only place these formulas live: the aggregate's
+paths (core.accel) call them, or say in one line which rearrangement of them
+they evaluate. nearest_hit and any_hit here are the definitions, every shape
+tested against every ray; core.aggregate answers the same questions fast.
 """
 
 import math
@@ -153,11 +159,59 @@ def shape_distances(shapes, k, origin, direction, t_min, t_max, method=ROBUST, d
         R = dtype(shapes.radius[k])
         t_near, t_far = sphere_roots(o, d, c, R, method)
     else:
-        inverse = shapes.inverse[k].astype(dtype)
-        o_unit = (o - shapes.centre[k].astype(dtype)) @ inverse.T
-        d_unit = d @ inverse.T
+        o_unit, d_unit = unit_space(shapes.inverse[k].astype(dtype), shapes.centre[k].astype(dtype), o, d)
         t_near, t_far = sphere_roots(o_unit, d_unit, np.zeros(3, dtype), dtype(1.0), method)
     return first_root(t_near.astype(np.float64, copy=False), t_far.astype(np.float64, copy=False), t_min, t_max)
+
+
+def unit_space(inverse, centre, o, d):
+    """Rays o + t d in the unit sphere's space of an ellipsoid: M^-1 (o - c), M^-1 d.
+
+    Written out as sums of products, so one shape's inverse (3, 3) and a
+    gathered inverse per ray (n, 3, 3) give the same numbers (a matrix
+    product's rounding depends on its shape).
+    """
+    f = o - centre
+
+    def apply(v):
+        out = np.empty(np.broadcast_shapes(v.shape, inverse.shape[:-1]), dtype=v.dtype)
+        for i in range(3):
+            out[..., i] = inverse[..., i, 0] * v[..., 0] + inverse[..., i, 1] * v[..., 1] + inverse[..., i, 2] * v[..., 2]
+        return out
+
+    return apply(f), apply(d)
+
+
+def own_shape_distances(shapes, k, origin, direction, t_min, t_max, method=ROBUST, dtype=np.float64):
+    """Distance from each ray to its own shape k[row] (inf where it misses it): (ray, shape) pairs.
+
+    The same arithmetic, element by element, as shape_distances of that shape,
+    so a fast path that pairs rays with candidate shapes reports the very
+    distance the definition does.
+    """
+    k = np.asarray(k)
+    o = np.asarray(origin, dtype=dtype)
+    d = np.asarray(direction, dtype=dtype)
+    t = np.empty(len(k))
+    spheres = shapes.is_sphere[k]
+    groups = [(np.flatnonzero(spheres), True), (np.flatnonzero(~spheres), False)]
+    for rows, sphere in groups:
+        if len(rows) == 0:
+            continue
+        if len(rows) == len(k):
+            rows = slice(None)  # one kind only: views, not copies
+        whole = isinstance(rows, slice)
+        o_rows = o if o.shape[0] != len(k) or whole else vectors.rows(o, rows)
+        d_rows = d if whole else vectors.rows(d, rows)
+        centre = vectors.rows(shapes.centre, k[rows]).astype(dtype)
+        if sphere:
+            t_near, t_far = sphere_roots(o_rows, d_rows, centre, shapes.radius[k[rows]].astype(dtype), method)
+        else:
+            o_unit, d_unit = unit_space(shapes.inverse[k[rows]].astype(dtype), centre, o_rows, d_rows)
+            t_near, t_far = sphere_roots(o_unit, d_unit, np.zeros(3, dtype), dtype(1.0), method)
+        t[rows] = first_root(t_near.astype(np.float64, copy=False), t_far.astype(np.float64, copy=False),
+                             np.broadcast_to(t_min, len(k))[rows], np.broadcast_to(t_max, len(k))[rows])
+    return t
 
 
 def candidates_in_sweep(shapes, points, towards_point=None, direction=None, extent=0.0, spread=0.0):
@@ -244,37 +298,21 @@ def nearest_hit(shapes, rays, method=ROBUST, dtype=np.float64, skip_object=None,
     return complete_hits(shapes, np.asarray(rays.origin), np.asarray(rays.direction), hit)
 
 
-def any_hit(shapes, rays, method=ROBUST, dtype=np.float64, skip_object=None, shape_subset=None,
-            towards_point=None):
-    """True for each ray that meets any shape in its [t_min, t_max]: shadow rays.
+def any_hit(shapes, rays, method=ROBUST, dtype=np.float64, skip_object=None, shape_subset=None):
+    """True for each ray that meets any shape in its [t_min, t_max]: the definition of a shadow test.
 
-    Rays that share one direction (a sun's: no t_max) or head for one point
-    (towards_point: a point or spot light) meet all candidate spheres at once,
-    each sphere only the rays it can reach (ParallelRays, ConvergingRays).
-    Other rays, and ellipsoids, go by shape_distances one shape at a time,
-    rays already blocked not tested again.
+    One shape at a time, rays already blocked not tested again.
     """
     n = len(rays)
     blocked = np.zeros(n, dtype=bool)
     candidates = np.arange(len(shapes)) if shape_subset is None else np.asarray(shape_subset)
-    if n and len(candidates) and method in METHODS:
-        if towards_point is None:
-            bundle = ParallelRays.of(rays, dtype)
-        else:
-            bundle = ConvergingRays(rays, towards_point, dtype)
-        if bundle is not None:
-            spheres = candidates[shapes.is_sphere[candidates]]
-            met, which = bundle.blockers(shapes, spheres, method)
-            if skip_object is not None:
-                met = met[skip_object[met] != spheres[which]]
-            blocked[met] = True
-            candidates = candidates[~shapes.is_sphere[candidates]]
-    open_rows = np.flatnonzero(~blocked)
+    open_rows = np.arange(n)
+    origin = np.broadcast_to(rays.origin, (n, 3))
     for k in candidates:
         if len(open_rows) == 0:
             break
         t = shape_distances(
-            shapes, k, rays.origin[open_rows], rays.direction[open_rows],
+            shapes, k, origin[open_rows], rays.direction[open_rows],
             rays.t_min[open_rows], rays.t_max[open_rows], method, dtype,
         )
         met = np.isfinite(t)
@@ -283,216 +321,3 @@ def any_hit(shapes, rays, method=ROBUST, dtype=np.float64, skip_object=None, sha
         blocked[open_rows[met]] = True
         open_rows = open_rows[~met]
     return blocked
-
-
-class PlaneCells:
-    """Points of a plane sorted into a grid of cells, to find the points near many discs at once.
-
-    pairs() gives, for discs (cx, cy, reach), every point in a cell that a
-    disc's square of side 2 reach touches, as (point, disc) pairs: the cells
-    of each disc's column are one run of the sorted points, found by a search.
-    """
-
-    # At most 255 x 255 cells: a cell's key fits uint16, which numpy sorts by radix sort.
-    MAX_SIDE = 255
-    MAX_PAIRS = 1 << 18  # pairs per batch: bounded memory whatever the discs
-
-    def __init__(self, x, y):
-        self.side = int(min(self.MAX_SIDE, max(1.0, math.sqrt(len(x) / 2))))  # about 2 points a cell
-        self.low = (float(x.min()), float(y.min()))
-        self.high = (float(x.max()), float(y.max()))
-        self.scale = tuple(self.side / (hi - lo) if hi > lo else 0.0 for lo, hi in zip(self.low, self.high))
-        key = (self._cells(x, 0) * self.side + self._cells(y, 1)).astype(np.uint16)
-        self.order = np.argsort(key, kind="stable")  # the point of each sorted entry
-        self.key = key[self.order]
-
-    @property
-    def size(self):
-        """The largest coordinate, for rounding margins."""
-        return max(abs(v) for v in self.low + self.high)
-
-    def _cells(self, values, axis):
-        """Cell column (axis 0) or row (axis 1) of coordinates: floor of the scaled offset, clipped."""
-        position = (np.asarray(values, dtype=np.float64) - self.low[axis]) * self.scale[axis]
-        return np.clip(position, 0, self.side - 1).astype(np.int32)
-
-    def _cell_range(self, centre, reach, axis):
-        """First and last cell a disc's reach can touch, a cell wider each way for rounding."""
-        first = np.maximum(self._cells(centre - reach, axis) - 1, 0)
-        last = np.minimum(self._cells(centre + reach, axis) + 1, self.side - 1)
-        return first, last
-
-    def meeting_pairs(self, cx, cy, reach, meet):
-        """(point index, disc index) of the pairs near each other that meet(points, discs) keeps.
-
-        meet gets a batch of pairs and returns the positions in it that meet.
-        """
-        points, discs = [np.zeros(0, dtype=np.intp)], [np.zeros(0, dtype=np.intp)]
-        for batch_points, batch_discs in self.pairs(cx, cy, reach):
-            kept = meet(batch_points, batch_discs)
-            points.append(batch_points[kept])
-            discs.append(batch_discs[kept])
-        return np.concatenate(points), np.concatenate(discs)
-
-    def pairs(self, cx, cy, reach):
-        """Batches of (point index, disc index) arrays covering every point near each disc."""
-        column0, column1 = self._cell_range(cx, reach, 0)
-        row0, row1 = self._cell_range(cy, reach, 1)
-        # Segments: one per disc and cell column, a run of keys in the sorted points.
-        disc, column = _runs(column0, column1 - column0 + 1)
-        lo = (column * self.side + row0[disc]).astype(np.uint16)
-        hi = (column * self.side + row1[disc] + 1).astype(np.uint16)
-        start, stop = np.searchsorted(self.key, lo), np.searchsorted(self.key, hi)
-        length = stop - start
-        end = np.cumsum(length)
-        first = 0
-        while first < len(length):
-            last = max(first + 1, int(np.searchsorted(end, end[first] - length[first] + self.MAX_PAIRS, "right")))
-            segment, position = _runs(start[first:last], length[first:last])
-            yield self.order[position], disc[first:last][segment]
-            first = last
-
-
-def _runs(first, count):
-    """For runs of consecutive integers first[i] .. first[i] + count[i] - 1: (run of each, value of each)."""
-    run = np.repeat(np.arange(len(count)), count)
-    offset = np.arange(len(run)) - np.repeat(np.cumsum(count) - count, count)
-    return run, first[run] + offset
-
-
-class ParallelRays:
-    """Rays p + t l, t >= t_min, sharing one direction l, seen along l.
-
-    In the plane across l each ray is a point (x, y) and a sphere a disc; along
-    l, the sphere's centre lies h = (c - p).l ahead. Robust: the ray meets the
-    sphere when its gap to the centre is at most R and the far root
-    h + sqrt(R^2 - gap^2) is at least t_min; the gap is the ray's perpendicular
-    distance, as in the robust roots. Textbook: the lecture's B = -2h,
-    C = gap^2 + h^2 - R^2 and D = B^2 - 4AC, with the cancellation that brings.
-    Coordinates are taken about one of the rays' points to keep them small.
-    The points are sorted into PlaneCells, so each sphere meets only the
-    points near its disc.
-    """
-
-    def __init__(self, x, y, z, t_min, frame, origin):
-        self.x, self.y, self.z = x, y, z  # z: (p - origin).l
-        self.t_min = np.broadcast_to(t_min, x.shape)
-        self.frame, self.origin = frame, origin
-        self.cells = PlaneCells(x, y)
-        self.eps = float(np.finfo(x.dtype).eps)
-        self.z_size = max(abs(float(z.min())), abs(float(z.max())))
-
-    @classmethod
-    def of(cls, rays, dtype):
-        """ParallelRays of these rays, or None unless they share one direction and have no t_max."""
-        direction = np.asarray(rays.direction)
-        if len(direction) == 0 or not np.isinf(rays.t_max).all():
-            return None
-        l = direction[0]
-        if direction.strides[0] != 0 and not (direction == l).all():
-            return None
-        frame = _frame_along(l)
-        points = np.broadcast_to(rays.origin, direction.shape)
-        origin = points[0]  # any of the points keeps the coordinates as small as the points' spread
-        relative = points - origin
-        # dot, not @: numpy hands a large matrix-vector product to the threaded
-        # BLAS, whose own threads then fight the renderer's tile threads.
-        x, y, z = (dot(relative, axis).astype(dtype, copy=False) for axis in frame)
-        return cls(x, y, z, np.asarray(rays.t_min, dtype=dtype), frame.astype(dtype), origin)
-
-    def blockers(self, shapes, spheres, method=ROBUST):
-        """(ray index, position in spheres) of every ray that meets one of these spheres."""
-        dtype = self.x.dtype.type
-        relative = (shapes.centre[spheres] - self.origin).astype(dtype)
-        cx, cy, cz = (dot(relative, axis) for axis in self.frame)
-        R = shapes.radius[spheres].astype(dtype)
-        # The reach is wider than the disc by more than either test's rounding:
-        # the textbook D can pass up to a few eps (h^2 + R^2) beyond gap^2 = R^2.
-        R64, h_size = R.astype(np.float64), np.abs(cz) + self.z_size
-        reach = np.sqrt(R64 * R64 + 16.0 * self.eps * (R64 * R64 + h_size * h_size)) * (1.0 + 1e-3)
-        reach += 8.0 * self.eps * (np.abs(cx) + np.abs(cy) + self.cells.size)
-        return self.cells.meeting_pairs(
-            cx, cy, reach, lambda points, disc: self._pair_test(points, cx[disc], cy[disc], cz[disc], R[disc], method))
-
-    def _pair_test(self, points, cx, cy, cz, R, method):
-        """Which (point, sphere) pairs meet: positions into the pair arrays."""
-        gap2 = self.x[points] - cx
-        gap2 *= gap2
-        gy = self.y[points] - cy
-        gy *= gy
-        gap2 += gy
-        if method == TEXTBOOK:
-            h = cz - self.z[points]
-            C = gap2 + h * h - R * R
-            D = 4 * (h * h) - 4 * C
-            with np.errstate(invalid="ignore"):
-                return np.flatnonzero((D >= 0) & (h + np.sqrt(D) / 2 >= self.t_min[points]))
-        near = np.flatnonzero(gap2 <= R * R)
-        points, R = points[near], R[near]
-        g = R * R - gap2[near]
-        h = (cz[near] - self.z[points]) - self.t_min[points]  # along - t_min
-        return near[(h >= 0) | (g >= h * h)]
-
-
-class ConvergingRays:
-    """Rays from points p towards one point L (a point or spot light), seen from L.
-
-    A ray p -> L can meet a sphere (c, R) only if its direction from L,
-    u = (p - L) / |p - L|, is within asin(R / |c - L|) of s = (c - L) / |c - L|
-    (L outside the sphere). Projected onto the plane across the rays' mean
-    direction, which shortens every distance, such a u lies within the chord
-    2 sin(angle / 2) of s, so PlaneCells finds every ray a sphere can block;
-    each such (ray, sphere) pair is then decided by shape_distances' own
-    arithmetic, element by element.
-    """
-
-    def __init__(self, rays, towards_point, dtype):
-        self.rays, self.dtype = rays, dtype
-        self.light = np.asarray(towards_point, dtype=np.float64)
-        u = -np.asarray(rays.direction, dtype=np.float64)
-        mean = np.array([u[:, i].sum() for i in range(3)])
-        length = np.sqrt(mean @ mean)
-        self.frame = _frame_along(mean / length if length > 0 else np.array([0.0, 0.0, 1.0]))
-        self.cells = PlaneCells(dot(u, self.frame[0]), dot(u, self.frame[1]))
-        origin = np.asarray(rays.origin)
-        self.point_size = max(float(np.abs(origin[:, i]).max()) for i in range(3))
-
-    def blockers(self, shapes, spheres, method=ROBUST):
-        """(ray index, position in spheres) of every ray that meets one of these spheres."""
-        centre, R = shapes.centre[spheres], shapes.radius[spheres]
-        to_centre = centre - self.light
-        D = vectors.norm(to_centre)
-        # Rounding of the exact test in its float type: it can meet a ray a few
-        # eps of the coordinates beyond R.
-        eps = float(np.finfo(self.dtype).eps)
-        reach = R + 16.0 * eps * (vectors.norm(centre) + R + self.point_size + float(np.sqrt(self.light @ self.light)))
-        with np.errstate(invalid="ignore", divide="ignore"):
-            angle = np.where(D > reach, np.arcsin(np.minimum(1.0, reach / D)), np.pi)
-            s = to_centre / D[:, None]
-        s[~(D > reach)] = 0.0  # a sphere around L: every direction, about any centre
-        chord = 2.0 * np.sin(0.5 * angle) * (1.0 + 1e-6) + 1e-9
-        sx, sy = dot(s, self.frame[0]), dot(s, self.frame[1])
-        return self.cells.meeting_pairs(
-            sx, sy, chord,
-            lambda points, disc: np.flatnonzero(np.isfinite(self._pair_distances(points, spheres[disc], shapes, method))))
-
-    def _pair_distances(self, points, k, shapes, method):
-        """shape_distances of each (ray, sphere) pair, the same arithmetic element by element."""
-        rays, dtype = self.rays, self.dtype
-        o = vectors.rows(np.asarray(rays.origin), points).astype(dtype)
-        d = vectors.rows(np.asarray(rays.direction), points).astype(dtype)
-        c = vectors.rows(shapes.centre, k).astype(dtype)
-        t_near, t_far = sphere_roots(o, d, c, shapes.radius[k].astype(dtype), method)
-        return first_root(t_near.astype(np.float64, copy=False), t_far.astype(np.float64, copy=False),
-                          rays.t_min[points], rays.t_max[points])
-
-
-def _frame_along(l):
-    """Rows a, b, l: an orthonormal frame whose third axis is the unit vector l."""
-    lx, ly, lz = (float(x) for x in l)
-    # a = unit(l x helper), helper the coordinate axis least along l.
-    a = (0.0, lz, -ly) if abs(lx) < 0.9 else (-lz, 0.0, lx)
-    scale = 1.0 / np.sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2])
-    ax, ay, az = a[0] * scale, a[1] * scale, a[2] * scale
-    b = (ly * az - lz * ay, lz * ax - lx * az, lx * ay - ly * ax)
-    return np.array(((ax, ay, az), b, (lx, ly, lz)))

@@ -1,20 +1,27 @@
 """The renderer's fast paths give what the per-ray definitions give.
 
-The perspective grid (core.primary) must reproduce viewing_rays + nearest_hit
-+ shade pixel for pixel, and shadow rays tested all spheres at once, a sun's
-in the plane across l (spheres.ParallelRays) and a point light's as seen from
-the light (spheres.ConvergingRays), must block exactly the rays
-shape_distances says are blocked.
+The perspective grid (core.accel.camera_grid) must reproduce viewing_rays +
+nearest_hit + shade pixel for pixel, and shadow rays tested all spheres at
+once, a sun's in the plane across l (accel.light_cells.ParallelBundle) and a
+point light's as seen from the light (ConvergingBundle), must block exactly
+the rays shape_distances says are blocked.
 """
 
 import numpy as np
 import pytest
 
 from raytrace_addon.core import Settings, render
-from raytrace_addon.core.camera import Rays, pixel_rays
+from raytrace_addon.core.accel.light_cells import PlaneCells
+from raytrace_addon.core.aggregate import Aggregate
+from raytrace_addon.core.camera import pixel_rays
 from raytrace_addon.core.demo import demo_camera, demo_scene
 from raytrace_addon.core.integrator import shade
-from raytrace_addon.core.spheres import PlaneCells, Shapes, any_hit, nearest_hit, shape_distances
+from raytrace_addon.core.rays import ParallelRays, Rays, RaysToPoint
+from raytrace_addon.core.spheres import Shapes, nearest_hit, shape_distances
+
+
+def occluded(shapes, rays, method, dtype, skip):
+    return Aggregate(shapes, method, dtype).occluded(rays, skip)
 
 
 def per_ray_render(camera, scene, settings):
@@ -53,9 +60,9 @@ def test_sun_shadow_rays_block_as_shape_distances_does(method, dtype):
     points = rng.uniform(-6, 6, (n, 3))
     l = np.array([0.3, -0.4, 0.866]) / np.linalg.norm([0.3, -0.4, 0.866])
     t_min = rng.uniform(0.0, 0.5, n) * (rng.random(n) < 0.5)
-    rays = Rays(points, np.tile(l, (n, 1)), t_min, np.full(n, np.inf))
+    rays = ParallelRays(points, np.tile(l, (n, 1)), t_min, np.full(n, np.inf))
     skip = rng.integers(-1, len(shapes), n)
-    blocked = any_hit(shapes, rays, method, dtype, skip)
+    blocked = occluded(shapes, rays, method, dtype, skip)
     expected = np.zeros(n, dtype=bool)
     for k in range(len(shapes)):
         t = shape_distances(shapes, k, points, rays.direction, t_min, rays.t_max, method, dtype)
@@ -89,9 +96,9 @@ def test_point_light_shadow_rays_block_as_shape_distances_does(light, method, dt
     to_light = np.asarray(light) - points
     distance = np.linalg.norm(to_light, axis=1)
     t_min = rng.uniform(0.0, 0.5, n) * (rng.random(n) < 0.5)
-    rays = Rays(points, to_light / distance[:, None], t_min, distance)
+    rays = RaysToPoint(points, to_light / distance[:, None], t_min, distance, light)
     skip = rng.integers(-1, len(shapes), n)
-    blocked = any_hit(shapes, rays, method, dtype, skip, towards_point=light)
+    blocked = occluded(shapes, rays, method, dtype, skip)
     expected = blocked_one_shape_at_a_time(shapes, rays, method, dtype, skip)
     assert 0 < expected.sum() < n  # inside a sphere, only rays that skip it get through
     np.testing.assert_array_equal(blocked, expected)
@@ -115,17 +122,17 @@ def test_grazing_shadow_rays_are_found_by_the_cells(monkeypatch):
     y = np.where(side == 0, across, np.where(side == 1, -1.0 + offset, np.sin(angle) * (1 + offset)))
     x[:2], y[:2] = (-2.0, 2.0), (-2.0, 2.0)
     points = np.column_stack((x, y, np.full(n, -3.0)))
-    sun = Rays(points, np.tile([0.0, 0.0, 1.0], (n, 1)), np.zeros(n), np.full(n, np.inf))
+    sun = ParallelRays(points, np.tile([0.0, 0.0, 1.0], (n, 1)), np.zeros(n), np.full(n, np.inf))
     light = np.array([0.0, 0.0, 1e6])  # far along +z: the rays to it graze sphere 0 too
     to_light = light - points
     distance = np.linalg.norm(to_light, axis=1)
-    towards = Rays(points, to_light / distance[:, None], np.zeros(n), distance)
+    towards = RaysToPoint(points, to_light / distance[:, None], np.zeros(n), distance, light)
     skip = np.full(n, -1)
-    cases = [(rays, method, dtype, towards_point) for rays, towards_point in ((sun, None), (towards, light))
+    cases = [(rays, method, dtype) for rays in (sun, towards)
              for method in ("robust", "textbook") for dtype in (np.float64, np.float32)]
-    with_cells = [any_hit(shapes, *case[:3], skip, towards_point=case[3]) for case in cases]
+    with_cells = [occluded(shapes, *case, skip) for case in cases]
     monkeypatch.setattr(PlaneCells, "MAX_SIDE", 1)
     for case, blocked in zip(cases, with_cells):
-        np.testing.assert_array_equal(blocked, any_hit(shapes, *case[:3], skip, towards_point=case[3]))
+        np.testing.assert_array_equal(blocked, occluded(shapes, *case, skip))
     assert 0.3 < with_cells[0].mean() < 0.7  # the float64 robust sun test splits the grazing rays
     np.testing.assert_array_equal(with_cells[4], blocked_one_shape_at_a_time(shapes, towards, "robust", np.float64, skip))

@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from raytrace_addon.core import integrator
+from raytrace_addon.core.aggregate import Aggregate
 from raytrace_addon.core.camera import ORTHOGRAPHIC, Camera, Rays, look_at
 from raytrace_addon.core.integrator import secondary_rays, shade
 from raytrace_addon.core.render import render
@@ -324,13 +325,13 @@ def test_mirror_reflection_of_a_known_sphere():
 def test_reflection_depth_limit(monkeypatch, depth):
     """Two mirrors facing each other: the recursion goes exactly `depth` deep."""
     depths = []
-    original = integrator.shade
+    original = integrator.Integrator.shade
 
-    def counting_shade(scene, settings, rays, hit, depth=0, *more):
+    def counting_shade(self, rays, hit, depth=0, *more):
         depths.append(int(np.max(depth)))  # per ray, in a batch of one depth here
-        return original(scene, settings, rays, hit, depth, *more)
+        return original(self, rays, hit, depth, *more)
 
-    monkeypatch.setattr(integrator, "shade", counting_shade)
+    monkeypatch.setattr(integrator.Integrator, "shade", counting_shade)
     shapes = Shapes.spheres([(0.0, 0.0, 0.0), (0.0, 0.0, 3.0)], [1.0, 1.0])
     scene = SceneData(shapes, Materials(kd=[(0.1,) * 3] * 2, km=[(0.5,) * 3] * 2), ambient=(1, 1, 1))
     camera = Camera((0.0, 0.0, 1.5), (1, 0, 0), (0, 1, 0), (0, 0, 1), -0.1, 0.1, -0.1, 0.1, 4, 4, d=1.0)
@@ -363,7 +364,7 @@ CAMERA = Camera((0, -6, 2), (1, 0, 0), (0, 0.3, 0.954), (0, -0.954, 0.3), -0.5, 
 
 @pytest.mark.parametrize("lights, shadows, expect_shadow_rays", [(False, True, False), (True, False, False), (True, True, True)])
 def test_shadow_rays_only_when_needed(monkeypatch, lights, shadows, expect_shadow_rays):
-    shadow_calls = counting(monkeypatch, integrator, "any_hit")
+    shadow_calls = counting(monkeypatch, Aggregate, "occluded")
     light_calls = counting(monkeypatch, integrator, "light_directions")
     render(CAMERA, demo_like_scene(lights=lights), Settings(shadows=shadows, threads=1))
     assert bool(shadow_calls) == expect_shadow_rays
@@ -379,7 +380,7 @@ def test_highlight_pass_only_when_needed(monkeypatch, ks, specular, expect):
 
 @pytest.mark.parametrize("km, depth, expect", [(0.0, 2, False), (0.5, 0, False), (0.5, 2, True)])
 def test_reflected_rays_only_when_needed(monkeypatch, km, depth, expect):
-    calls = counting(monkeypatch, integrator, "nearest_hit")
+    calls = counting(monkeypatch, Aggregate, "nearest_hit")
     render(CAMERA, demo_like_scene(km=km), Settings(reflection_depth=depth, threads=1))
     assert bool(calls) == expect
 

@@ -10,7 +10,7 @@ import math
 import numpy as np
 import pytest
 
-from raytrace_addon.core import integrator
+from raytrace_addon.core.aggregate import Aggregate
 from raytrace_addon.core.camera import Camera, pixel_rays
 from raytrace_addon.core.integrator import shade
 from raytrace_addon.core.render import render
@@ -181,8 +181,8 @@ def test_a_lights_shadow_switch_and_an_objects_shadow_visibility(monkeypatch):
     assert not np.array_equal(no_shadows, with_shadows)
     switched_off = soft_shadow_scene(dict(light, casts_shadow=False))
     calls = []
-    original = integrator.any_hit
-    monkeypatch.setattr(integrator, "any_hit", lambda *a, **kw: calls.append(1) or original(*a, **kw))
+    original = Aggregate.occluded
+    monkeypatch.setattr(Aggregate, "occluded", lambda *a, **kw: calls.append(1) or original(*a, **kw))
     np.testing.assert_array_equal(render(GROUND_CAMERA, switched_off, Settings()).rgba, no_shadows)
     assert not calls  # no shadow rays at all for that light
     # The ball casts no shadow, yet is seen; the ground still shadows (nothing here to shadow).

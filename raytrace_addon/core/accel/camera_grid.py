@@ -19,16 +19,15 @@ clip / d for every ray.
 
 The grid decides which shape each ray meets first. The distance to it is then
 found again, for the hit rays only, by the general per-ray formula
-(own_shape_distances), so every distance the renderer reports is the one
+(spheres.own_shape_distances), so every distance the renderer reports is the one
 nearest_hit would give that ray, in every float type.
 """
 
 import numpy as np
 
-from . import vectors
-from .camera import perspective_directions
-from .spheres import TEXTBOOK, first_root, shape_distances, sphere_roots
-from .vectors import dot
+from ..camera import perspective_directions
+from ..spheres import TEXTBOOK, shape_distances
+from ..vectors import dot
 
 
 class SphereFrames:
@@ -111,17 +110,17 @@ def _first_tau(t_near, t_far, frames):
     return np.where((t >= frames.tau_min) & (t <= frames.tau_max), t, np.inf)
 
 
-def ellipsoid_tau(camera, shapes, k, U, V, settings):
+def ellipsoid_tau(camera, shapes, frames, k, U, V):
     """tau of a non-spherical shape on the grid, through the general intersection."""
     uu, vv = np.meshgrid(U, V)
     D, length = perspective_directions(camera, uu.ravel(), vv.ravel())
     scale = camera.d / length
     t = shape_distances(shapes, k, camera.e, D / length[:, None], camera.clip_start / scale,
-                        camera.clip_end / scale, settings.method, settings.float_type)
+                        camera.clip_end / scale, frames.method, frames.dtype)
     return (t / length).reshape(uu.shape)
 
 
-def grid_hits(camera, shapes, frames, settings, U, V, rectangles):
+def grid_hits(camera, shapes, frames, U, V, rectangles):
     """Nearest tau and shape index on the grid of U (columns) and V (rows).
 
     rectangles: (shape index, row slice, column slice) for each shape whose
@@ -140,36 +139,9 @@ def grid_hits(camera, shapes, frames, settings, U, V, rectangles):
             if shapes.is_sphere[k]:
                 tau = kernel(frames, k, Ud[cols], Vd[rows], None if A is None else A[rows, cols])
             else:
-                tau = ellipsoid_tau(camera, shapes, k, U[cols], V[rows], settings)
+                tau = ellipsoid_tau(camera, shapes, frames, k, U[cols], V[rows])
             best_view = best[rows, cols]
             closer = tau < best_view
             np.copyto(best_view, tau, where=closer)
             np.copyto(index[rows, cols], k, where=closer)
     return best, index
-
-
-def own_shape_distances(shapes, k, origin, direction, t_min, t_max, method, dtype):
-    """Distance from each ray to its own shape k[row] (inf if it misses it), as shape_distances.
-
-    The same arithmetic, element by element, as shape_distances of that shape.
-    """
-    t = np.empty(len(k))
-    spheres = shapes.is_sphere[k]
-    rows = np.flatnonzero(spheres)
-    if len(rows):
-        if len(rows) == len(k):
-            rows = slice(None)  # all spheres: views, not copies
-        whole = isinstance(rows, slice)
-        o = np.asarray(origin, dtype=dtype)
-        o = o if o.shape[0] != len(k) or whole else vectors.rows(o, rows)
-        d = direction if whole else vectors.rows(direction, rows)
-        c = vectors.rows(shapes.centre, k[rows]).astype(dtype)
-        R = shapes.radius[k[rows]].astype(dtype)
-        t_near, t_far = sphere_roots(o, np.asarray(d, dtype=dtype), c, R, method)
-        t[rows] = first_root(t_near.astype(np.float64, copy=False), t_far.astype(np.float64, copy=False),
-                             t_min[rows], t_max[rows])
-    for shape in np.unique(k[~spheres]):
-        rows = np.flatnonzero(k == shape)
-        o = origin if np.asarray(origin).shape[0] != len(k) else origin[rows]
-        t[rows] = shape_distances(shapes, shape, o, direction[rows], t_min[rows], t_max[rows], method, dtype)
-    return t

@@ -1,0 +1,222 @@
+"""Shadow rays of one light, tested against every candidate sphere at once.
+
+A sun's shadow rays share one direction (ParallelBundle: seen along it, a ray
+is a point and a sphere a disc); a point or spot light's converge on one point
+(ConvergingBundle: seen from the light, a ray is a direction and a sphere a
+cone). Either way PlaneCells sorts the rays into cells of a plane so that each
+sphere meets only the rays near its disc. The aggregate uses them for
+ParallelRays and RaysToPoint batches; tests hold them to spheres.any_hit.
+"""
+
+import math
+
+import numpy as np
+
+from .. import vectors
+from ..spheres import ROBUST, TEXTBOOK, own_shape_distances
+from ..vectors import dot
+
+
+class PlaneCells:
+    """Points of a plane sorted into a grid of cells, to find the points near many discs at once.
+
+    pairs() gives, for discs (cx, cy, reach), every point in a cell that a
+    disc's square of side 2 reach touches, as (point, disc) pairs: the cells
+    of each disc's column are one run of the sorted points, found by a search.
+    """
+
+    # At most 255 x 255 cells: a cell's key fits uint16, which numpy sorts by radix sort.
+    MAX_SIDE = 255
+    MAX_PAIRS = 1 << 18  # pairs per batch: bounded memory whatever the discs
+
+    def __init__(self, x, y):
+        self.side = int(min(self.MAX_SIDE, max(1.0, math.sqrt(len(x) / 2))))  # about 2 points a cell
+        self.low = (float(x.min()), float(y.min()))
+        self.high = (float(x.max()), float(y.max()))
+        self.scale = tuple(self.side / (hi - lo) if hi > lo else 0.0 for lo, hi in zip(self.low, self.high))
+        key = (self._cells(x, 0) * self.side + self._cells(y, 1)).astype(np.uint16)
+        self.order = np.argsort(key, kind="stable")  # the point of each sorted entry
+        self.key = key[self.order]
+
+    @property
+    def size(self):
+        """The largest coordinate, for rounding margins."""
+        return max(abs(v) for v in self.low + self.high)
+
+    def _cells(self, values, axis):
+        """Cell column (axis 0) or row (axis 1) of coordinates: floor of the scaled offset, clipped."""
+        position = (np.asarray(values, dtype=np.float64) - self.low[axis]) * self.scale[axis]
+        return np.clip(position, 0, self.side - 1).astype(np.int32)
+
+    def _cell_range(self, centre, reach, axis):
+        """First and last cell a disc's reach can touch, a cell wider each way for rounding."""
+        first = np.maximum(self._cells(centre - reach, axis) - 1, 0)
+        last = np.minimum(self._cells(centre + reach, axis) + 1, self.side - 1)
+        return first, last
+
+    def meeting_pairs(self, cx, cy, reach, meet):
+        """(point index, disc index) of the pairs near each other that meet(points, discs) keeps.
+
+        meet gets a batch of pairs and returns the positions in it that meet.
+        """
+        points, discs = [np.zeros(0, dtype=np.intp)], [np.zeros(0, dtype=np.intp)]
+        for batch_points, batch_discs in self.pairs(cx, cy, reach):
+            kept = meet(batch_points, batch_discs)
+            points.append(batch_points[kept])
+            discs.append(batch_discs[kept])
+        return np.concatenate(points), np.concatenate(discs)
+
+    def pairs(self, cx, cy, reach):
+        """Batches of (point index, disc index) arrays covering every point near each disc."""
+        column0, column1 = self._cell_range(cx, reach, 0)
+        row0, row1 = self._cell_range(cy, reach, 1)
+        # Segments: one per disc and cell column, a run of keys in the sorted points.
+        disc, column = _runs(column0, column1 - column0 + 1)
+        lo = (column * self.side + row0[disc]).astype(np.uint16)
+        hi = (column * self.side + row1[disc] + 1).astype(np.uint16)
+        start, stop = np.searchsorted(self.key, lo), np.searchsorted(self.key, hi)
+        length = stop - start
+        end = np.cumsum(length)
+        first = 0
+        while first < len(length):
+            last = max(first + 1, int(np.searchsorted(end, end[first] - length[first] + self.MAX_PAIRS, "right")))
+            segment, position = _runs(start[first:last], length[first:last])
+            yield self.order[position], disc[first:last][segment]
+            first = last
+
+
+def _runs(first, count):
+    """For runs of consecutive integers first[i] .. first[i] + count[i] - 1: (run of each, value of each)."""
+    run = np.repeat(np.arange(len(count)), count)
+    offset = np.arange(len(run)) - np.repeat(np.cumsum(count) - count, count)
+    return run, first[run] + offset
+
+
+class ParallelBundle:
+    """Rays p + t l, t >= t_min, sharing one direction l, seen along l.
+
+    In the plane across l each ray is a point (x, y) and a sphere a disc; along
+    l, the sphere's centre lies h = (c - p).l ahead. Robust: the ray meets the
+    sphere when its gap to the centre is at most R and the far root
+    h + sqrt(R^2 - gap^2) is at least t_min; the gap is the ray's perpendicular
+    distance, as in the robust roots. Textbook: the lecture's B = -2h,
+    C = gap^2 + h^2 - R^2 and D = B^2 - 4AC, with the cancellation that brings.
+    Coordinates are taken about one of the rays' points to keep them small.
+    The points are sorted into PlaneCells, so each sphere meets only the
+    points near its disc.
+    """
+
+    def __init__(self, x, y, z, t_min, frame, origin):
+        self.x, self.y, self.z = x, y, z  # z: (p - origin).l
+        self.t_min = np.broadcast_to(t_min, x.shape)
+        self.frame, self.origin = frame, origin
+        self.cells = PlaneCells(x, y)
+        self.eps = float(np.finfo(x.dtype).eps)
+        self.z_size = max(abs(float(z.min())), abs(float(z.max())))
+
+    @classmethod
+    def of(cls, rays, dtype):
+        """The bundle of a ParallelRays batch (one direction, no t_max)."""
+        direction = np.asarray(rays.direction)
+        frame = frame_along(rays.shared_direction)
+        points = np.broadcast_to(rays.origin, direction.shape)
+        origin = points[0]  # any of the points keeps the coordinates as small as the points' spread
+        relative = points - origin
+        # dot, not @: numpy hands a large matrix-vector product to the threaded
+        # BLAS, whose own threads then fight the renderer's tile threads.
+        x, y, z = (dot(relative, axis).astype(dtype, copy=False) for axis in frame)
+        return cls(x, y, z, np.asarray(rays.t_min, dtype=dtype), frame.astype(dtype), origin)
+
+    def blockers(self, shapes, spheres, method=ROBUST):
+        """(ray index, position in spheres) of every ray that meets one of these spheres."""
+        dtype = self.x.dtype.type
+        relative = (shapes.centre[spheres] - self.origin).astype(dtype)
+        cx, cy, cz = (dot(relative, axis) for axis in self.frame)
+        R = shapes.radius[spheres].astype(dtype)
+        # The reach is wider than the disc by more than either test's rounding:
+        # the textbook D can pass up to a few eps (h^2 + R^2) beyond gap^2 = R^2.
+        R64, h_size = R.astype(np.float64), np.abs(cz) + self.z_size
+        reach = np.sqrt(R64 * R64 + 16.0 * self.eps * (R64 * R64 + h_size * h_size)) * (1.0 + 1e-3)
+        reach += 8.0 * self.eps * (np.abs(cx) + np.abs(cy) + self.cells.size)
+        return self.cells.meeting_pairs(
+            cx, cy, reach, lambda points, disc: self._pair_test(points, cx[disc], cy[disc], cz[disc], R[disc], method))
+
+    def _pair_test(self, points, cx, cy, cz, R, method):
+        """Which (point, sphere) pairs meet: positions into the pair arrays."""
+        gap2 = self.x[points] - cx
+        gap2 *= gap2
+        gy = self.y[points] - cy
+        gy *= gy
+        gap2 += gy
+        if method == TEXTBOOK:
+            h = cz - self.z[points]
+            C = gap2 + h * h - R * R
+            D = 4 * (h * h) - 4 * C
+            with np.errstate(invalid="ignore"):
+                return np.flatnonzero((D >= 0) & (h + np.sqrt(D) / 2 >= self.t_min[points]))
+        near = np.flatnonzero(gap2 <= R * R)
+        points, R = points[near], R[near]
+        g = R * R - gap2[near]
+        h = (cz[near] - self.z[points]) - self.t_min[points]  # along - t_min
+        return near[(h >= 0) | (g >= h * h)]
+
+
+class ConvergingBundle:
+    """Rays from points p towards one point L (a point or spot light), seen from L.
+
+    A ray p -> L can meet a sphere (c, R) only if its direction from L,
+    u = (p - L) / |p - L|, is within asin(R / |c - L|) of s = (c - L) / |c - L|
+    (L outside the sphere). Projected onto the plane across the rays' mean
+    direction, which shortens every distance, such a u lies within the chord
+    2 sin(angle / 2) of s, so PlaneCells finds every ray a sphere can block;
+    each such (ray, sphere) pair is then decided by shape_distances' own
+    arithmetic, element by element (spheres.own_shape_distances).
+    """
+
+    def __init__(self, rays, towards_point, dtype):
+        self.rays, self.dtype = rays, dtype
+        self.light = np.asarray(towards_point, dtype=np.float64)
+        u = -np.asarray(rays.direction, dtype=np.float64)
+        mean = np.array([u[:, i].sum() for i in range(3)])
+        length = np.sqrt(mean @ mean)
+        self.frame = frame_along(mean / length if length > 0 else np.array([0.0, 0.0, 1.0]))
+        self.cells = PlaneCells(dot(u, self.frame[0]), dot(u, self.frame[1]))
+        origin = np.asarray(rays.origin)
+        self.point_size = max(float(np.abs(origin[:, i]).max()) for i in range(3))
+
+    def blockers(self, shapes, spheres, method=ROBUST):
+        """(ray index, position in spheres) of every ray that meets one of these spheres."""
+        centre, R = shapes.centre[spheres], shapes.radius[spheres]
+        to_centre = centre - self.light
+        D = vectors.norm(to_centre)
+        # Rounding of the exact test in its float type: it can meet a ray a few
+        # eps of the coordinates beyond R.
+        eps = float(np.finfo(self.dtype).eps)
+        reach = R + 16.0 * eps * (vectors.norm(centre) + R + self.point_size + float(np.sqrt(self.light @ self.light)))
+        with np.errstate(invalid="ignore", divide="ignore"):
+            angle = np.where(D > reach, np.arcsin(np.minimum(1.0, reach / D)), np.pi)
+            s = to_centre / D[:, None]
+        s[~(D > reach)] = 0.0  # a sphere around L: every direction, about any centre
+        chord = 2.0 * np.sin(0.5 * angle) * (1.0 + 1e-6) + 1e-9
+        sx, sy = dot(s, self.frame[0]), dot(s, self.frame[1])
+        return self.cells.meeting_pairs(
+            sx, sy, chord,
+            lambda points, disc: np.flatnonzero(np.isfinite(self._pair_distances(points, spheres[disc], shapes, method))))
+
+    def _pair_distances(self, points, k, shapes, method):
+        """shape_distances of each (ray, sphere) pair, the same arithmetic element by element."""
+        rays = self.rays
+        return own_shape_distances(shapes, k, vectors.rows(np.asarray(rays.origin), points),
+                                   vectors.rows(np.asarray(rays.direction), points),
+                                   rays.t_min[points], rays.t_max[points], method, self.dtype)
+
+
+def frame_along(l):
+    """Rows a, b, l: an orthonormal frame whose third axis is the unit vector l."""
+    lx, ly, lz = (float(x) for x in l)
+    # a = unit(l x helper), helper the coordinate axis least along l.
+    a = (0.0, lz, -ly) if abs(lx) < 0.9 else (-lz, 0.0, lx)
+    scale = 1.0 / np.sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2])
+    ax, ay, az = a[0] * scale, a[1] * scale, a[2] * scale
+    b = (ly * az - lz * ay, lz * ax - lx * az, lx * ay - ly * ax)
+    return np.array(((ax, ay, az), b, (lx, ly, lz)))

@@ -1,0 +1,199 @@
+"""The scene's shapes behind two questions, for every kind of ray.
+
+    aggregate = Aggregate(shapes, method=ROBUST, dtype=np.float64)
+    hit = aggregate.nearest_hit(rays, skip=None)      # HitRecord, one row per ray
+    rows, hit_rays, hits = aggregate.hits_only(rays)   # only the rays that hit, and their record
+    blocked = aggregate.occluded(rays, skip=None)      # bool per ray: meets a shape in [t_min, t_max]
+
+rays is a typed batch (core.rays, core.camera.CameraRays); its type, not a
+flag, decides how it is traced:
+
+| batch                    | nearest_hit                          | occluded                         |
+|--------------------------|--------------------------------------|----------------------------------|
+| CameraRays (perspective) | separable grid (accel.camera_grid)   | -                                |
+| CameraRays (orthographic)| each shape on its raster rectangle   | -                                |
+| ParallelRays (a sun)     | packets                              | plane cells (accel.light_cells)  |
+| RaysToPoint (a lamp)     | packets                              | cells seen from the point        |
+| Rays (general)           | packets (accel.packets)              | packets                          |
+
+skip: per ray, a shape index the ray ignores (the convex shape a secondary ray
+leaves), or -1; None for none. shadow_casters: which shapes block shadow rays
+(an object's shadow visibility); occluded() asks only those.
+
+Every path gives exactly what the definitions in core.spheres give
+(spheres.nearest_hit, spheres.any_hit: every shape against every ray): the
+paths only decide which (ray, shape) pairs to test, and each pair is decided
+by the same arithmetic. Tests hold each path to the definitions
+(tests/core/test_fast_paths.py, test_aggregate.py). Shapes join the aggregate
+through their bounding spheres (centre, radius), which is all the culling
+uses; the exact test of a pair is the shape's own (a sphere's roots, an
+ellipsoid's in its unit-sphere space).
+"""
+
+import threading
+
+import numpy as np
+
+from . import vectors
+from .accel import camera_grid, light_cells, packets
+from .camera import CameraRays, sphere_raster_bounds
+from .hit import MISS, HitRecord
+from .rays import ParallelRays, RaysToPoint
+from .spheres import ROBUST, any_hit, candidates_in_sweep, complete_hits, nearest_hit, own_shape_distances, shape_distances
+
+# Below this many (ray, shape) tests, testing every pair costs less than sorting rays into packets.
+BRUTE_FORCE_PAIRS = 1 << 14
+
+
+class Aggregate:
+    """All shapes of a scene, traced in one float type by one root method."""
+
+    def __init__(self, shapes, method=ROBUST, dtype=np.float64, shadow_casters=None):
+        self.shapes = shapes
+        self.method = method
+        self.dtype = dtype
+        casts = np.ones(len(shapes), dtype=bool) if shadow_casters is None else np.asarray(shadow_casters, dtype=bool)
+        self.casters = np.flatnonzero(casts)
+        self._views = {}
+        self._lock = threading.Lock()
+
+    def __len__(self):
+        return len(self.shapes)
+
+    # --- nearest hit --------------------------------------------------------
+
+    def nearest_hit(self, rays, skip=None):
+        """The nearest hit of every ray of the batch (a HitRecord in the batch's ray order)."""
+        if isinstance(rays, CameraRays):
+            rows, _, hits = self.hits_only(rays, skip)
+            hit = HitRecord.empty(len(rays))
+            hit.distance[rows] = hits.distance
+            hit.object_index[rows] = hits.object_index
+            hit.position[rows] = hits.position
+            hit.normal[rows] = hits.normal
+            return hit
+        hit = HitRecord.empty(len(rays))
+        if len(rays) == 0 or len(self.shapes) == 0:
+            return hit
+        if len(rays) * len(self.shapes) <= BRUTE_FORCE_PAIRS:
+            return nearest_hit(self.shapes, rays, self.method, self.dtype, skip)
+        packets.nearest(self.shapes, rays, self.method, self.dtype, skip, hit)
+        return complete_hits(self.shapes, np.asarray(rays.origin), np.asarray(rays.direction), hit)
+
+    def hits_only(self, rays, skip=None):
+        """(rows, rays, hits): the indices of the rays that hit something, their Rays and HitRecord.
+
+        For camera rays only the rays that hit are ever built.
+        """
+        if isinstance(rays, CameraRays):
+            if skip is not None:
+                raise ValueError("camera rays skip no shape")
+            return self._camera_hits(rays)
+        hit = self.nearest_hit(rays, skip)
+        rows = np.flatnonzero(hit.hit)
+        return rows, rays.subset(rows), hit.take(rows)
+
+    # --- shadows ------------------------------------------------------------
+
+    def occluded(self, rays, skip=None):
+        """True for each ray that meets a shape within [t_min, t_max] (a shadow ray's question)."""
+        if isinstance(rays, CameraRays):
+            raise TypeError("occluded() answers for shadow rays, not camera rays")
+        n = len(rays)
+        if n == 0 or len(self.casters) == 0:
+            return np.zeros(n, dtype=bool)
+        if isinstance(rays, (ParallelRays, RaysToPoint)):
+            return self._light_occluded(rays, skip)
+        if n * len(self.casters) <= BRUTE_FORCE_PAIRS:
+            return any_hit(self.shapes, rays, self.method, self.dtype, skip, self.casters)
+        return packets.blocked(self.shapes, rays, self.method, self.dtype, skip, self.casters)
+
+    def _light_occluded(self, rays, skip):
+        """Shadow rays of one light: the shapes the rays' sweep can reach, spheres all at once."""
+        shapes = self.shapes
+        points = np.asarray(rays.origin)
+        if isinstance(rays, ParallelRays):
+            candidates = candidates_in_sweep(shapes, points, direction=rays.shared_direction)
+            bundle = light_cells.ParallelBundle.of(rays, self.dtype)
+        else:
+            candidates = candidates_in_sweep(shapes, points, towards_point=rays.point)
+            bundle = light_cells.ConvergingBundle(rays, rays.point, self.dtype)
+        candidates = np.intersect1d(candidates, self.casters, assume_unique=True)
+        blocked = np.zeros(len(rays), dtype=bool)
+        spheres = candidates[shapes.is_sphere[candidates]]
+        if len(spheres):
+            met, which = bundle.blockers(shapes, spheres, self.method)
+            if skip is not None:
+                met = met[skip[met] != spheres[which]]
+            blocked[met] = True
+        others = candidates[~shapes.is_sphere[candidates]]
+        if len(others):
+            open_rows = np.flatnonzero(~blocked)
+            rest = rays.subset(open_rows)
+            blocked[open_rows] = any_hit(shapes, rest, self.method, self.dtype,
+                                         None if skip is None else skip[open_rows], others)
+        return blocked
+
+    # --- camera rays --------------------------------------------------------
+
+    def _view(self, camera):
+        """Per-camera constants: each shape's raster rectangle, and the grid's per-shape terms."""
+        key = id(camera)
+        with self._lock:
+            view = self._views.get(key)
+            if view is None or view[0] is not camera:
+                bounds = sphere_raster_bounds(camera, self.shapes.centre, self.shapes.radius)
+                frames = (camera_grid.SphereFrames(camera, self.shapes, self.method, self.dtype)
+                          if camera.is_perspective else None)
+                view = (camera, bounds, frames)
+                self._views[key] = view
+        return view[1], view[2]
+
+    def _rectangles(self, batch, bounds):
+        """(shape, grid rows, grid columns) of each shape's raster rectangle within the block."""
+        b, k = bounds, batch.k
+        overlap = (b[:, 0] < batch.i1) & (b[:, 1] > batch.i0) & (b[:, 2] < batch.j1) & (b[:, 3] > batch.j0)
+        for s in np.flatnonzero(overlap):
+            i0, i1, j0, j1 = b[s]
+            rows = slice((max(j0, batch.j0) - batch.j0) * k, (min(j1, batch.j1) - batch.j0) * k)
+            cols = slice((max(i0, batch.i0) - batch.i0) * k, (min(i1, batch.i1) - batch.i0) * k)
+            yield s, rows, cols
+
+    def _camera_hits(self, batch):
+        camera, shapes = batch.camera, self.shapes
+        bounds, frames = self._view(camera)
+        rectangles = self._rectangles(batch, bounds)
+        if frames is not None:
+            # The grid decides each ray's shape; its distance is the per-ray formula's.
+            _, index = camera_grid.grid_hits(camera, shapes, frames, batch.U, batch.V, rectangles)
+            rows = np.flatnonzero(index.ravel() != MISS)
+            rays = batch.rays(rows)
+            k = index.ravel()[rows]
+            t = own_shape_distances(shapes, k, camera.e[None, :], rays.direction, rays.t_min, rays.t_max,
+                                    self.method, self.dtype)
+            # A silhouette ray the grid counted as a hit and the per-ray formula not: a miss.
+            met = np.isfinite(t)
+            if not met.all():
+                rows, k, t = rows[met], k[met], t[met]
+                rays = rays.subset(met)
+        else:
+            rays = batch.rays()
+            grid = batch.shape
+            origin, direction = rays.origin.reshape(grid + (3,)), rays.direction.reshape(grid + (3,))
+            t_min, t_max = rays.t_min.reshape(grid), rays.t_max.reshape(grid)
+            best = np.full(grid, np.inf)
+            index = np.full(grid, MISS, dtype=np.int32)
+            for s, r, c in rectangles:
+                t = shape_distances(shapes, s, origin[r, c], direction[r, c], t_min[r, c], t_max[r, c],
+                                    self.method, self.dtype)
+                best_view, index_view = best[r, c], index[r, c]
+                closer = t < best_view
+                best_view[closer] = t[closer]
+                index_view[closer] = s
+            rows = np.flatnonzero(index.ravel() != MISS)
+            rays = rays.subset(rows)
+            t, k = best.ravel()[rows], index.ravel()[rows]
+        n = len(rows)
+        hit = HitRecord(t, vectors.empty(n), vectors.empty(n), k.astype(np.int32, copy=False))
+        complete_hits(shapes, np.asarray(rays.origin), rays.direction, hit)
+        return rows, rays, hit
