@@ -28,14 +28,14 @@ from .camera import CameraRays
 from .errors import SettingError
 from .hit import HitRecord
 from .rays import Rays
-from .integrator import secondary_rays, shade, shadow_candidates
+from .integrator import secondary_bounces, secondary_rays, shade, shadow_candidates
 from .render import Tile, TileTracer
 from .scene import Settings
-from .shading import POINT, SPOT, SUN, blinn_phong, lambert, light_directions, light_P, mirror_direction
+from .shading import AREA, POINT, SPOT, SUN, blinn_phong, lambert, light_directions, light_P, refraction
 from .spheres import any_hit, first_root, nearest_hit, textbook_roots
 from .vectors import dot
 
-LIGHT_KIND_NAMES = {POINT: "point", SUN: "sun", SPOT: "spot"}
+LIGHT_KIND_NAMES = {POINT: "point", SUN: "sun", SPOT: "spot", AREA: "area"}
 
 
 def _vec(a):
@@ -138,7 +138,7 @@ def _blocker(scene, settings, shadow, skip, subset):
     return scene.names[k], float(hit.distance[0])
 
 
-def shading_steps(scene, settings, rays, hit, depth=0):
+def shading_steps(scene, settings, rays, hit, depth=0, transmissions=0):
     """The shading terms of the renderer for one ray and its hit, term by term.
 
     Mirrors integrator.shade, calling the same functions in the same order, so
@@ -176,7 +176,9 @@ def shading_steps(scene, settings, rays, hit, depth=0):
         if not P.max() > 0:
             entry["status"] = "outside the light's cone: P = 0"
             continue
-        if settings.shadows:
+        if settings.shadows and not scene.lights.casts_shadow[light]:
+            entry["status"] = "lit (the light casts no shadows)"
+        elif settings.shadows:
             shadow, skip = secondary_rays(p, l, n_out, np.array([k]), distance, dtype)
             subset = shadow_candidates(scene, light, p)
             if any_hit(scene.shapes, shadow, settings.method, dtype, skip, subset)[0]:
@@ -199,23 +201,35 @@ def shading_steps(scene, settings, rays, hit, depth=0):
         "sphere": bool(scene.shapes.is_sphere[k]),
         "kd": _vec(kd[0]), "Ia": _vec(scene.ambient), "ambient": _vec(ambient[0]),
         "ks": _vec(materials.ks[k]), "phong_p": float(materials.p[k]), "specular_on": bool(specular_on),
-        "lights": lights, "mirror": None,
+        "lights": lights, "glass": None,
     }
-    km = materials.km[k:k + 1]
-    if materials.has_mirror and depth < settings.reflection_depth and km.max() > 0:
-        r = mirror_direction(d, n)
-        bounce, skip = secondary_rays(p, r, n_out, np.array([k]), np.inf, dtype)
-        bounce_hit = nearest_hit(scene.shapes, bounce, settings.method, dtype, skip)
-        reflected = shade(scene, settings, bounce, bounce_hit, depth + 1)
-        term = km * reflected
-        L += term
-        seen = int(bounce_hit.object_index[0])
-        steps["mirror"] = {
-            "km": _vec(km[0]), "r": _vec(r[0]),
-            "sees": scene.names[seen] if seen >= 0 else "background",
-            "distance": float(bounce_hit.distance[0]),
-            "colour": _vec(reflected[0]), "term": _vec(term[0]),
+    bounces = None
+    if materials.has_mirror or materials.has_glass:
+        bounces = secondary_bounces(scene, settings, p, d, n, n_out, np.array([k]), np.array([sees_outside]),
+                                    np.array([depth]), np.array([transmissions]))
+    steps["bounces"] = []
+    if materials.transmission[k] > 0:
+        ior = float(materials.ior[k])
+        steps["glass"] = {
+            "transmission": float(materials.transmission[k]), "ior": ior,
+            "eta": ior if sees_outside else 1.0 / ior,
+            "F": float(refraction(d, n, np.array([ior if sees_outside else 1.0 / ior]))[1][0]),
+            "kr": _vec(materials.kr[k]), "kt": _vec(materials.kt[k]),
         }
+    if bounces is not None:
+        bounce, skip, weight, _, bounce_depth, bounce_transmissions = bounces
+        bounce_hit = nearest_hit(scene.shapes, bounce, settings.method, dtype, skip)
+        seen_colour = shade(scene, settings, bounce, bounce_hit, bounce_depth, bounce_transmissions)
+        for b in range(len(bounce)):
+            term = weight[b] * seen_colour[b]
+            L += term
+            seen = int(bounce_hit.object_index[b])
+            steps["bounces"].append({
+                "kind": "refracted" if bounce_transmissions[b] > transmissions else "reflected",
+                "direction": _vec(bounce.direction[b]), "weight": _vec(weight[b]),
+                "sees": scene.names[seen] if seen >= 0 else "background",
+                "distance": float(bounce_hit.distance[b]), "colour": _vec(seen_colour[b]), "term": _vec(term),
+            })
     steps["L"] = _vec(L[0])
     return steps
 
@@ -434,11 +448,18 @@ def format_explanation(ex, digits=6, misses=True):
                     f"      L += ks * P * max(0, n.h)^p = {n(light['specular'])}  "
                     f"(ks = {n(sh['ks'])}, p = {n(sh['phong_p'])})"
                 )
-        mirror = sh["mirror"]
-        if mirror is not None:
+        glass = sh.get("glass")
+        if glass is not None:
             lines.append(
-                f"   mirror: r = d - 2 (d.n) n = {n(mirror['r'])} sees {mirror['sees']!r} "
-                f"(colour {n(mirror['colour'])}); L += km * colour = {n(mirror['term'])}"
+                f"   glass: IOR {n(glass['ior'])}, relative index eta = {n(glass['eta'])} "
+                f"({'entering' if sh['seen_from'] == 'outside' else 'leaving'}); Fresnel F = {n(glass['F'])}"
+                + (" (total internal reflection)" if glass["F"] == 1.0 else "")
+            )
+        for bounce in sh.get("bounces", []):
+            rule = "r = d - 2 (d.n) n" if bounce["kind"] == "reflected" else "t = (d + cos_i n) / eta - cos_t n"
+            lines.append(
+                f"   {bounce['kind']}: {rule} = {n(bounce['direction'])} sees {bounce['sees']!r} "
+                f"(colour {n(bounce['colour'])}); L += {n(bounce['weight'])} * colour = {n(bounce['term'])}"
             )
         step += 1
         lines.append(f"{step}. Colour L = {n(ex['colour'])}")

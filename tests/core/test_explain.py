@@ -134,7 +134,7 @@ def test_every_demo_object_is_explained_with_matching_lecture_roots():
         bound = 8 * EPS * (terms / math.sqrt(s["D"]) + abs(t))
         assert abs(t - near["distance"] / ex["d_length"]) <= bound, (i, j, near["name"])
         if near["name"] == "Mirror":
-            assert ex["shading"]["mirror"] is not None
+            assert [b["kind"] for b in ex["shading"]["bounces"]] == ["reflected"]
     assert kinds == {"sphere", "ellipsoid"}
 
 

@@ -301,3 +301,29 @@ def test_each_depth_is_one_batch(monkeypatch):
     # Depth 1: reflection + refraction (2 rays); depth 2: the inner ray's reflection and refraction;
     # depth 3: that inner reflection meets the entry side, refracts out (its one reflection is spent).
     assert calls == [2, 2, 1]
+
+
+def test_explain_follows_the_reflected_and_the_refracted_ray():
+    """The explained terms of a glass pixel add up to the renderer's colour, and name both rays:
+    the reflected one weighted F, the refracted one 1 - F (kt = 1), F the exact Fresnel of its angle."""
+    from raytrace_addon.core.explain import explain_pixel, format_explanation
+
+    centres = [(0.0, 0.0, 0.0), (0.0, 0.0, -6.0)]
+    materials = Materials(kd=[(0, 0, 0), (0.9, 0.2, 0.1)], transmission=[1.0, 0.0], ior=1.5)
+    scene = SceneData(Shapes.spheres(centres, [1.0, 2.0]), materials, ambient=(1, 1, 1), background=(0.1, 0.2, 0.3))
+    camera = Camera((0, 0, 5.0), (1, 0, 0), (0, 1, 0), (0, 0, 1), -0.2, 0.2, -0.2, 0.2, 9, 9, d=1.0)
+    ex = explain_pixel(camera, scene, 5, 4)
+    shading = ex["shading"]
+    kinds = [b["kind"] for b in shading["bounces"]]
+    assert kinds == ["reflected", "refracted"]
+    F = shading["glass"]["F"]
+    d = np.array(ex["ray_direction_unit"])
+    n = np.array(shading["n"])
+    _, expected_F = refraction(d[None], n[None], np.array([1.5]))
+    assert F == pytest.approx(expected_F[0], rel=1e-12)
+    np.testing.assert_allclose(shading["bounces"][0]["weight"], [F] * 3, rtol=1e-12)
+    np.testing.assert_allclose(shading["bounces"][1]["weight"], [1 - F] * 3, rtol=1e-12)
+    np.testing.assert_allclose(ex["colour"], ex["renderer_colour"], rtol=1e-12)
+    np.testing.assert_allclose(ex["colour"], ex["pixel_colour"], rtol=EPS32)
+    text = format_explanation(ex)
+    assert "refracted: t = (d + cos_i n) / eta - cos_t n" in text and "Fresnel F" in text
