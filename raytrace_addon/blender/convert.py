@@ -8,7 +8,7 @@ read by attribute), so all of it is tested without bpy (tests/core/test_convert.
 docs/scene.md states each rule with its reason and measurement.
 
 - camera: render_size, image_window, camera_frame <-> camera_settings, frame_matrix
-- materials: principled_f0, surface_terms <-> principled_parameters
+- materials: principled_f0, surface_terms <-> principled_parameters, glass_terms, material_notes
 - lights: light_terms <-> light_strength, and the power factors
 - settings: resolve_settings, the one place scene.raytrace and overrides become core.Settings
 """
@@ -188,6 +188,69 @@ def surface_terms(base, metallic, roughness, f0):
     return kd, ks, p, km
 
 
+def glass_terms(base, metallic, roughness, f0, transmission, ior, tint_reflection=False):
+    """The core's material terms (a dict of Materials' fields) of a Principled BSDF with
+    Transmission, or a Glass BSDF (transmission 1, tint_reflection: its Color tints the
+    reflection too).
+
+    Blender's Principled BSDF mixes metal (weight metallic) over a dielectric base, and the
+    base mixes glass (weight transmission) with the diffuse-and-specular layer, so
+    the opaque terms of surface_terms keep (1 - transmission) of the dielectric part and the
+    glass gets w = (1 - metallic) transmission: a smooth interface of index `ior` whose
+    refracted light is tinted by the base colour (kt), its reflection white (kr), and its
+    highlight the Fresnel reflectance ((ior - 1)/(ior + 1))^2 of that interface. Roughness
+    sets the highlight's exponent only: the glass itself stays sharp.
+    """
+    base = np.asarray(base, dtype=np.float64)
+    metallic = min(max(float(metallic), 0.0), 1.0)
+    transmission = min(max(float(transmission), 0.0), 1.0)
+    w = (1.0 - metallic) * transmission
+    kd, ks, p, km = surface_terms(base, metallic, roughness, f0)
+    dielectric = (1.0 - metallic) * (p + 8.0) / 8.0  # ks of the dielectric per unit F0
+    kr = base.copy() if tint_reflection else np.ones(3)
+    ior = float(ior)
+    glass_f0 = ((ior - 1.0) / (ior + 1.0)) ** 2
+    return {
+        "kd": kd * (1.0 - transmission), "ks": ks - dielectric * transmission * f0 + dielectric * transmission * glass_f0 * kr,
+        "p": p, "km": km, "transmission": w, "ior": ior, "kt": base, "kr": kr,
+    }
+
+
+def material_notes(name, values):
+    """One line per feature of a material the tracer ignores or approximates.
+
+    values: what the scene reader found, by Blender's input names (absent when the
+    node has no such input): 'Emission Strength' with 'Emission Color' (or 3.x 'Emission'),
+    'Subsurface Weight' / 'Subsurface', 'Coat Weight' / 'Clearcoat', 'Sheen Weight' /
+    'Sheen', 'Alpha', 'Anisotropic', 'Transmission Roughness' (3.x), the glass's 'Roughness'
+    and 'transmission', 'linked' (the names of inputs driven by links: textures) and
+    'node' (what the surface is, when it is no BSDF the tracer reads).
+    """
+    notes = []
+    emission = values.get("Emission Color", values.get("Emission"))
+    strength = values.get("Emission Strength", 1.0)
+    if emission is not None and strength > 0 and max(emission) > 0:
+        notes.append("emission is ignored (it neither shows nor lights the scene)")
+    for label, keys in (("subsurface scattering", ("Subsurface Weight", "Subsurface")),
+                        ("a coat", ("Coat Weight", "Clearcoat")), ("sheen", ("Sheen Weight", "Sheen")),
+                        ("anisotropy", ("Anisotropic",))):
+        if any(values.get(key, 0.0) > 0 for key in keys):
+            notes.append(f"{label} is ignored")
+    if values.get("Alpha", 1.0) < 1.0:
+        notes.append(f"alpha {values['Alpha']:.3g} is ignored (traced opaque)")
+    if values.get("transmission", 0.0) > 0:
+        rough = max(values.get("Roughness", 0.0), values.get("Transmission Roughness", 0.0))
+        if rough > 0:
+            notes.append(f"rough glass (roughness {rough:.3g}) is traced as smooth glass: sharp reflection and refraction")
+    linked = values.get("linked", ())
+    if linked:
+        notes.append(f"{', '.join(linked)} {'is' if len(linked) == 1 else 'are'} linked (a texture or node): "
+                     "the unlinked value is used")
+    if values.get("node"):
+        notes.append(values["node"])
+    return [f"material '{name}': {note}" for note in notes]
+
+
 def principled_parameters(kd, ks, p, km):
     """Base colour, metallic, roughness and F0 that surface_terms maps to (kd, ks, p, km).
 
@@ -221,37 +284,74 @@ def principled_parameters(kd, ks, p, km):
 # light of power W has intensity W / (4 pi) per steradian, and a white Lambert
 # surface turns irradiance E into radiance E / pi; the core's lambert is
 # kd P (n.l), so P = W / (4 pi^2) at unit distance. A sun of strength S (W/m^2)
-# gives P = S / pi. An area light of power W radiates W cos(theta) / pi per
-# steradian: approximated by a hemisphere spot of P = W / pi^2.
+# gives P = S / pi. An area light of power W and area A has radiance W / (pi A),
+# W cos(theta) / pi per steradian: P = W / pi^2 at unit distance along its normal,
+# times cos(theta) (core.shading.light_P).
 POINT_FACTOR = 1.0 / (4.0 * math.pi ** 2)
 SUN_FACTOR = 1.0 / math.pi
 AREA_FACTOR = 1.0 / math.pi ** 2
 POWER_FACTORS = {"SUN": SUN_FACTOR, "POINT": POINT_FACTOR, "SPOT": POINT_FACTOR, "AREA": AREA_FACTOR}
-AREA_NOTE = "an area light is traced as a point light shining into its front half-space"
+AREA_SHAPES = ("SQUARE", "RECTANGLE", "DISK", "ELLIPSE")
+# Cycles before 4.0 lit a point from a lamp of radius R as from a disk of radius R facing it;
+# 4.0 made the lamp a sphere, and 4.1's Soft Falloff (on by default) brings the disk's falloff back.
+# A 3.x sun of angle 2a delivers (1 + cos a) / 2 of its strength to a surface facing it, a 4.x+
+# sun all of it; a 3.x area light has radiance W / (4 A), pi / 4 of 4.x's W / (pi A); a 3.x spot
+# also dims by the cosine from its axis (measured against Cycles 3.4 and 5.0:
+# tests/blender/test_radiometry.py, test_scene_reader.py).
+SPHERE_LIGHTS_FROM = (4, 0, 0)
+SOFT_FALLOFF_FROM = (4, 1, 0)
 
 
-def light_terms(light_type, colour, energy, exposure, matrix_world, spot_size=None, spot_blend=None):
-    """A core light dict for a Blender light's values, and a note if it is approximated.
+def light_terms(light_type, colour, energy, exposure, matrix_world, spot_size=None, spot_blend=None,
+                shape="SQUARE", size=0.0, size_y=0.0, angle=0.0, radius=0.0, casts_shadow=True,
+                spread=math.pi, soft_falloff=None, blender_version=None):
+    """A core light dict for a Blender light's values, and the notes on what is approximated.
 
     colour: the light's colour (times its blackbody colour when it uses a
     temperature); energy and exposure: its power (W, or W/m^2 for a sun) and 2^exposure.
-    Returns (None, reason) for a light type the tracer does not model.
+    An area light's shape and size (size_y for a rectangle or ellipse) span its local x
+    and y axes as the object's matrix scales them; a sun's angle is its angular diameter;
+    radius (shadow_soft_size) makes a point or spot light a disk facing each point it lights
+    (soft_falloff on, Blender 4.1+'s default, or a Blender before 4.0, whose lights have no such
+    switch: soft_falloff None) or a sphere (soft_falloff off, or Blender 4.0). casts_shadow:
+    the light's own shadow switch. blender_version: whose Cycles to match (None: the newest's).
+    Returns (None, [reason]) for a light type the tracer does not model.
     """
     m = np.asarray(matrix_world, dtype=np.float64)
     factor = POWER_FACTORS.get(light_type)
     if factor is None:
-        return None, f"light type {light_type} is not supported"
+        return None, [f"light type {light_type} is not supported: it is left out"]
     P = np.asarray(colour, dtype=np.float64)[:3] * float(energy) * 2.0 ** float(exposure) * factor
     position, direction = m[:3, 3].copy(), -m[:3, 2]
+    entry = {"kind": light_type, "P": P, "casts_shadow": bool(casts_shadow)}
+    notes = []
+    version = None if blender_version is None else tuple(blender_version)[:3]
+    old = version is not None and version < SPHERE_LIGHTS_FROM  # None: the newest Blender's rules
     if light_type == "SUN":
-        return {"kind": "SUN", "P": P, "direction": direction}, None
-    if light_type == "POINT":
-        return {"kind": "POINT", "P": P, "position": position}, None
+        entry.update(direction=direction, angle=float(angle))
+        if old:  # Cycles 3.x: the sun's cone delivers its mean cosine (1 + cos a) / 2 of the strength
+            entry["P"] = P * 0.5 * (1.0 + math.cos(0.5 * float(angle)))
+        return entry, notes
+    entry["position"] = position
+    if light_type in ("POINT", "SPOT"):
+        entry["radius"] = float(radius)
+        # Without a Soft Falloff switch: a disk before 4.0, a sphere in 4.0.
+        entry["lamp_disk"] = bool(soft_falloff) if soft_falloff is not None else not (
+            version is not None and SPHERE_LIGHTS_FROM <= version < SOFT_FALLOFF_FROM)
     if light_type == "SPOT":
-        return {"kind": "SPOT", "P": P, "position": position, "direction": direction,
-                "spot_cos": math.cos(0.5 * float(spot_size)), "spot_blend": float(spot_blend)}, None
-    return {"kind": "SPOT", "P": P, "position": position, "direction": direction,
-            "spot_cos": 0.0, "spot_blend": 0.0}, AREA_NOTE
+        entry.update(direction=direction, spot_cos=math.cos(0.5 * float(spot_size)), spot_blend=float(spot_blend),
+                     spot_axis_cosine=old)
+    if light_type == "AREA":
+        if old:  # Cycles 3.x: an area light's radiance is W / (4 A), not W / (pi A)
+            entry["P"] = P * (math.pi / 4.0)
+        if shape not in AREA_SHAPES:
+            return None, [f"area light shape {shape} is not supported: it is left out"]
+        height = float(size) if shape in ("SQUARE", "DISK") else float(size_y)
+        entry.update(direction=direction, axis_u=0.5 * float(size) * m[:3, 0], axis_v=0.5 * height * m[:3, 1],
+                     ellipse=shape in ("DISK", "ELLIPSE"))
+        if spread < math.pi * (1.0 - 1e-6):
+            notes.append(f"its spread ({math.degrees(spread):.3g} deg) is ignored: it shines into its whole front half-space")
+    return entry, notes
 
 
 def light_strength(P, light_type):

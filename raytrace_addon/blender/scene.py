@@ -6,6 +6,7 @@ instances) and never writes to bpy.data. docs/scene.md explains every rule and
 formula used here.
 """
 
+import math
 from dataclasses import dataclass, field
 
 import bpy
@@ -13,8 +14,8 @@ import numpy as np
 
 from ..core import Camera, Lights, Materials, SceneData, Shapes
 from .convert import (
-    WHITE, SceneError, camera_frame, image_window, light_terms, principled_f0, projection_of, render_size,
-    surface_terms,
+    WHITE, SceneError, camera_frame, glass_terms, image_window, light_terms, material_notes, principled_f0,
+    projection_of, render_size, surface_terms,
 )
 
 # --- sphere recognition -------------------------------------------------------
@@ -48,7 +49,9 @@ class SceneReading:
     camera: core.Camera. data: core.SceneData. skipped: [(name, reason)], each
     object once. sources: per shape, a dict with "name", "object" (the original
     bpy Object), "matrix_world" (4x4 numpy), "inner_radius_fraction" (d_min).
-    notes: approximations made (lights, world), as sentences.
+    notes: one line per feature of the scene the tracer ignores or approximates
+    (materials, lights, world, visibility); render_notes adds those of the settings.
+    light_names: the object name of each light in data.lights.
     """
 
     camera: Camera
@@ -56,6 +59,7 @@ class SceneReading:
     skipped: list = field(default_factory=list)
     sources: tuple = ()
     notes: list = field(default_factory=list)
+    light_names: tuple = ()
 
 
 # --- camera -----------------------------------------------------------------
@@ -244,27 +248,70 @@ def _output_surface_node(tree, output_type):
     return None
 
 
+# Inputs whose value the tracer reads: linked to a texture or node, only the unlinked value is used.
+_READ_INPUTS = ("Base Color", "Metallic", "Roughness", "IOR", "Transmission", "Transmission Weight", "Color",
+                "Specular", "Specular IOR Level")
+# Inputs of features the tracer leaves out (material_notes says which are in use).
+_NOTED_INPUTS = ("Emission", "Emission Color", "Emission Strength", "Subsurface", "Subsurface Weight",
+                 "Clearcoat", "Coat Weight", "Sheen", "Sheen Weight", "Alpha", "Anisotropic", "Transmission Roughness")
+
+
+def _noted_values(node):
+    values = {}
+    for name in _NOTED_INPUTS:
+        socket = node.inputs.get(name)
+        if socket is not None:
+            values[name] = _value(node, (name,), 0.0)
+    values["linked"] = [name for name in _READ_INPUTS if (s := node.inputs.get(name)) is not None and s.is_linked]
+    return values
+
+
+def _opaque(terms):
+    kd, ks, p, km = terms
+    return {"kd": kd, "ks": ks, "p": p, "km": km, "transmission": 0.0, "ior": 1.5, "kt": WHITE, "kr": WHITE}
+
+
 def material_terms(material):
-    """(kd, ks, p, km) of a Blender material (None -> white diffuse)."""
+    """(terms, notes) of a Blender material: the core's Materials fields as a dict (None -> white
+    diffuse), and one line per feature it has that the tracer ignores or approximates."""
     if material is None:
-        return surface_terms(WHITE, 0.0, 1.0, 0.0)
+        return _opaque(surface_terms(WHITE, 0.0, 1.0, 0.0)), []
+    name = material.name
     tree = material.node_tree if uses_nodes(material) else None
     if tree is not None:
         surface = _output_surface_node(tree, "ShaderNodeOutputMaterial")
-        principled = surface if surface is not None and surface.bl_idname == "ShaderNodeBsdfPrincipled" else None
-        if surface is not None and surface.bl_idname == "ShaderNodeBsdfDiffuse":
-            return surface_terms(_value(surface, ("Color",), WHITE), 0.0, 1.0, 0.0)
+        kind = None if surface is None else surface.bl_idname
+        if kind == "ShaderNodeBsdfDiffuse":
+            return _opaque(surface_terms(_value(surface, ("Color",), WHITE), 0.0, 1.0, 0.0)), \
+                material_notes(name, _noted_values(surface))
+        if kind in ("ShaderNodeBsdfGlass", "ShaderNodeBsdfRefraction"):
+            colour, roughness = _value(surface, ("Color",), WHITE), _value(surface, ("Roughness",), 0.0)
+            values = dict(_noted_values(surface), transmission=1.0, Roughness=roughness)
+            if kind == "ShaderNodeBsdfRefraction":
+                values["node"] = "a Refraction BSDF is traced as a Glass BSDF (its Fresnel reflection added)"
+            return glass_terms(colour, 0.0, roughness, 0.0, 1.0, _value(surface, ("IOR",), 1.5), tint_reflection=True), \
+                material_notes(name, values)
+        principled = surface if kind == "ShaderNodeBsdfPrincipled" else None
+        notes = []
         if principled is None:
             principled = next((n for n in tree.nodes if n.bl_idname == "ShaderNodeBsdfPrincipled"), None)
+            if surface is not None:
+                what = "its Principled BSDF" if principled is not None else "its viewport colour"
+                notes = [f"material '{name}': its surface is a {surface.bl_label}, which the tracer "
+                         f"does not model: {what} is used"]
         if principled is not None:
-            return surface_terms(
+            transmission = _value(principled, ("Transmission Weight", "Transmission"), 0.0)
+            roughness = _value(principled, ("Roughness",), 0.5)
+            values = dict(_noted_values(principled), transmission=transmission, Roughness=roughness)
+            terms = glass_terms(
                 _value(principled, ("Base Color",), WHITE), _value(principled, ("Metallic",), 0.0),
-                _value(principled, ("Roughness",), 0.5), node_f0(principled),
+                roughness, node_f0(principled), transmission, _value(principled, ("IOR",), 1.5),
             )
-    return surface_terms(
+            return terms, notes + material_notes(name, values)
+    return _opaque(surface_terms(
         tuple(material.diffuse_color)[:3], material.metallic, material.roughness,
         principled_f0(specular=material.specular_intensity),
-    )
+    )), []
 
 
 def object_material(obj, index):
@@ -293,12 +340,24 @@ def fit_mesh(mesh):
 # --- lights and world -------------------------------------------------------
 
 def light_entry(light, matrix_world):
-    """A core light dict for a Blender light, and a note if it is approximated (convert.light_terms)."""
+    """A core light dict for a Blender light, and notes on what is approximated (convert.light_terms)."""
     colour = tuple(light.color)[:3]
     if getattr(light, "use_temperature", False):
         colour = np.array(colour) * np.array(tuple(light.temperature_color)[:3])
     spot = (light.spot_size, light.spot_blend) if light.type == "SPOT" else (None, None)
-    return light_terms(light.type, colour, light.energy, getattr(light, "exposure", 0.0), matrix_world, *spot)
+    # Cycles' shadow switch: light.cycles.cast_shadow before 4.0, light.use_shadow from 4.0.
+    cycles = getattr(light, "cycles", None)
+    casts_shadow = getattr(cycles, "cast_shadow", None)
+    if casts_shadow is None:
+        casts_shadow = getattr(light, "use_shadow", True)
+    return light_terms(
+        light.type, colour, light.energy, getattr(light, "exposure", 0.0), matrix_world, *spot,
+        shape=getattr(light, "shape", "SQUARE"), size=getattr(light, "size", 0.0), size_y=getattr(light, "size_y", 0.0),
+        angle=getattr(light, "angle", 0.0) if light.type == "SUN" else 0.0,
+        radius=getattr(light, "shadow_soft_size", 0.0) if light.type in ("POINT", "SPOT") else 0.0,
+        casts_shadow=bool(casts_shadow), spread=getattr(light, "spread", math.pi),
+        soft_falloff=getattr(light, "use_soft_falloff", None), blender_version=bpy.app.version,
+    )
 
 
 def world_colour(world):
@@ -369,6 +428,7 @@ def left_out_of_renders(instance, original, visible_collections):
 class _Collector:
     def __init__(self):
         self.centres, self.matrices, self.terms, self.sources, self.lights = [], [], [], [], []
+        self.casts_shadow, self.light_names = [], []
         self.skipped = {}
         self.notes = []
 
@@ -423,10 +483,12 @@ def read_scene(scene, depsgraph=None):
             continue
         matrix = np.array(instance.matrix_world, dtype=np.float64)
         if obj.type == "LIGHT":
-            entry, note = light_entry(obj.data, matrix)
-            out.note(note and f"{name}: {note}")
+            entry, notes = light_entry(obj.data, matrix)
+            for note in notes:
+                out.note(f"light '{name}': {note}")
             if entry is not None:
                 out.lights.append(entry)
+                out.light_names.append(name)
             continue
         if getattr(obj, "is_holdout", False):
             out.skip(name, "a holdout: the tracer has no holdouts")
@@ -455,8 +517,15 @@ def read_scene(scene, depsgraph=None):
             material = object_material(obj, material_index)
             pointer = 0 if material is None else material.as_pointer()
             if pointer not in terms:
-                terms[pointer] = material_terms(material)
+                terms[pointer], notes = material_terms(material)
+                for note in notes:
+                    out.note(note)
             out.terms.append(terms[pointer])
+            out.casts_shadow.append(bool(getattr(obj, "visible_shadow", True)))
+            for ray_kind in ("glossy", "transmission"):
+                if not getattr(obj, f"visible_{ray_kind}", True):
+                    out.note(f"object '{name}': Blender hides it from {ray_kind} rays; "
+                             "the tracer's reflected and refracted rays still see it")
             out.sources.append({
                 "name": name, "object": original, "matrix_world": matrix,
                 "inner_radius_fraction": fit.inner_radius_fraction,
@@ -471,17 +540,37 @@ def read_scene(scene, depsgraph=None):
     return _reading(scene, camera, out)
 
 
+MATERIAL_FIELDS = ("kd", "ks", "p", "km", "transmission", "ior", "kt", "kr")
+
+
 def _reading(scene, camera, out):
     n = len(out.centres)
     shapes = Shapes(np.reshape(out.centres, (n, 3)), np.reshape(out.matrices, (n, 3, 3)))
     if n:
-        kd, ks, p, km = (np.array(column, dtype=np.float64) for column in zip(*out.terms))
+        materials = Materials(**{key: np.array([t[key] for t in out.terms], dtype=np.float64) for key in MATERIAL_FIELDS})
     else:
-        kd, ks, p, km = np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0), np.zeros((0, 3))
+        materials = Materials(np.zeros((0, 3)))
     background, note = world_colour(scene.world)
     out.note(note)
     data = SceneData(
-        shapes, Materials(kd, ks, p, km), Lights.from_list(out.lights),
+        shapes, materials, Lights.from_list(out.lights),
         ambient=background, background=background, names=tuple(s["name"] for s in out.sources),
+        casts_shadow=np.array(out.casts_shadow, dtype=bool),
     )
-    return SceneReading(camera, data, list(out.skipped.items()), tuple(out.sources), out.notes)
+    return SceneReading(camera, data, list(out.skipped.items()), tuple(out.sources), out.notes,
+                        tuple(out.light_names))
+
+
+def render_notes(reading, settings):
+    """The reading's notes and those that depend on the settings: one line per scene feature
+    the tracer ignores or approximates in this render."""
+    notes = list(reading.notes)
+    lights = reading.data.lights
+    if settings.samples == 1:
+        for index, name in enumerate(reading.light_names):
+            if lights.is_soft(index):
+                notes.append(f"light '{name}': at 1 sample a pixel sees only the light's centre, so its "
+                             "shadows are hard; 2 x 2 samples or more sample its shape, angle or radius")
+    if not settings.shadows and len(lights):
+        notes.append("shadows are off in the settings")
+    return notes

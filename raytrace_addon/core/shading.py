@@ -45,9 +45,11 @@ class Lights:
     shines (unit; an area light's normal). P: colour times intensity (rgb); for
     point, spot and area lights it is the value at unit distance (an area
     light's along its normal). spot_cos: cosine of a spot's half angle;
-    spot_blend: Blender's blend in [0, 1].
+    spot_blend: Blender's blend in [0, 1]; spot_axis_cosine: the spot also dims by
+    the cosine of the angle from its axis (Cycles before 4.0).
 
-    Extent, for soft shadows: radius of a point or spot light (a sphere light);
+    Extent, for soft shadows: radius of a point or spot light (a sphere light, or
+    with lamp_disk a disk of that radius facing each point it lights);
     angle, a sun's angular diameter (radians); axis_u, axis_v, an area light's
     half sides (or semi-axes) as vectors in its plane, ellipse whether it is a
     disk or ellipse rather than a square or rectangle. casts_shadow: the
@@ -60,7 +62,9 @@ class Lights:
     P: np.ndarray = None
     spot_cos: np.ndarray = None
     spot_blend: np.ndarray = None
+    spot_axis_cosine: np.ndarray = None
     radius: np.ndarray = None
+    lamp_disk: np.ndarray = None
     angle: np.ndarray = None
     axis_u: np.ndarray = None
     axis_v: np.ndarray = None
@@ -80,7 +84,9 @@ class Lights:
         self.P = _rows(0.0 if self.P is None else self.P, m)
         self.spot_cos = _values(-1.0 if self.spot_cos is None else self.spot_cos, m)
         self.spot_blend = _values(0.0 if self.spot_blend is None else self.spot_blend, m)
+        self.spot_axis_cosine = _values(False if self.spot_axis_cosine is None else self.spot_axis_cosine, m, bool)
         self.radius = _values(0.0 if self.radius is None else self.radius, m)
+        self.lamp_disk = _values(False if self.lamp_disk is None else self.lamp_disk, m, bool)
         self.angle = _values(0.0 if self.angle is None else self.angle, m)
         self.axis_u = _rows(0.0 if self.axis_u is None else self.axis_u, m)
         self.axis_v = _rows(0.0 if self.axis_v is None else self.axis_v, m)
@@ -92,7 +98,7 @@ class Lights:
     @classmethod
     def from_list(cls, lights):
         """From dicts: kind ('POINT'|'SUN'|'SPOT'|'AREA'), P, position, direction, spot_cos,
-        spot_blend, radius, angle, axis_u, axis_v, ellipse, casts_shadow."""
+        spot_blend, spot_axis_cosine, radius, lamp_disk, angle, axis_u, axis_v, ellipse, casts_shadow."""
         if not lights:
             return cls()
         return cls(
@@ -102,7 +108,9 @@ class Lights:
             P=[light["P"] for light in lights],
             spot_cos=[light.get("spot_cos", -1.0) for light in lights],
             spot_blend=[light.get("spot_blend", 0.0) for light in lights],
+            spot_axis_cosine=[light.get("spot_axis_cosine", False) for light in lights],
             radius=[light.get("radius", 0.0) for light in lights],
+            lamp_disk=[light.get("lamp_disk", False) for light in lights],
             angle=[light.get("angle", 0.0) for light in lights],
             axis_u=[light.get("axis_u", (0.0, 0.0, 0.0)) for light in lights],
             axis_v=[light.get("axis_v", (0.0, 0.0, 0.0)) for light in lights],
@@ -216,6 +224,8 @@ def light_P(lights, index, l, distance):
             mask = s * s * (3.0 - 2.0 * s)
         else:
             mask = (x > 0).astype(np.float64)
+        if lights.spot_axis_cosine[index]:
+            mask = mask * np.maximum(0.0, cos_angle)
         falloff = falloff * mask
     elif lights.kind[index] == AREA:
         # An area light radiates W cos(theta) / pi per steradian, theta from its normal.
@@ -284,6 +294,9 @@ def sample_light(lights, index, points, uv):
       half angle a = asin(R / D); its radiance W / (4 pi^2 R^2) times the cone's
       solid angle 2 pi (1 - cos a) over pi is P0 / D^2 * 2 / (1 + cos a). A
       point inside the sphere is lit as by a point light at its centre.
+    - lamp_disk (Cycles 3.x, and 4.1+ with Soft Falloff): a disk of radius R at the
+      light's centre facing the point, by area: P0 cos(theta_disk) / d^2 from the
+      sampled point of it (on its axis, P0 / (D^2 + R^2) in all).
 
     uv = (0.5, 0.5) is the light's centre (and a sun's or sphere's axis).
     """
@@ -310,6 +323,20 @@ def sample_light(lights, index, points, uv):
     centre_l, centre_distance = light_directions(lights, index, points)
     P = light_P(lights, index, centre_l, centre_distance)
     R = lights.radius[index]
+    if lights.lamp_disk[index]:
+        # A disk of radius R at the centre, facing the point, sampled by area: P0 cos_light / d^2.
+        x, y = concentric_disk(uv)
+        a, b = _across(centre_l)
+        to_light = (centre_l * centre_distance[:, None] + R * (x[:, None] * a + y[:, None] * b))
+        distance = vectors.norm(to_light)
+        l = to_light / distance[:, None]
+        ratio = centre_distance / distance
+        factor = ratio * ratio * dot(l, centre_l)
+        if kind == SPOT and lights.spot_axis_cosine[index]:
+            # Cycles 3.x takes the spot's axis cosine along the sampled ray, not the centre's.
+            with np.errstate(invalid="ignore", divide="ignore"):
+                factor = factor * np.maximum(0.0, dot(l, lights.direction[index]) / dot(centre_l, lights.direction[index]))
+        return l, distance, P * factor[:, None]
     outside = centre_distance > R
     sin_half = np.where(outside, R / np.where(outside, centre_distance, 1.0), 0.0)
     cos_half = np.sqrt(1.0 - sin_half * sin_half)

@@ -19,10 +19,10 @@ The tolerance, derived, not tuned:
 - Cycles' float32 and its pixel sample 0.005 px from the centre: 1e-4 relative, as the point
   light test measures.
 
-Which Blender: the tracer follows Cycles 4.x and later, where a point or spot light of radius R
-is a sphere light (an irradiance of W cos / (4 pi D^2) where it is wholly above the horizon).
-Cycles before 4.0 made it a disk of radius R facing the shading point; on those Blenders the
-test holds Cycles to that disk model (computed here) and reports how far it is from ours.
+Which Blender: a point or spot light of radius R is a disk of radius R facing the shading point in
+Cycles 3.x, a sphere in 4.0, and from 4.1 a sphere whose "Soft Falloff" (on by default) gives the
+disk's falloff back; the reader follows the Blender it runs in (convert.light_terms), and this test
+runs on each: in 5.0 both the default (disk) and Soft Falloff off (sphere), in 3.4 the disk.
 """
 
 import math
@@ -38,12 +38,12 @@ from raytrace_addon import trace_scene
 from raytrace_addon.core.shading import sample_light
 from raytrace_addon.core.vectors import dot
 
-from test_scene_reader import principled_material
+from test_scene_reader import principled_material, render_cycles_exr
 
 CYCLES_SAMPLES = 1024
 GRID = 128  # m: the light's m x m grid for the expected value
 ALBEDO = 0.8
-RESOLUTION = 12
+RESOLUTION = 16
 FLOAT_SLACK = 1e-4
 LIGHT_AT = (1.5, -3.0, 2.0)
 
@@ -56,6 +56,9 @@ LIGHTS = {
     "point": ("POINT", {"shadow_soft_size": 0.5, "energy": 300.0}),
     "spot": ("SPOT", {"shadow_soft_size": 0.5, "energy": 300.0, "spot_size": math.radians(170.0), "spot_blend": 0.0}),
 }
+if "use_soft_falloff" in bpy.types.PointLight.bl_rna.properties:  # Blender 4.1+: the sphere light too
+    LIGHTS["point, sphere"] = ("POINT", dict(LIGHTS["point"][1], use_soft_falloff=False))
+    LIGHTS["spot, sphere"] = ("SPOT", dict(LIGHTS["spot"][1], use_soft_falloff=False))
 
 
 def uniform_grid(m):
@@ -64,45 +67,20 @@ def uniform_grid(m):
     return np.column_stack((u.ravel(), v.ravel()))
 
 
-def render_cycles(scene, path, samples):
-    """Cycles, direct light by light sampling only, the pixel centre (filter 0.01 px), a float EXR."""
-    scene.render.engine = "CYCLES"
-    cycles = scene.cycles
-    cycles.device, cycles.samples, cycles.use_denoising, cycles.seed = "CPU", samples, False, 0
-    cycles.max_bounces, cycles.filter_width, cycles.light_sampling_threshold = 0, 0.01, 0.0
-    if hasattr(cycles, "use_adaptive_sampling"):
-        cycles.use_adaptive_sampling = False
-    scene.render.image_settings.file_format = "OPEN_EXR"
-    scene.render.image_settings.color_depth = "32"
-    scene.render.filepath = path
-    bpy.ops.render.render(write_still=True)
-    image = bpy.data.images.load(path)
-    nx, ny = scene.render.resolution_x, scene.render.resolution_y
-    pixels = np.empty(nx * ny * 4, dtype=np.float32)
-    image.pixels.foreach_get(pixels)
-    return pixels.reshape(ny, nx, 4)
+def one_facet(scene, depsgraph, result, i, j, face):
+    """Whether every point within twice Cycles' sample spread (0.005 px) of the pixel centre sees one facet.
 
-
-def disk_model_3x(light, point, normal, m):
-    """Cycles 3.x's lamp of radius R: a disk of radius R at the centre, facing the point, radiance
-    W / (4 pi * pi R^2) (so P = W / (4 pi^2) x its cos_light cos / d^2 averaged over the disk, x pi R^2)."""
-    centre, R = light.position[0], light.radius[0]
-    w = centre - point
-    D = np.linalg.norm(w)
-    w /= D
-    a = np.cross(w, [1.0, 0, 0] if abs(w[0]) < 0.9 else [0, 1.0, 0])
-    a /= np.linalg.norm(a)
-    b = np.cross(w, a)
-    from raytrace_addon.core.shading import concentric_disk
-
-    x, y = concentric_disk(uniform_grid(m))
-    q = centre + R * (x[:, None] * a + y[:, None] * b)
-    to = q - point
-    d = np.linalg.norm(to, axis=1)
-    l = to / d[:, None]
-    cos_light = np.maximum(0.0, dot(l, w))  # the disk faces the point
-    values = light.P[0, 0] * cos_light * np.maximum(0.0, l @ normal) / (d * d)
-    return values
+    Cycles' sample may land on either side of a facet edge near the centre, and
+    the two facets' normals differ by the mesh's angle step: such a pixel is left out.
+    """
+    camera = result.camera
+    step = 0.01 * (camera.r - camera.l) / camera.nx
+    for du, dv in ((1, 0), (-1, 0), (0, 1), (0, -1)):
+        origin = result.origin[j, i] + step * (du * camera.u + dv * camera.v)
+        hit, _, _, other, _, _ = scene.ray_cast(depsgraph, Vector(origin), Vector(result.direction[j, i]))
+        if not hit or other != face:
+            return False
+    return True
 
 
 @pytest.mark.parametrize("name", sorted(LIGHTS))
@@ -122,20 +100,19 @@ def test_light_with_an_extent_matches_cycles(empty_scene, tmp_path, name):
     rotation = towards.to_track_quat("-Z", "Y").to_euler()
     light = add_light(scene, kind, "Light", LIGHT_AT, rotation, **data)
     light.data.cycles.use_multiple_importance_sampling = False
-    pixels = render_cycles(scene, os.path.join(str(tmp_path), "cycles.exr"), CYCLES_SAMPLES)
+    pixels = render_cycles_exr(scene, os.path.join(str(tmp_path), "cycles.exr"), CYCLES_SAMPLES)
     result = trace_scene(scene)
     lights = result.reading.data.lights
     assert len(lights) == 1
     depsgraph = bpy.context.evaluated_depsgraph_get()
-    old_lamp = kind in ("POINT", "SPOT") and bpy.app.version < (4, 0, 0)
     uv = uniform_grid(GRID)
     n_pixels = RESOLUTION * RESOLUTION
     log_term = math.log(2.0 / (1e-3 / n_pixels))
     got, expected, noise, grid_error, widths = [], [], [], [], []
     for j, i in np.ndindex(RESOLUTION, RESOLUTION):
-        hit, location, normal, _, _, _ = scene.ray_cast(depsgraph, Vector(result.origin[j, i]),
-                                                        Vector(result.direction[j, i]))
-        if not hit:
+        hit, location, normal, face, _, _ = scene.ray_cast(depsgraph, Vector(result.origin[j, i]),
+                                                           Vector(result.direction[j, i]))
+        if not hit or not one_facet(scene, depsgraph, result, i, j, face):
             continue
         p, n = np.array(location, dtype=np.float64), np.array(normal, dtype=np.float64)
         points = np.broadcast_to(p, (len(uv), 3))
@@ -144,16 +121,13 @@ def test_light_with_an_extent_matches_cycles(empty_scene, tmp_path, name):
         if not cos_p.min() > 0.05:  # part of the light below this facet's horizon: a terminator pixel
             continue
         values = ALBEDO * P[:, 0] * cos_p
-        if old_lamp:
-            values = ALBEDO * disk_model_3x(lights, p, n, GRID)
         value = values.mean()
-        # The estimator's spread over the light for each density Cycles may sample by.
-        spreads = [values.max() - values.min()]
-        if kind == "AREA" or old_lamp:  # by solid angle instead of area: Le Omega cos_p
-            spreads.append(value * (cos_p.max() - cos_p.min()) / cos_p.mean())
-        else:  # by area (a sun's disk: cos^3 of the angle from its axis; a sphere's cap)
-            axis_cos = l @ (l.mean(axis=0) / np.linalg.norm(l.mean(axis=0)))
-            spreads.append(value * (values / axis_cos ** 3).ptp() / (values / axis_cos ** 3).mean())
+        # The estimator's spread over the light for each density Cycles may sample it by: ours (by
+        # area for an area light or a lamp's disk, by solid angle for a sun's or a sphere's cone), by
+        # solid angle (Le Omega cos_p), or a sun's disk (cos^3 of the angle from its axis).
+        axis = l.mean(axis=0) / np.linalg.norm(l.mean(axis=0))
+        by_disk = values / (l @ axis) ** 3
+        spreads = [np.ptp(values), value * np.ptp(cos_p) / cos_p.mean(), value * np.ptp(by_disk) / by_disk.mean()]
         width = max(spreads)
         got.append(float(pixels[j, i, 0]))
         expected.append(value)
@@ -164,11 +138,12 @@ def test_light_with_an_extent_matches_cycles(empty_scene, tmp_path, name):
     assert len(got) > 40
     tolerance = noise + grid_error + FLOAT_SLACK * expected
     difference = got - expected
-    report = (f"{name}: Cycles / ours - 1 per pixel: mean {np.mean(got / expected - 1):+.2e}, "
-              f"largest {np.max(np.abs(got / expected - 1)):.2e}; tolerance per pixel {np.median(tolerance / expected):.2e}")
-    print(report)
-    assert (np.abs(difference) <= tolerance).all(), report
     # The mean over the pixels: Hoeffding over all their samples together.
     pooled = math.sqrt(np.sum(np.square(widths)) * math.log(2e3) / (2 * CYCLES_SAMPLES)) / len(got)
     mean_tolerance = pooled + grid_error.mean() + FLOAT_SLACK * expected.mean()
-    assert abs(difference.mean()) <= mean_tolerance, f"{report}; mean tolerance {mean_tolerance / expected.mean():.2e}"
+    report = (f"{name} (Blender {bpy.app.version_string}, {len(got)} pixels): Cycles / ours - 1: "
+              f"mean of the pixels {difference.mean() / expected.mean():+.2e} (tolerance {mean_tolerance / expected.mean():.2e}), "
+              f"largest pixel {np.max(np.abs(got / expected - 1)):.2e} (its tolerance, median {np.median(tolerance / expected):.2e})")
+    print(report)
+    assert (np.abs(difference) <= tolerance).all(), report
+    assert abs(difference.mean()) <= mean_tolerance, report

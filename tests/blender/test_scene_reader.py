@@ -16,7 +16,9 @@ from mathutils import Vector  # noqa: E402
 
 from raytrace_addon import trace_scene
 from raytrace_addon.blender.convert import AREA_FACTOR, POINT_FACTOR, SUN_FACTOR, surface_terms
-from raytrace_addon.blender.scene import read_scene
+from raytrace_addon.blender.scene import read_scene, render_notes
+from raytrace_addon.core import Settings
+from raytrace_addon.core.shading import AREA
 
 
 def reading(scene):
@@ -505,9 +507,17 @@ def test_lights(empty_scene):
     assert lights.spot_cos[2] == pytest.approx(math.cos(math.radians(30)), rel=tol)
     assert lights.spot_blend[2] == pytest.approx(0.2, rel=tol)
     np.testing.assert_allclose(lights.direction[2], (0.0, 0.0, -1.0), atol=tol)
-    np.testing.assert_allclose(lights.P[3], 20.0 * AREA_FACTOR, rtol=tol)
+    area_factor = AREA_FACTOR if bpy.app.version >= (4, 0, 0) else AREA_FACTOR * math.pi / 4  # 3.x: W / (4 A)
+    np.testing.assert_allclose(lights.P[3], 20.0 * area_factor, rtol=tol)
     np.testing.assert_allclose(lights.direction[3], (0.0, -1.0, 0.0), atol=tol)
-    assert any("Panel" in note for note in read.notes)
+    # The area light is a square of side `size` in its local x, y plane.
+    size = bpy.data.lights["Panel"].size
+    assert lights.kind[3] == AREA and not lights.ellipse[3]
+    np.testing.assert_allclose(lights.axis_u[3], (size / 2, 0.0, 0.0), atol=tol)
+    np.testing.assert_allclose(np.abs(lights.axis_v[3]), (0.0, 0.0, size / 2), atol=tol)
+    # At 1 sample its shape is not sampled (a note says so); at 2 x 2 it is.
+    assert any("Panel" in note for note in render_notes(read, Settings(samples=1)))
+    assert not any("Panel" in note for note in render_notes(read, Settings(samples=2)))
 
 
 @pytest.mark.skipif("use_temperature" not in bpy.types.Light.bl_rna.properties,
@@ -530,11 +540,14 @@ def test_light_hidden_in_viewport_is_reported(empty_scene):
     assert [name for name, _ in read.skipped] == ["Hidden"]
 
 
-def render_cycles_exr(scene, path):
-    """A noise-free Cycles image of direct light only: one sample at the pixel centre (filter 0.01 px)."""
+def render_cycles_exr(scene, path, samples=1):
+    """A Cycles image of direct light only, at the pixel centre (filter 0.01 px): noise-free at one sample
+    for lights without an extent."""
     scene.render.engine = "CYCLES"
     cycles = scene.cycles
-    cycles.device, cycles.samples, cycles.use_denoising = "CPU", 1, False
+    cycles.device, cycles.samples, cycles.use_denoising, cycles.seed = "CPU", samples, False, 0
+    if hasattr(cycles, "use_adaptive_sampling"):
+        cycles.use_adaptive_sampling = False
     cycles.max_bounces, cycles.filter_width, cycles.light_sampling_threshold = 0, 0.01, 0.0
     scene.render.image_settings.file_format = "OPEN_EXR"
     scene.render.image_settings.color_depth = "32"

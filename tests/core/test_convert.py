@@ -131,10 +131,10 @@ def test_light_strength_inverts_light_terms(kind, factor):
     colour, energy = light_strength(P, kind)
     m = np.eye(4)
     m[:3, 3] = (1, 2, 3)
-    entry, note = light_terms(kind, colour, energy, 0.0, m, spot_size=math.radians(60), spot_blend=0.1)
+    entry, notes = light_terms(kind, colour, energy, 0.0, m, spot_size=math.radians(60), spot_blend=0.1)
     np.testing.assert_allclose(entry["P"], P, rtol=ALGEBRA)
     assert max(colour) == 1.0 and energy == pytest.approx(3.0 / factor, rel=ALGEBRA)
-    assert (note is not None) == (kind == "AREA")
+    assert notes == []  # every kind, the area light's shape included, is modelled
     if kind != "SUN":
         np.testing.assert_array_equal(entry["position"], (1, 2, 3))
     if kind != "POINT":
@@ -144,8 +144,8 @@ def test_light_strength_inverts_light_terms(kind, factor):
 def test_light_terms_exposure_and_unknown_types():
     entry, _ = light_terms("POINT", (1, 1, 1), 10.0, 1.0, np.eye(4))
     np.testing.assert_allclose(entry["P"], 20.0 * POINT_FACTOR, rtol=ALGEBRA)
-    entry, note = light_terms("HEMI", (1, 1, 1), 10.0, 0.0, np.eye(4))
-    assert entry is None and "HEMI" in note
+    entry, notes = light_terms("HEMI", (1, 1, 1), 10.0, 0.0, np.eye(4))
+    assert entry is None and "HEMI" in notes[0]
 
 
 class Group:
