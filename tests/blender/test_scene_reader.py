@@ -500,7 +500,9 @@ def test_lights(empty_scene):
     lights = read.data.lights
     assert len(lights) == 4
     tol = 1e-6
-    np.testing.assert_allclose(lights.P[0], np.array((1.0, 0.5, 0.25)) * 3.0 * SUN_FACTOR, rtol=tol)
+    # A 3.x sun of angle 2a delivers (1 + cos a) / 2 of its strength (convert.light_terms).
+    cone = 1.0 if bpy.app.version >= (4, 0, 0) else 0.5 * (1.0 + math.cos(0.5 * bpy.data.lights["Sun"].angle))
+    np.testing.assert_allclose(lights.P[0], np.array((1.0, 0.5, 0.25)) * 3.0 * SUN_FACTOR * cone, rtol=tol)
     np.testing.assert_allclose(lights.direction[0], (0.0, 1.0, 0.0), atol=tol)  # -z turned a quarter about x
     np.testing.assert_allclose(lights.position[1], (1.0, 2.0, 3.0))
     np.testing.assert_allclose(lights.P[1], 100.0 * POINT_FACTOR, rtol=tol)
