@@ -49,6 +49,7 @@ def build_practice(problem, scene):
     for k in range(len(lights)):
         sun = bpy.data.lights.new(f"Sun {k}", "SUN")
         sun.color, sun.energy = light_strength(lights.P[k], "SUN")
+        sun.angle = 0.0  # the problem's parallel light: no cone of directions
         sun_object = bpy.data.objects.new(f"Sun {k}", sun)
         # A sun shines along its local -Z.
         sun_object.rotation_euler = Vector(tuple(lights.direction[k])).to_track_quat("-Z", "Y").to_euler()
