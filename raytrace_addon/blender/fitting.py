@@ -104,6 +104,20 @@ def connected_parts(n_vertices, edges):
 
 
 @dataclass
+class Part:
+    """One connected part of a mesh: its vertices and faces (mesh ids), the triangles of its
+    faces' planes, whether it is closed, each vertex's face count, and its quads' planarity checks."""
+
+    vertex_ids: np.ndarray
+    faces: np.ndarray
+    triangles: np.ndarray  # (t, 3) mesh vertex ids
+    closed: bool
+    valence: np.ndarray
+    quad_checks: np.ndarray  # (q, 2): row in triangles, fourth corner's vertex id
+    other_triangles: np.ndarray  # (3q, 3): the other splits of the quads
+
+
+@dataclass
 class Topology:
     """What a mesh's connectivity alone decides: faces, corners, parts, triangles.
 
@@ -118,7 +132,7 @@ class Topology:
     next_corner: np.ndarray
     corner_vert: np.ndarray
     part_of_vertex: np.ndarray
-    parts: list  # per part: (vertex ids, face ids, triangles (t, 3) in mesh vertex ids, closed, valence)
+    parts: list  # of Part
 
 
 def topology(arrays):
@@ -137,7 +151,7 @@ def topology(arrays):
     edges = np.column_stack((corner_vert, corner_vert[face_start[face_of_corner]])) if len(corner_vert) else \
         np.zeros((0, 2), dtype=np.int64)
     label = connected_parts(n, edges)
-    triangles, triangle_faces = _triangles(arrays, sizes, face_start, corner_vert)
+    triangles, triangle_faces, other_triangles, other_faces, quad_check = _triangles(arrays, sizes, face_start, corner_vert)
     face_part = label[corner_vert[face_start]] if len(sizes) else np.zeros(0, dtype=np.int64)
     # Each side of a face, as an undirected edge: a closed surface has each exactly twice.
     a, b = corner_vert, corner_vert[next_corner]
@@ -150,71 +164,111 @@ def topology(arrays):
         in_part = face_part[face_of_corner] == part
         _, counts = np.unique(edge_key[in_part], return_counts=True)
         closed = bool(len(counts)) and bool((counts == 2).all())
-        part_triangles = triangles[face_part[triangle_faces] == part]
-        parts.append((vertex_ids, faces, part_triangles, closed, valence[vertex_ids]))
+        mine = face_part[triangle_faces] == part
+        # A quad's check: (its row among this part's triangles, its fourth corner).
+        row = np.cumsum(mine) - 1
+        checks = quad_check[mine[quad_check[:, 0]]] if len(quad_check) else quad_check
+        checks = np.column_stack((row[checks[:, 0]], checks[:, 1])) if len(checks) else checks
+        parts.append(Part(vertex_ids, faces, triangles[mine], closed, valence[vertex_ids], checks,
+                          other_triangles[face_part[other_faces] == part]))
     return Topology(n, face_start, face_of_corner, next_corner, corner_vert, label, parts)
 
 
 def _triangles(arrays, sizes, face_start, corner_vert):
-    """Triangles whose planes bound every face: (t, 3) vertex ids and their faces.
+    """Triangles whose planes are the faces' planes: (t, 3) vertex ids, their faces, and for quads
+    the other triangles that a non-planar quad may be split into.
 
-    A triangle is itself; a quad gives the triangles of both diagonals, so that
-    whichever way Blender splits a non-planar quad its planes are among them;
-    faces of more corners use Blender's own triangles (MeshArrays.triangles).
+    A triangle is itself; a quad (0, 1, 2, 3) gives (0, 1, 2), and its fourth
+    corner is checked against that plane: if it lies off it, the quad also
+    gives (0, 2, 3), (0, 1, 3) and (1, 2, 3), so that whichever way Blender
+    splits it, its planes are counted. Faces of more corners use Blender's own
+    triangles (MeshArrays.triangles).
     """
     if len(sizes) and sizes.max() > 4:
         if arrays.triangles is None:
             raise ValueError("a face has more than four corners: pass Blender's triangles")
-        return np.asarray(arrays.triangles, dtype=np.int64), np.asarray(arrays.triangle_faces, dtype=np.int64)
-    tri = np.flatnonzero(sizes == 3)
-    quad = np.flatnonzero(sizes == 4)
-    corners_of = lambda faces, offsets: corner_vert[face_start[faces][:, None] + np.array(offsets)]  # noqa: E731
-    pieces = [corners_of(tri, (0, 1, 2))] + [corners_of(quad, o) for o in ((0, 1, 2), (0, 2, 3), (0, 1, 3), (1, 2, 3))]
-    faces = [tri] + [quad] * 4
-    return np.concatenate(pieces).reshape(-1, 3), np.concatenate(faces)
+        triangles = np.asarray(arrays.triangles, dtype=np.int64)
+        return triangles, np.asarray(arrays.triangle_faces, dtype=np.int64), np.zeros((0, 3), dtype=np.int64), \
+            np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    faces = np.flatnonzero((sizes == 3) | (sizes == 4))
+    corners = lambda which, offsets: corner_vert[face_start[which][:, None] + np.array(offsets)]  # noqa: E731
+    triangles = corners(faces, (0, 1, 2)).reshape(-1, 3)
+    quads = np.flatnonzero(sizes[faces] == 4)  # rows of `triangles` that are quads
+    fourth = corner_vert[face_start[faces[quads]] + 3]
+    quad_faces = faces[quads]
+    others = np.concatenate([corners(quad_faces, o) for o in ((0, 2, 3), (0, 1, 3), (1, 2, 3))]).reshape(-1, 3)
+    return triangles, faces, others, np.tile(quad_faces, 3), np.column_stack((quads, fourth)) if len(quads) else \
+        np.zeros((0, 2), dtype=np.int64)
 
 
-def fit_positions(vertices, triangles, valence):
-    """SphereFit parts (centre, radius, d_min, outer) of one part's positions, stacked over meshes.
+# A quad whose fourth corner lies off the plane of its first three by more than
+# this (of r) has its other triangulations counted too (Blender's float32 UV
+# spheres: below 3e-7).
+NON_PLANAR_TOLERANCE = 1e-6
 
-    vertices: (m, n, 3) positions of m meshes of one topology (in part-local
-    vertex ids); triangles: (t, 3) part-local ids; valence: (n,) faces per vertex.
+
+def _planes(xyz, triangles, centre):
+    """Signed distance from the centre of each triangle's plane (m, t) and its unit normal (3 arrays (m, t)).
+
+    xyz: the positions' x, y and z as three (m, n) arrays (cheaper to gather
+    than (m, n, 3)); nan where a triangle has no area, so no plane.
+    """
+    corner = [[c[:, triangles[:, k]] for c in xyz] for k in range(3)]
+    (ax, ay, az), (bx, by, bz), (cx, cy, cz) = corner
+    ux, uy, uz = bx - ax, by - ay, bz - az
+    vx, vy, vz = cx - ax, cy - ay, cz - az
+    nx, ny, nz = uy * vz - uz * vy, uz * vx - ux * vz, ux * vy - uy * vx
+    length = np.sqrt(nx * nx + ny * ny + nz * nz)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        nx, ny, nz = nx / length, ny / length, nz / length
+        signed = nx * (ax - centre[:, 0:1]) + ny * (ay - centre[:, 1:2]) + nz * (az - centre[:, 2:3])
+    return signed, (nx, ny, nz)
+
+
+def fit_positions(vertices, part, local):
+    """The sphere of one part's positions, stacked over m meshes of one topology.
+
+    vertices: (m, n, 3) positions in part-local vertex ids; local: mesh -> part-local ids.
     Returns (centre (m, 3), radius (m,), inner (m,), outer (m,), spread (m,), inside (m,) bool).
     """
-    m, n, _ = vertices.shape
     mean = vertices.mean(axis=1, keepdims=True)
     x = vertices - mean
-    # Least squares: |x|^2 = 2 c.x + k is linear in (c, k); its normal equations, per mesh.
-    system = np.concatenate((2.0 * x, np.ones((m, n, 1))), axis=2)
-    rhs = np.einsum("mni,mni->mn", x, x)
-    normal = np.einsum("mni,mnj->mij", system, system)
-    # pinv, not solve: a flat part makes the system singular (and fails rule 3 afterwards).
-    solution = np.einsum("mij,mj->mi", np.linalg.pinv(normal), np.einsum("mni,mn->mi", system, rhs))
-    centre = mean[:, 0] + solution[:, :3]
+    # Least squares: |x|^2 = 2 c.x + k is linear in (c, k); with x centred on its
+    # mean the normal equations split, and 2 X^T X c = X^T |x|^2 is 3 x 3 per mesh.
+    xt = x.transpose(0, 2, 1)
+    square = np.einsum("mni,mni->mn", x, x)
+    gram, moment = np.matmul(xt, x), np.matmul(xt, square[..., None])
+    try:
+        offset = 0.5 * np.linalg.solve(gram, moment)[..., 0]
+    except np.linalg.LinAlgError:  # a flat part (it fails rule 3 afterwards)
+        offset = 0.5 * np.matmul(np.linalg.pinv(gram), moment)[..., 0]
+    centre = mean[:, 0] + offset
     # The radius-carrying vertices: those of the rarest face count (a UV sphere's
     # poles, an ico sphere's 12 corners; ties: the larger face count).
-    values, counts = np.unique(valence, return_counts=True)
-    rarest = values[np.flatnonzero(counts == counts.min())[-1]]
-    carriers = np.flatnonzero(valence == rarest)
+    values, counts = np.unique(part.valence, return_counts=True)
+    carriers = np.flatnonzero(part.valence == values[np.flatnonzero(counts == counts.min())[-1]])
     carrier_mean = vertices[:, carriers].mean(axis=1)
-    distance = np.linalg.norm(vertices - centre[:, None], axis=2)
-    scale = distance.max(axis=1)
-    symmetric = np.linalg.norm(carrier_mean - centre, axis=1) <= SYMMETRIC_CENTRE_TOLERANCE * scale
+    reach = np.linalg.norm(vertices[:, carriers[0]] - centre, axis=1)
+    symmetric = np.linalg.norm(carrier_mean - centre, axis=1) <= SYMMETRIC_CENTRE_TOLERANCE * reach
     centre = np.where(symmetric[:, None], carrier_mean, centre)
-    distance = np.linalg.norm(vertices - centre[:, None], axis=2)
+    distance = np.sqrt(np.einsum("mni,mni->mn", vertices - centre[:, None], vertices - centre[:, None]))
     radius = distance[:, carriers].max(axis=1)
     with np.errstate(invalid="ignore", divide="ignore"):
         spread = (distance.max(axis=1) - distance.min(axis=1)) / (radius + np.linalg.norm(centre, axis=1))
         outer = distance.max(axis=1) / radius
-        a, b, c = (vertices[:, triangles[:, k]] for k in range(3))
-        plane = np.cross(b - a, c - a)
-        length = np.linalg.norm(plane, axis=2)
-        signed = np.einsum("mti,mti->mt", plane, a - centre[:, None]) / length
-    signed = np.where(length > 0.0, signed, np.nan)  # zero-area triangles have no plane
+    xyz = (vertices[..., 0], vertices[..., 1], vertices[..., 2])
+    triangles = local[part.triangles]
+    signed, (nx, ny, nz) = _planes(xyz, triangles, centre)
+    checks = part.quad_checks
+    if len(checks):
+        rows, fourth, first = checks[:, 0], local[checks[:, 1]], triangles[checks[:, 0], 0]
+        off = sum(n[:, rows] * (c[:, fourth] - c[:, first]) for n, c in zip((nx, ny, nz), xyz))
+        if np.nanmax(np.abs(off) / radius[:, None], initial=0.0) > NON_PLANAR_TOLERANCE:
+            signed = np.concatenate((signed, _planes(xyz, local[part.other_triangles], centre)[0]), axis=1)
     with np.errstate(invalid="ignore"):
-        outward = np.nanmin(np.where(np.isnan(signed), np.inf, signed), axis=1) > 0
-        inward = np.nanmax(np.where(np.isnan(signed), -np.inf, signed), axis=1) < 0
-        inner = np.nanmin(np.abs(np.where(np.isnan(signed), np.inf, signed)), axis=1) / radius
+        outward = np.where(np.isnan(signed), np.inf, signed).min(axis=1) > 0
+        inward = np.where(np.isnan(signed), -np.inf, signed).max(axis=1) < 0
+        inner = np.where(np.isnan(signed), np.inf, np.abs(signed)).min(axis=1) / radius
     return centre, radius, inner, outer, spread, outward | inward
 
 
@@ -236,12 +290,10 @@ def geometric_reason(radius, inner, spread, inside):
                 "of the radius (a Subdivision Surface or a sculpt moves them so; a sphere's vary by less than 1e-4)")
     if not inside:
         return "its centre is not inside all its faces (a dent, or faces turned different ways)"
-    if inner <= PRISM_BOUND * (1.0 + 1e-6):
-        return (f"its faces come within {inner:.3f} r of its centre, as a cylinder's, cone's or prism's do "
-                f"(at most 0.707 r): a sphere keeps every face beyond {MIN_INNER_RADIUS_FRACTION} r")
     if inner < MIN_INNER_RADIUS_FRACTION:
-        return (f"too coarse for a sphere: its faces come within {inner:.3f} r of its centre "
-                f"(at least {MIN_INNER_RADIUS_FRACTION} r needed; a UV sphere of 8 x 4 keeps 0.863 r)")
+        return (f"its faces come within {inner:.3f} r of its centre: a cylinder, cone or prism (never beyond "
+                f"0.707 r), or too coarse a sphere; a sphere keeps every face beyond {MIN_INNER_RADIUS_FRACTION} r "
+                "(the coarsest ico sphere 0.795 r, a UV sphere of 8 x 4 0.863 r)")
     return None
 
 
@@ -258,7 +310,7 @@ def fit_meshes(meshes):
         groups.setdefault(key, []).append(index)
     for indices in groups.values():
         shape = topology(meshes[indices[0]])
-        positions = np.stack([np.asarray(meshes[i].positions, dtype=np.float64) for i in indices])
+        positions = np.stack([meshes[i].positions for i in indices]).astype(np.float64)
         fits = [[] for _ in indices]
         errors = [None] * len(indices)
         if not shape.parts:
@@ -268,15 +320,15 @@ def fit_meshes(meshes):
         for j in np.flatnonzero(~finite):
             errors[j] = NotASphere("a vertex position is not finite (NaN or infinite)")
         positions[~finite] = 0.0
-        for part, (vertex_ids, faces, triangles, closed, valence) in enumerate(shape.parts):
+        for part in shape.parts:
             local = np.full(shape.n_vertices, -1)
-            local[vertex_ids] = np.arange(len(vertex_ids))
-            reason = structural_reason(len(vertex_ids), closed and len(triangles) > 0)
+            local[part.vertex_ids] = np.arange(len(part.vertex_ids))
+            reason = structural_reason(len(part.vertex_ids), part.closed and len(part.triangles) > 0)
             if reason is not None:
                 verdicts = [reason] * len(indices)
             else:
                 centre, radius, inner, outer, spread, inside = fit_positions(
-                    positions[:, vertex_ids], local[triangles], valence)
+                    positions[:, part.vertex_ids], part, local)
                 verdicts = [geometric_reason(radius[j], inner[j], spread[j], inside[j]) for j in range(len(indices))]
             for j, reason in enumerate(verdicts):
                 if errors[j] is not None:
@@ -288,7 +340,7 @@ def fit_meshes(meshes):
                 material = meshes[indices[j]].face_material
                 fits[j].append(SphereFit(
                     centre[j], float(radius[j]), float(inner[j]), float(outer[j]),
-                    int(material[faces[0]]) if material is not None else 0, faces))
+                    int(material[part.faces[0]]) if material is not None else 0, part.faces))
         for j, index in enumerate(indices):
             results[index] = errors[j] if errors[j] is not None else fits[j]
     return results
@@ -315,6 +367,7 @@ def topology_key(arrays):
 UNIFORM_SCALE_TOLERANCE = 1e-6
 # Below this ratio of smallest to largest singular value a transform is flat.
 ZERO_SCALE_RATIO = 1e-12
+FLT_MAX = float(np.finfo(np.float32).max)
 
 
 def world_shapes(centres, radii, matrices):
@@ -330,6 +383,11 @@ def world_shapes(centres, radii, matrices):
     reasons = np.full(n, None, dtype=object)
     finite = np.isfinite(m).all(axis=(1, 2))
     reasons[~finite] = "its transform is not finite (a NaN or infinite location, rotation or scale)"
+    # Blender stores an infinite scale or location as float32's largest value.
+    clamped = finite & (np.abs(m) >= FLT_MAX).any(axis=(1, 2))
+    reasons[clamped] = ("its transform holds float32's largest number (an infinite location or scale, which "
+                        "Blender clamps): nothing Blender renders")
+    finite &= ~clamped
     linear = np.where(finite[:, None, None], m[:, :3, :3], np.eye(3))
     singular = np.linalg.svd(linear, compute_uv=False) if n else np.zeros((0, 3))
     flat = finite & ~(singular[:, -1] > ZERO_SCALE_RATIO * np.maximum(singular[:, 0], 1e-300))
@@ -340,7 +398,4 @@ def world_shapes(centres, radii, matrices):
     uniform = singular[:, 0] - singular[:, -1] <= UNIFORM_SCALE_TOLERANCE * singular[:, 0]
     matrix = np.where(uniform[:, None, None], (radii * singular.mean(axis=1))[:, None, None] * np.eye(3),
                       radii[:, None, None] * linear)
-    with np.errstate(invalid="ignore"):
-        overflow = (reasons == None) & ~(np.isfinite(centre).all(axis=1) & np.isfinite(matrix).all(axis=(1, 2)))  # noqa: E711
-    reasons[overflow] = "scaled or moved beyond the range of floating point numbers"
     return centre, matrix, reasons

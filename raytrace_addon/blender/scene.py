@@ -7,6 +7,7 @@ formula used here.
 """
 
 import math
+from collections import OrderedDict
 from dataclasses import dataclass, field
 
 import bpy
@@ -17,27 +18,7 @@ from .convert import (
     WHITE, SceneError, camera_frame, glass_terms, image_window, light_terms, material_notes, principled_f0,
     projection_of, render_size, surface_terms,
 )
-
-# --- sphere recognition -------------------------------------------------------
-
-# The fewest vertices of a sphere approximation: the icosahedron (Blender's ico
-# sphere at 1 subdivision). A cube (8) and an octahedron (6) also have all
-# vertices equidistant from their centre, with faces at 0.577 r: they are not spheres.
-MIN_SPHERE_VERTICES = 12
-# Faces must keep at least this fraction of the radius from the centre (d_min).
-# Blender's coarsest UV sphere worth the name, 4 x 4, has 0.678; the icosahedron 0.795.
-MIN_INNER_RADIUS_FRACTION = 0.5
-# Vertices count as equidistant when their distances from the fitted centre
-# vary by at most this times (r + |centre|). Blender's UV spheres reach a few
-# float32 ulps (1e-7), but its ico sphere starts from a 5-digit vertex table
-# (1.1e-5 measured at 1 subdivision); 1e-4 r is still below a pixel for any
-# sphere less than 10,000 pixels across.
-SPHERE_SPREAD_TOLERANCE = 1e-4
-# A world matrix scales uniformly when its singular values agree to this: the
-# float32 entries of matrix_world differ from a rotation by a few 1e-8.
-UNIFORM_SCALE_TOLERANCE = 1e-6
-# Below this ratio of smallest to largest singular value a transform is flat.
-ZERO_SCALE_RATIO = 1e-12
+from .fitting import MeshArrays, NotASphere, fit_meshes, world_shapes
 
 GEOMETRY_TYPES = {"MESH", "CURVE", "SURFACE", "META", "FONT", "CURVES", "POINTCLOUD", "VOLUME", "GPENCIL", "GREASEPENCIL"}
 
@@ -48,7 +29,9 @@ class SceneReading:
 
     camera: core.Camera. data: core.SceneData. skipped: [(name, reason)], each
     object once. sources: per shape, a dict with "name", "object" (the original
-    bpy Object), "matrix_world" (4x4 numpy), "inner_radius_fraction" (d_min).
+    bpy Object), "matrix_world" (4x4 numpy), "inner_radius_fraction" (d_min),
+    "outer_radius_fraction" (farthest vertex / radius) and "faces" (the indices
+    of the evaluated mesh's faces that make this shape's part).
     notes: one line per feature of the scene the tracer ignores or approximates
     (materials, lights, world, visibility); render_notes adds those of the settings.
     light_names: the object name of each light in data.lights.
@@ -93,116 +76,110 @@ def read_camera(scene, depsgraph):
 # --- spheres ----------------------------------------------------------------
 
 
-@dataclass(frozen=True)
-class SphereFit:
-    """A mesh recognised as a sphere, in the mesh's own coordinates."""
-
-    centre: np.ndarray
-    radius: float
-    inner_radius_fraction: float  # d_min: nearest triangle plane / radius
+def _read(collection, name, count, width, dtype):
+    array = np.empty(count * width, dtype=dtype)
+    collection.foreach_get(name, array)
+    return array.reshape(-1, width) if width > 1 else array
 
 
-def connected_parts(n_vertices, edges):
-    """Label of each vertex's connected part (the smallest vertex index in it)."""
-    label = np.arange(n_vertices)
-    if len(edges) == 0:
-        return label
-    while True:
-        low = np.minimum(label[edges[:, 0]], label[edges[:, 1]])
-        new = label.copy()
-        np.minimum.at(new, edges[:, 0], low)
-        np.minimum.at(new, edges[:, 1], low)
-        new = new[new]  # pointer jumping: labels converge in O(log diameter) rounds
-        if (new == label).all():
-            return label
-        label = new
+def _attribute(mesh, name, count, width, dtype, field):
+    """A mesh attribute by the generic attribute API (Blender 4.x: one memory copy), or None."""
+    attribute = mesh.attributes.get(name)
+    if attribute is None:
+        return None
+    return _read(attribute.data, field, count, width, dtype)
 
 
-def mesh_parts(mesh):
-    """The mesh cut into connected parts: [(vertices, triangles, faces_per_edge, material_index)].
+def geometry_of(mesh):
+    """(positions float32 (n, 3), corner_vert int32): what tells one mesh's geometry from another's.
 
-    An Array modifier or joined objects make several parts; each is judged on its own.
+    Blender 4.x and 5.x keep both as attributes ('position', '.corner_vert'),
+    read in one copy each (2 us a mesh); 3.x reads them through vertices and loops.
     """
-    co = np.empty(len(mesh.vertices) * 3, dtype=np.float32)
-    mesh.vertices.foreach_get("co", co)
-    co = co.reshape(-1, 3).astype(np.float64)
-    if len(mesh.polygons) and not len(mesh.loop_triangles):
+    n, corners = len(mesh.vertices), len(mesh.loops)
+    positions = _attribute(mesh, "position", n, 3, np.float32, "vector")
+    if positions is None:
+        positions = _read(mesh.vertices, "co", n, 3, np.float32)
+    corner_vert = _attribute(mesh, ".corner_vert", corners, 1, np.int32, "value")
+    if corner_vert is None:
+        corner_vert = _read(mesh.loops, "vertex_index", corners, 1, np.int32)
+    return positions, corner_vert
+
+
+def mesh_arrays(mesh, positions, corner_vert):
+    """fitting.MeshArrays of a mesh: only what the sphere rule needs beyond its geometry.
+
+    Face sizes come from the triangles' faces where Blender 4.1+ has them as one
+    array (each face of k corners makes k - 2 triangles), else from the faces;
+    Blender's triangles only when a face has more than four corners; material
+    indices only when the mesh has more than one material.
+    """
+    n_faces = len(mesh.polygons)
+    if n_faces and not len(mesh.loop_triangles):
         mesh.calc_loop_triangles()  # Blender 3.x computes them on demand (runtime data only)
-    tris = np.empty(len(mesh.loop_triangles) * 3, dtype=np.int32)
-    mesh.loop_triangles.foreach_get("vertices", tris)
-    tris = tris.reshape(-1, 3)
-    tri_material = np.empty(len(mesh.loop_triangles), dtype=np.int32)
-    mesh.loop_triangles.foreach_get("material_index", tri_material)
-    edges = np.empty(len(mesh.edges) * 2, dtype=np.int32)
-    mesh.edges.foreach_get("vertices", edges)
-    edges = edges.reshape(-1, 2)
-    loop_edges = np.empty(len(mesh.loops), dtype=np.int32)
-    mesh.loops.foreach_get("edge_index", loop_edges)
-    faces_per_edge = np.bincount(loop_edges, minlength=len(edges))
-    label = connected_parts(len(co), edges)
-    parts = []
-    for part in np.unique(label):
-        vertex_ids = np.flatnonzero(label == part)
-        local = np.full(len(co), -1)
-        local[vertex_ids] = np.arange(len(vertex_ids))
-        in_part = label[tris[:, 0]] == part
-        materials = tri_material[in_part]
-        parts.append((
-            co[vertex_ids], local[tris[in_part]], faces_per_edge[label[edges[:, 0]] == part],
-            int(materials[0]) if len(materials) else 0,
-        ))
-    return parts
+    triangle_faces = None
+    if hasattr(mesh, "loop_triangle_polygons"):
+        triangle_faces = _read(mesh.loop_triangle_polygons, "value", len(mesh.loop_triangle_polygons), 1, np.int32)
+        face_sizes = np.bincount(triangle_faces, minlength=n_faces) + 2
+    else:
+        face_sizes = _read(mesh.polygons, "loop_total", n_faces, 1, np.int32)
+    triangles = None
+    if n_faces and face_sizes.max() > 4:
+        triangles = _read(mesh.loop_triangles, "vertices", len(mesh.loop_triangles), 3, np.int32)
+        if triangle_faces is None:
+            triangle_faces = _read(mesh.loop_triangles, "polygon_index", len(mesh.loop_triangles), 1, np.int32)
+    face_material = None
+    if len(mesh.materials) > 1:
+        face_material = _read(mesh.polygons, "material_index", n_faces, 1, np.int32)
+    return MeshArrays(positions, corner_vert, face_sizes, triangles, triangle_faces, face_material)
 
 
-def fit_sphere(vertices, triangles, faces_per_edge):
-    """SphereFit of a closed mesh whose vertices lie on one sphere, else the reason it is not one.
+class FitCache:
+    """Fits kept between reads, found by the mesh's geometry (positions and face corners).
 
-    Centre: the least-squares sphere through the vertices (|x|^2 = 2 c.x + k is
-    linear in c and k). d_min: the smallest distance of a triangle's plane from
-    the centre, over the radius; the centre must lie on the inner side of all of them.
+    An evaluated mesh is a new datablock in every depsgraph (a render makes its
+    own, and a modifier's result has no lasting address), so its address cannot
+    find its fit again: its geometry does. The key holds the vertex, corner and
+    face counts and two independent 64-bit hashes of the positions' and the
+    corners' bytes. Moving, turning or scaling an object changes no geometry and
+    keeps its fit; editing the mesh (or a modifier's result) changes the key.
+    Bounded: the least recently used entries go once more than MAX_VERTICES
+    vertices are held.
     """
-    n = len(vertices)
-    if n < MIN_SPHERE_VERTICES:
-        return f"only {n} vertices: a sphere approximation needs at least {MIN_SPHERE_VERTICES}"
-    if len(faces_per_edge) == 0 or (faces_per_edge != 2).any():
-        return "the mesh is not closed (an edge without exactly two faces)"
-    mean = vertices.mean(axis=0)
-    x = vertices - mean
-    system = np.column_stack((2.0 * x, np.ones(n)))
-    solution = np.linalg.lstsq(system, np.einsum("ij,ij->i", x, x), rcond=None)[0]
-    centre = mean + solution[:3]
-    distance = np.linalg.norm(vertices - centre, axis=1)
-    # The circumscribed sphere: the whole mesh lies inside it, as the ray-cast bounds assume.
-    radius = distance.max()
-    if not radius > 0.0:
-        return "the mesh has no extent"
-    spread = distance.max() - distance.min()
-    if spread > SPHERE_SPREAD_TOLERANCE * (radius + np.linalg.norm(centre)):
-        return f"not a sphere: the vertices' distances from their best centre vary by {spread / radius:.3g} of the radius"
-    a, b, c = (vertices[triangles[:, k]] for k in range(3))
-    normal = np.cross(b - a, c - a)
-    length = np.linalg.norm(normal, axis=1)
-    keep = length > 0.0  # zero-area triangles have no plane
-    signed = np.einsum("ij,ij->i", normal[keep], a[keep] - centre) / length[keep]
-    if not len(signed) or not ((signed > 0).all() or (signed < 0).all()):
-        return "not a sphere: its centre is not inside the mesh"
-    inner = float(np.abs(signed).min() / radius)
-    if inner < MIN_INNER_RADIUS_FRACTION:
-        return f"too coarse for a sphere: its faces come within {inner:.3f} r of the centre (at least {MIN_INNER_RADIUS_FRACTION} r needed)"
-    return SphereFit(centre, float(radius), inner)
+
+    MAX_VERTICES = 4_000_000
+
+    def __init__(self):
+        self.entries = OrderedDict()  # key -> fits
+        self.vertices = 0
+        self.hits = self.misses = 0  # how often get() found a fit, and did not
+
+    @staticmethod
+    def key(positions, corner_vert, n_faces):
+        return (len(positions), len(corner_vert), n_faces, hash(positions.tobytes()), hash(corner_vert.tobytes()))
+
+    def get(self, key):
+        fits = self.entries.get(key)
+        if fits is None:
+            self.misses += 1
+            return None
+        self.hits += 1
+        self.entries.move_to_end(key)
+        return fits
+
+    def put(self, key, fits):
+        if key not in self.entries:
+            self.vertices += key[0]
+        self.entries[key] = fits
+        while self.vertices > self.MAX_VERTICES and len(self.entries) > 1:
+            self.vertices -= self.entries.popitem(last=False)[0][0]
+
+    def clear(self):
+        self.entries.clear()
+        self.vertices = 0
 
 
-def shape_from_fit(fit, matrix_world):
-    """(centre, 3x3 matrix) of the world-space shape, or a reason it is degenerate."""
-    m = np.asarray(matrix_world, dtype=np.float64)
-    linear = m[:3, :3]
-    singular = np.linalg.svd(linear, compute_uv=False)
-    if not np.isfinite(singular).all() or singular[-1] <= ZERO_SCALE_RATIO * max(singular[0], 1e-300):
-        return "scaled to zero along an axis: nothing to render"
-    centre = linear @ fit.centre + m[:3, 3]
-    if singular[0] - singular[-1] <= UNIFORM_SCALE_TOLERANCE * singular[0]:
-        return centre, fit.radius * float(np.mean(singular)) * np.eye(3)
-    return centre, fit.radius * linear
+FITS = FitCache()
 
 
 # --- materials --------------------------------------------------------------
@@ -231,16 +208,24 @@ def node_f0(node):
     return principled_f0(specular=_value(node, ("Specular",), 0.5))
 
 
+ALWAYS_NODES = bpy.app.version >= (5, 0, 0)
+
+
 def uses_nodes(block):
     """Whether a material or world renders through its node tree (always, from Blender 5.0)."""
     if block.node_tree is None:
         return False
-    return bpy.app.version >= (5, 0, 0) or block.use_nodes
+    return ALWAYS_NODES or block.use_nodes
 
 
 def _output_surface_node(tree, output_type):
-    outputs = [n for n in tree.nodes if n.bl_idname == output_type]
-    active = [n for n in outputs if getattr(n, "is_active_output", False)] or outputs
+    # Blender's own choice of the active output (one C call), else a scan of the nodes.
+    active = tree.get_output_node("ALL") if hasattr(tree, "get_output_node") else None
+    if active is not None and active.bl_idname == output_type:
+        active = [active]
+    else:
+        outputs = [n for n in tree.nodes if n.bl_idname == output_type]
+        active = [n for n in outputs if getattr(n, "is_active_output", False)] or outputs
     for node in active:
         socket = node.inputs.get("Surface")
         if socket is not None and socket.is_linked:
@@ -323,20 +308,6 @@ def object_material(obj, index):
     return materials[index] if index < len(materials) else None
 
 
-def fit_mesh(mesh):
-    """[(SphereFit, material_index)] of every part of a mesh, or the reason it is not all spheres."""
-    if len(mesh.vertices) == 0:
-        return []
-    fits = []
-    parts = mesh_parts(mesh)
-    for vertices, triangles, faces_per_edge, material_index in parts:
-        fit = fit_sphere(vertices, triangles, faces_per_edge)
-        if isinstance(fit, str):
-            return fit if len(parts) == 1 else f"one of its {len(parts)} parts: {fit}"
-        fits.append((fit, material_index))
-    return fits
-
-
 # --- lights and world -------------------------------------------------------
 
 def light_entry(light, matrix_world):
@@ -383,15 +354,19 @@ def world_colour(world):
 # --- visibility -------------------------------------------------------------
 
 
-def render_visible_collections(view_layer):
-    """Collections whose objects the view layer renders (not excluded, not hidden for render)."""
+def render_visible_objects(view_layer):
+    """Names of the objects in collections that the view layer renders (not excluded, not hidden for render).
+
+    One walk over the collections: Object.users_collection scans every
+    collection and scene per call, which made reading n objects cost n^2.
+    """
     visible = set()
 
     def walk(layer_collection):
         collection = layer_collection.collection
         if layer_collection.exclude or collection.hide_render:
             return
-        visible.add(collection.name_full)
+        visible.update(obj.name_full for obj in collection.objects)
         for child in layer_collection.children:
             walk(child)
 
@@ -399,25 +374,25 @@ def render_visible_collections(view_layer):
     return visible
 
 
-def hidden_for_render(obj, visible_collections):
+def hidden_for_render(obj, visible_objects):
     """Why an original object is left out of renders, or None if it is rendered."""
     if obj.hide_render:
         return "disabled in renders"
-    if not any(c.name_full in visible_collections for c in obj.users_collection):
+    if obj.name_full not in visible_objects:
         return "its collections are disabled in renders"
     return None
 
 
-def left_out_of_renders(instance, original, visible_collections):
+def left_out_of_renders(instance, original, visible_objects):
     """Whether a render leaves out this instance of a viewport depsgraph (which holds more).
 
     A plain object: by its own and its collections' render visibility. An instance:
     by the instanced object's switch and by its instancer's visibility.
     """
     if not instance.is_instance:
-        return hidden_for_render(original, visible_collections) is not None
+        return hidden_for_render(original, visible_objects) is not None
     instancer = instance.parent
-    if instancer is not None and hidden_for_render(instancer.original, visible_collections):
+    if instancer is not None and hidden_for_render(instancer.original, visible_objects):
         return True
     return original.hide_render
 
@@ -427,10 +402,7 @@ def left_out_of_renders(instance, original, visible_collections):
 
 class _Collector:
     def __init__(self):
-        self.centres, self.matrices, self.terms, self.sources, self.lights = [], [], [], [], []
-        self.casts_shadow, self.light_names = [], []
-        self.skipped = {}
-        self.notes = []
+        self.lights, self.light_names, self.skipped, self.notes = [], [], {}, []
 
     def skip(self, name, reason):
         self.skipped.setdefault(name, reason)
@@ -438,6 +410,18 @@ class _Collector:
     def note(self, text):
         if text and text not in self.notes:
             self.notes.append(text)
+
+
+@dataclass
+class _MeshInstance:
+    """One mesh instance met in the depsgraph, until its mesh's fits are known."""
+
+    name: str
+    original: object
+    matrix: np.ndarray
+    mesh: int  # index into this read's meshes
+    terms: tuple  # the material terms of each material slot (at least one)
+    casts_shadow: bool
 
 
 def scene_depsgraph(scene, depsgraph=None):
@@ -460,15 +444,18 @@ def scene_depsgraph(scene, depsgraph=None):
 def read_scene(scene, depsgraph=None):
     """SceneReading of `scene` through `depsgraph` (default: the context's evaluated one).
 
-    Raises SceneError when there is no usable camera.
+    Raises SceneError when there is no usable camera. Any one object that cannot
+    be traced is skipped with its name and reason; the rest is read.
     """
     depsgraph = scene_depsgraph(scene, depsgraph)
     camera = read_camera(scene, depsgraph)
     out = _Collector()
     render_depsgraph = getattr(depsgraph, "mode", "VIEWPORT") == "RENDER"
-    visible_collections = render_visible_collections(depsgraph.view_layer)
-    fits = {}
-    terms = {}  # material pointer (0: none) -> (kd, ks, p, km): spheres often share materials
+    visible_objects = render_visible_objects(depsgraph.view_layer)
+    meshes = {}  # evaluated mesh address -> index: stable while the depsgraph lives
+    mesh_fits, pending = [], []  # per mesh: fits (or NotASphere, or None until fitted); (index, key, arrays)
+    terms = {}  # material address (0: none) -> (kd, ks, p, km): spheres often share materials
+    instances = []
     seen = set()
     for instance in depsgraph.object_instances:
         obj = instance.object
@@ -479,9 +466,12 @@ def read_scene(scene, depsgraph=None):
             continue
         if not instance.show_self:
             continue
-        if not render_depsgraph and left_out_of_renders(instance, original, visible_collections):
+        if not render_depsgraph and left_out_of_renders(instance, original, visible_objects):
             continue
         matrix = np.array(instance.matrix_world, dtype=np.float64)
+        if not np.isfinite(matrix).all():
+            out.skip(name, "its transform is not finite (a NaN or infinite location, rotation or scale)")
+            continue
         if obj.type == "LIGHT":
             entry, notes = light_entry(obj.data, matrix)
             for note in notes:
@@ -497,68 +487,119 @@ def read_scene(scene, depsgraph=None):
             out.skip(name, "invisible to camera rays")
             continue
         if obj.type != "MESH":
-            out.skip(name, f"a {obj.type.lower()} object, not a mesh")
+            out.skip(name, f"a {_TYPE_WORDS.get(obj.type, obj.type.lower() + ' object')}, not a mesh: "
+                           "the tracer finds spheres in meshes only")
             continue
         mesh = obj.data
-        # Instanced geometry can be temporary: its address alone could be reused.
-        key = (mesh.as_pointer(), mesh.name, len(mesh.vertices), len(mesh.polygons))
-        if key not in fits:
-            fits[key] = fit_mesh(mesh)
-        if isinstance(fits[key], str):
-            out.skip(name, fits[key])
-            continue
-        for fit, material_index in fits[key]:
-            shape = shape_from_fit(fit, matrix)
-            if isinstance(shape, str):
-                out.skip(name, shape)
-                break
-            out.centres.append(shape[0])
-            out.matrices.append(shape[1])
-            material = object_material(obj, material_index)
+        address = mesh.as_pointer()
+        if address not in meshes:
+            meshes[address] = len(mesh_fits)
+            mesh_fits.append(_fits_of(obj, original, mesh, len(mesh_fits), pending))
+        if mesh_fits[meshes[address]] is _EMPTY:
+            continue  # a geometry-nodes object whose output is only instances: nothing of its own to render
+        slots = [object_material(obj, k) for k in range(max(len(obj.material_slots), 1))]
+        slot_terms = []
+        for material in slots:
             pointer = 0 if material is None else material.as_pointer()
             if pointer not in terms:
                 terms[pointer], notes = material_terms(material)
                 for note in notes:
                     out.note(note)
-            out.terms.append(terms[pointer])
-            out.casts_shadow.append(bool(getattr(obj, "visible_shadow", True)))
-            for ray_kind in ("glossy", "transmission"):
-                if not getattr(obj, f"visible_{ray_kind}", True):
-                    out.note(f"object '{name}': Blender hides it from {ray_kind} rays; "
-                             "the tracer's reflected and refracted rays still see it")
-            out.sources.append({
-                "name": name, "object": original, "matrix_world": matrix,
-                "inner_radius_fraction": fit.inner_radius_fraction,
-            })
+            slot_terms.append(terms[pointer])
+        for ray_kind in ("glossy", "transmission"):
+            if not getattr(obj, f"visible_{ray_kind}", True):
+                out.note(f"object '{name}': Blender hides it from {ray_kind} rays; "
+                         "the tracer's reflected and refracted rays still see it")
+        instances.append(_MeshInstance(name, original, matrix, meshes[address], tuple(slot_terms),
+                                       bool(getattr(obj, "visible_shadow", True))))
+    if pending:
+        for (index, key, arrays), fits in zip(pending, fit_meshes([arrays for _, _, arrays in pending])):
+            mesh_fits[index] = fits
+            if key is not None:
+                FITS.put(key, fits)
     if not render_depsgraph:
         # Objects hidden in the viewport are not in a viewport depsgraph, yet renders show them.
         for obj in scene.objects:
             if obj.name_full in seen or (obj.type not in GEOMETRY_TYPES and obj.type != "LIGHT"):
                 continue
-            if hidden_for_render(obj, visible_collections) is None and obj.visible_get() is False:
+            if hidden_for_render(obj, visible_objects) is None and obj.visible_get() is False:
                 out.skip(obj.name, "hidden in the viewport, so absent from this (viewport) depsgraph")
-    return _reading(scene, camera, out)
+    return _reading(scene, camera, out, instances, mesh_fits)
 
 
 MATERIAL_FIELDS = ("kd", "ks", "p", "km", "transmission", "ior", "kt", "kr")
+_EMPTY = "empty"
+_TYPE_WORDS = {"META": "metaball", "CURVE": "curve", "SURFACE": "NURBS surface", "FONT": "text object",
+               "CURVES": "hair curves object", "POINTCLOUD": "point cloud", "VOLUME": "volume",
+               "GPENCIL": "grease pencil object", "GREASEPENCIL": "grease pencil object"}
 
 
-def _reading(scene, camera, out):
-    n = len(out.centres)
-    shapes = Shapes(np.reshape(out.centres, (n, 3)), np.reshape(out.matrices, (n, 3, 3)))
-    if n:
-        materials = Materials(**{key: np.array([t[key] for t in out.terms], dtype=np.float64) for key in MATERIAL_FIELDS})
+def _fits_of(obj, original, mesh, index, pending):
+    """The cached fits of evaluated mesh number `index`, or None after queueing its arrays in `pending`.
+
+    An object in edit mode has an empty evaluated mesh until something asks for
+    it: to_mesh() gives the edit geometry that F12 renders (and to_mesh_clear frees it).
+    """
+    edit_mode = not len(mesh.vertices) and original.type == "MESH" and original.data.is_editmode
+    if not len(mesh.vertices) and not edit_mode:
+        return _EMPTY
+    if edit_mode:
+        mesh = obj.to_mesh()
+        try:
+            if not len(mesh.vertices):
+                return NotASphere("in edit mode, and its edit geometry has no vertices")
+            positions, corner_vert = geometry_of(mesh)
+            pending.append((index, None, mesh_arrays(mesh, positions, corner_vert)))  # edits change: not cached
+        finally:
+            obj.to_mesh_clear()
+        return None
+    positions, corner_vert = geometry_of(mesh)
+    key = FitCache.key(positions, corner_vert, len(mesh.polygons))
+    fits = FITS.get(key)
+    if fits is not None:
+        return fits
+    pending.append((index, key, mesh_arrays(mesh, positions, corner_vert)))
+    return None
+
+
+def _reading(scene, camera, out, instances, mesh_fits):
+    """The SceneReading: every sphere part of every mesh instance placed in the world, in one pass."""
+    rows = []  # (instance, fit)
+    for instance in instances:
+        fits = mesh_fits[instance.mesh]
+        if isinstance(fits, NotASphere):
+            out.skip(instance.name, str(fits))
+            continue
+        rows.extend((instance, fit) for fit in fits)
+    n = len(rows)
+    centre, matrix, reasons = world_shapes(
+        np.reshape([fit.centre for _, fit in rows], (n, 3)), np.array([fit.radius for _, fit in rows]),
+        np.reshape([instance.matrix for instance, _ in rows], (n, 4, 4)))
+    broken = {id(instance) for (instance, _), reason in zip(rows, reasons) if reason is not None}
+    for (instance, _), reason in zip(rows, reasons):
+        if reason is not None:
+            out.skip(instance.name, reason)
+    keep = [k for k, (instance, _) in enumerate(rows) if id(instance) not in broken]  # all parts or none
+    terms = [instance.terms[min(fit.material_index, len(instance.terms) - 1)] for instance, fit in (rows[k] for k in keep)]
+    sources = tuple({
+        "name": instance.name, "object": instance.original, "matrix_world": instance.matrix,
+        "inner_radius_fraction": fit.inner_radius_fraction, "outer_radius_fraction": fit.outer_radius_fraction,
+        "faces": fit.faces,
+    } for instance, fit in (rows[k] for k in keep))
+    m = len(keep)
+    shapes = Shapes(centre[keep].reshape(m, 3), matrix[keep].reshape(m, 3, 3))
+    if m:
+        materials = Materials(**{key: np.array([t[key] for t in terms], dtype=np.float64) for key in MATERIAL_FIELDS})
     else:
         materials = Materials(np.zeros((0, 3)))
     background, note = world_colour(scene.world)
     out.note(note)
     data = SceneData(
         shapes, materials, Lights.from_list(out.lights),
-        ambient=background, background=background, names=tuple(s["name"] for s in out.sources),
-        casts_shadow=np.array(out.casts_shadow, dtype=bool),
+        ambient=background, background=background, names=tuple(s["name"] for s in sources),
+        casts_shadow=np.array([rows[k][0].casts_shadow for k in keep], dtype=bool),
     )
-    return SceneReading(camera, data, list(out.skipped.items()), tuple(out.sources), out.notes,
-                        tuple(out.light_names))
+    return SceneReading(camera, data, list(out.skipped.items()), sources, out.notes, tuple(out.light_names))
 
 
 def render_notes(reading, settings):

@@ -38,7 +38,7 @@ def look_at_origin(scene, distance=10.0, **data):
 INNER_FRACTION_TOLERANCE = 16 * EPS32
 
 
-@pytest.mark.parametrize("segments,rings", [(32, 16), (16, 8), (8, 4), (64, 32), (5, 3), (7, 9), (4, 4)])
+@pytest.mark.parametrize("segments,rings", [(32, 16), (16, 8), (8, 4), (64, 32), (5, 4), (7, 9), (6, 4)])
 def test_uv_spheres_of_any_resolution(empty_scene, segments, rings):
     look_at_origin(empty_scene)
     add_uv_sphere(empty_scene, "Ball", (1.0, 2.0, 3.0), radius=0.7, segments=segments, rings=rings)
@@ -51,6 +51,16 @@ def test_uv_spheres_of_any_resolution(empty_scene, segments, rings):
     assert bool(shapes.is_sphere[0])
     inner = read.sources[0]["inner_radius_fraction"]
     assert inner == pytest.approx(uv_sphere_inner_fraction(segments, rings), abs=INNER_FRACTION_TOLERANCE)
+
+
+@pytest.mark.parametrize("segments,rings", [(5, 3), (4, 4), (4, 8), (3, 8)])
+def test_uv_spheres_too_coarse_to_tell_from_a_prism(empty_scene, segments, rings):
+    """d_min <= 0.75 (docs/scene.md): 5 x 3 keeps 0.701 r, 4 x 4 0.679 r, below what the rule accepts."""
+    look_at_origin(empty_scene)
+    add_uv_sphere(empty_scene, "Ball", radius=0.7, segments=segments, rings=rings)
+    read = reading(empty_scene)
+    assert read.data.names == ()
+    assert f"within {uv_sphere_inner_fraction(segments, rings):.3f} r" in dict(read.skipped)["Ball"]
 
 
 @pytest.mark.parametrize("subdivisions,inner", [
@@ -132,7 +142,7 @@ def test_non_spheres_are_skipped_and_named_once(empty_scene):
     assert len(read.skipped) == len(reasons) == 6
     assert "12" in reasons["Box"]
     assert "not closed" in reasons["Bowl"]
-    assert "not a sphere" in reasons["Bumpy"] and "not a sphere" in reasons["Smoothed"]
+    assert "not on one sphere" in reasons["Bumpy"] and "not on one sphere" in reasons["Smoothed"]
     assert "too coarse" in reasons["Coarse"]  # 3 x 8: faces at 0.497 r
     assert "curve" in reasons["Curvy"]
 

@@ -1,0 +1,87 @@
+"""How long read_scene takes on 500 sphere objects: a first read, then a second after moving
+every object (none re-modelled). A measurement, not a test (timings on shared machines are
+not assertions):
+
+    python tests/blender/read_speed.py [--shared] [--root CHECKOUT]
+    blender -b --factory-startup --python tests/blender/read_speed.py -- [--shared] [--root CHECKOUT]
+
+Each of the 500 objects is a 32 x 16 UV sphere with its own mesh and material (--shared: one
+mesh and material for all), placed at random. Prints the best of three rounds, CPU time of the
+process beside wall time (a loaded machine stretches the wall time, not the CPU time).
+"""
+
+import math
+import os
+import sys
+import time
+
+args = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else sys.argv[1:]
+root = args[args.index("--root") + 1] if "--root" in args else os.path.dirname(os.path.dirname(os.path.dirname(
+    os.path.abspath(__file__))))
+sys.path.insert(0, root)
+
+import bpy  # noqa: E402
+import bmesh  # noqa: E402
+import numpy as np  # noqa: E402
+
+from raytrace_addon.blender import scene as reader  # noqa: E402
+
+COUNT = 500
+
+
+def build(shared):
+    bpy.ops.wm.read_homefile(use_empty=True)
+    scene = bpy.context.scene
+    camera = bpy.data.objects.new("Camera", bpy.data.cameras.new("Camera"))
+    scene.collection.objects.link(camera)
+    scene.camera = camera
+    camera.location, camera.rotation_euler = (0.0, -60.0, 0.0), (math.pi / 2, 0.0, 0.0)
+    rng = np.random.default_rng(0)
+    mesh = None
+    for k in range(COUNT):
+        if mesh is None or not shared:
+            mesh = bpy.data.meshes.new(f"Sphere{k}")
+            bm = bmesh.new()
+            bmesh.ops.create_uvsphere(bm, u_segments=32, v_segments=16, radius=1.0)
+            bm.to_mesh(mesh)
+            bm.free()
+            mesh.materials.append(bpy.data.materials.new(f"Material{k}"))
+        obj = bpy.data.objects.new(f"Sphere{k}", mesh)
+        obj.location, obj.scale = rng.uniform(-20.0, 20.0, 3), (0.3, 0.3, 0.3)
+        scene.collection.objects.link(obj)
+    return scene
+
+
+def timed_read(scene):
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    wall, cpu = time.perf_counter(), time.process_time()
+    reading = reader.read_scene(scene, depsgraph)
+    assert len(reading.data.names) == COUNT, reading.skipped[:3]
+    return time.process_time() - cpu, time.perf_counter() - wall
+
+
+def move_all(scene, dz):
+    for obj in scene.objects:
+        if obj.type == "MESH":
+            obj.location.z += dz
+
+
+def main():
+    shared = "--shared" in args
+    scene = build(shared)
+    first, second = [], []
+    for _ in range(3):
+        if hasattr(reader, "FITS"):
+            reader.FITS.clear()
+        move_all(scene, 0.01)
+        first.append(timed_read(scene))
+        move_all(scene, 0.5)
+        second.append(timed_read(scene))
+    (c1, w1), (c2, w2) = min(first), min(second)
+    print(f"read_scene, {COUNT} spheres ({'one shared mesh' if shared else 'a mesh each'}), Blender "
+          f"{bpy.app.version_string}: first read {1e3 * c1:.0f} ms CPU ({1e3 * w1:.0f} ms wall), "
+          f"second read, all moved {1e3 * c2:.0f} ms CPU ({1e3 * w2:.0f} ms wall); load average "
+          f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
+
+
+main()
