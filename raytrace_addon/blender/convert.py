@@ -222,8 +222,8 @@ def material_notes(name, values):
     values: what the scene reader found, by Blender's input names (absent when the
     node has no such input): 'Emission Strength' with 'Emission Color' (or 3.x 'Emission'),
     'Subsurface Weight' / 'Subsurface', 'Coat Weight' / 'Clearcoat', 'Sheen Weight' /
-    'Sheen', 'Alpha', 'Anisotropic', 'Transmission Roughness' (3.x), the glass's 'Roughness'
-    and 'transmission', 'linked' (the names of inputs driven by links: textures) and
+    'Sheen', 'Alpha', 'Anisotropic', 'Transmission Roughness' (3.x), 'Metallic', 'Roughness',
+    'transmission', 'linked' (the names of inputs driven by links: textures) and
     'node' (what the surface is, when it is no BSDF the tracer reads).
     """
     notes = []
@@ -242,6 +242,9 @@ def material_notes(name, values):
         rough = max(values.get("Roughness", 0.0), values.get("Transmission Roughness", 0.0))
         if rough > 0:
             notes.append(f"rough glass (roughness {rough:.3g}) is traced as smooth glass: sharp reflection and refraction")
+    if values.get("Metallic", 0.0) > 0 and values.get("Roughness", 0.0) > 0:
+        notes.append(f"rough metal (roughness {values['Roughness']:.3g}): its blurred reflection is traced as "
+                     "a sharp mirror of (1 - roughness) its strength plus a broad highlight")
     linked = values.get("linked", ())
     if linked:
         notes.append(f"{', '.join(linked)} {'is' if len(linked) == 1 else 'are'} linked (a texture or node): "

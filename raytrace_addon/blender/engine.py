@@ -12,9 +12,9 @@ import numpy as np
 
 from ..core import TileTracer
 from ..core.errors import UserError, internal_error_message
-from . import images
+from . import images, notes
 from .api import scene_settings
-from .scene import read_scene
+from .scene import read_scene, render_notes
 
 ENGINE_ID = "RAYTRACE_EUVW"
 
@@ -95,7 +95,9 @@ class RaytraceRenderEngine(bpy.types.RenderEngine):
             return
         if reading.skipped:
             self.report({"WARNING"}, skipped_message(reading.skipped))
-        for note in reading.notes:
+        frame_notes = render_notes(reading, settings)
+        notes.remember(scene, frame_notes)
+        for note in frame_notes:
             self.report({"INFO"}, note)
         # One entry per shape, and a last 0 that object index -1 (a miss) picks.
         pass_index = np.array([source["object"].pass_index for source in reading.sources] + [0])

@@ -12,11 +12,11 @@ import bpy
 from bpy.props import EnumProperty, StringProperty
 
 from ..core import TileTracer
-from . import images, verify
+from . import images, notes, verify
 from ..core.errors import UserError, internal_error_message
 from .engine import engine_settings, skipped_message
 from .properties import VIEW_MODES
-from .scene import SceneError, read_scene
+from .scene import SceneError, read_scene, render_notes
 
 # Aux outputs each view mode needs from the core.
 _OUTPUTS = {
@@ -197,7 +197,9 @@ class RAYTRACE_OT_render_image(bpy.types.Operator):
     def finish_report(self, job, image, context):
         if job.reading.skipped:
             self.report({"WARNING"}, skipped_message(job.reading.skipped))
-        for note in job.reading.notes:  # approximations made, such as an area light traced as a point
+        job_notes = render_notes(job.reading, job.tracer.settings)
+        notes.remember(context.scene, job_notes)
+        for note in job_notes:  # what the tracer ignores or approximates, such as rough glass
             self.report({"INFO"}, note)
         if context.window_manager is not None:
             images.show_in_image_editor(image, context.window_manager)

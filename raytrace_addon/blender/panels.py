@@ -2,7 +2,7 @@
 
 import bpy
 
-from . import construction
+from . import construction, notes
 from .engine import ENGINE_ID
 
 
@@ -38,6 +38,7 @@ class RaytracePanel:
         layout.separator()
         layout.label(text="Explain a pixel (i, j)")
         construction.draw_panel(layout, context.scene)
+        notes.draw(layout, context.scene)
 
 
 class RENDER_PT_raytrace(RaytracePanel, bpy.types.Panel):
@@ -109,6 +110,25 @@ class DATA_PT_raytrace_light(EnginePropertiesPanel, bpy.types.Panel):
         if light.type == "SPOT":
             col.prop(light, "spot_size")
             col.prop(light, "spot_blend")
+        # The extent the tracer samples for soft shadows (with 2 x 2 samples or more), and its shadow switch.
+        if light.type == "AREA":
+            col.prop(light, "shape")
+            if light.shape in ("SQUARE", "DISK"):
+                col.prop(light, "size")
+            else:
+                col.prop(light, "size", text="Size X")
+                col.prop(light, "size_y", text="Y")
+        elif light.type == "SUN":
+            col.prop(light, "angle")
+        else:
+            col.prop(light, "shadow_soft_size", text="Radius")
+            if hasattr(light, "use_soft_falloff"):
+                col.prop(light, "use_soft_falloff")
+        cycles = getattr(light, "cycles", None)
+        if cycles is not None and hasattr(cycles, "cast_shadow"):  # Cycles' switch before 4.0
+            col.prop(cycles, "cast_shadow")
+        else:
+            col.prop(light, "use_shadow", text="Cast Shadow")
 
 
 classes = (RENDER_PT_raytrace, VIEW3D_PT_raytrace, VIEWLAYER_PT_raytrace_passes, DATA_PT_raytrace_light)

@@ -287,9 +287,10 @@ def material_terms(material):
         if principled is not None:
             transmission = _value(principled, ("Transmission Weight", "Transmission"), 0.0)
             roughness = _value(principled, ("Roughness",), 0.5)
-            values = dict(_noted_values(principled), transmission=transmission, Roughness=roughness)
+            metallic = _value(principled, ("Metallic",), 0.0)
+            values = dict(_noted_values(principled), transmission=transmission, Roughness=roughness, Metallic=metallic)
             terms = glass_terms(
-                _value(principled, ("Base Color",), WHITE), _value(principled, ("Metallic",), 0.0),
+                _value(principled, ("Base Color",), WHITE), metallic,
                 roughness, node_f0(principled), transmission, _value(principled, ("IOR",), 1.5),
             )
             return terms, notes + material_notes(name, values)

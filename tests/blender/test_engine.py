@@ -217,3 +217,24 @@ def test_headless_engine_saved_in_the_file(tmp_path):
     assert run.returncode == 0, run.stderr
     assert (tmp_path / "farm_0004.png").exists(), run.stdout[-2000:]
     assert "not available" not in run.stdout and run.stdout.count("| Ray Tracer | Tile 1/1") == 1, run.stdout[-2000:]
+
+
+def test_f12_keeps_the_renders_notes_for_the_panel(tmp_path):
+    """After F12 the panel shows one line per feature the tracer approximated (here a rough glass ball)."""
+    from raytrace_addon.blender import notes
+
+    scene = engine_scene()
+    material = bpy.data.materials.new("Frosted")
+    if material.node_tree is None:
+        material.use_nodes = True
+    node = material.node_tree.nodes["Principled BSDF"]
+    (node.inputs.get("Transmission Weight") or node.inputs["Transmission"]).default_value = 1.0
+    node.inputs["Roughness"].default_value = 0.3
+    for obj in scene.objects:
+        if obj.type == "MESH":
+            obj.data.materials.clear()
+            obj.data.materials.append(material)
+    scene.render.filepath = str(tmp_path / "still.exr")
+    bpy.ops.render.render(write_still=True)
+    shown = notes.recall(scene)
+    assert any("Frosted" in note and "rough glass" in note for note in shown)

@@ -51,7 +51,9 @@ def test_notes_name_each_ignored_feature_once():
     assert material_notes("Plain", {"Emission Color": (1, 1, 1), "Emission Strength": 0.0, "Alpha": 1.0,
                                     "linked": []}) == []
     assert material_notes("Smooth", {"transmission": 1.0, "Roughness": 0.0}) == []
-    assert material_notes("Opaque", {"transmission": 0.0, "Roughness": 0.5}) == []  # roughness of an opaque surface is modelled
+    assert material_notes("Opaque", {"transmission": 0.0, "Roughness": 0.5}) == []  # a rough dielectric: Blinn-Phong
+    assert "rough metal" in material_notes("Brushed", {"Metallic": 1.0, "Roughness": 0.4})[0]
+    assert material_notes("Polished", {"Metallic": 1.0, "Roughness": 0.0}) == []
 
 
 def rotation_about_x(angle):
