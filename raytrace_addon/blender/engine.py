@@ -12,7 +12,7 @@ import numpy as np
 
 from ..core import TileTracer
 from ..core.errors import UserError, internal_error_message
-from . import images, notes
+from . import images, notes, viewport
 from .api import scene_settings
 from .scene import read_scene, render_notes
 
@@ -58,6 +58,36 @@ class RaytraceRenderEngine(bpy.types.RenderEngine):
     bl_use_postprocess = True  # the compositor and sequencer run on our result
     bl_use_eevee_viewport = True  # Material Preview shading in the 3D View uses EEVEE
     bl_use_shading_nodes_custom = False  # the standard material nodes (Principled BSDF)
+
+    # --- the rendered viewport (blender/viewport.py) ---------------------
+
+    def view_update(self, context, depsgraph):
+        """The scene changed while a 3D View shows Rendered shading: read it again, restart the trace."""
+        try:
+            self.viewport_session().update(context, depsgraph)
+        except Exception as error:
+            traceback.print_exc()
+            viewport.draw_failure(self, error)
+
+    def view_draw(self, context, depsgraph):
+        """Draw what the trace has so far (restarting it when the view moved)."""
+        try:
+            self.viewport_session().draw(self, context, depsgraph)
+        except Exception as error:
+            traceback.print_exc()
+            viewport.draw_failure(self, error)
+
+    def viewport_session(self):
+        session = getattr(self, "_viewport_session", None)
+        if session is None:
+            session = self._viewport_session = viewport.ViewportSession()
+        return session
+
+    def __del__(self):
+        # Blender frees the engine when the 3D View leaves Rendered shading: stop its worker.
+        session = getattr(self, "_viewport_session", None)
+        if session is not None:
+            session.close()
 
     def update_render_passes(self, scene=None, renderlayer=None):
         self.register_pass(scene, renderlayer, "Combined", 4, "RGBA", "COLOR")

@@ -442,14 +442,17 @@ def scene_depsgraph(scene, depsgraph=None):
     return depsgraph
 
 
-def read_scene(scene, depsgraph=None):
+def read_scene(scene, depsgraph=None, camera=None):
     """SceneReading of `scene` through `depsgraph` (default: the context's evaluated one).
 
+    camera: a core.Camera to trace instead of the scene's active camera (the
+    rendered viewport's own view, which needs no camera object).
     Raises SceneError when there is no usable camera. Any one object that cannot
     be traced is skipped with its name and reason; the rest is read.
     """
     depsgraph = scene_depsgraph(scene, depsgraph)
-    camera = read_camera(scene, depsgraph)
+    if camera is None:
+        camera = read_camera(scene, depsgraph)
     out = _Collector()
     render_depsgraph = getattr(depsgraph, "mode", "VIEWPORT") == "RENDER"
     visible_objects = render_visible_objects(depsgraph.view_layer)

@@ -12,7 +12,7 @@ ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)
 
 # The Blender layer's conversions, sphere fitting and verify's model and classifier:
 # plain values in, plain values out, so they are tested here without bpy.
-BPY_FREE_BLENDER_MODULES = ("convert", "fitting", "verify")
+BPY_FREE_BLENDER_MODULES = ("convert", "fitting", "verify", "viewport_trace")
 
 PROBE = """
 import importlib, pkgutil, sys

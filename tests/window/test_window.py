@@ -1,0 +1,109 @@
+"""Blender's real window, as a user sees it: Debian's Blender 3.4 under Xvfb.
+
+window_session.py drives the window from bpy.app.timers and saves screenshots
+(bpy.ops.screen.screenshot) into out/screenshots/ (RAYTRACE_SCREENSHOTS
+overrides it) for a reviewer to open; this test checks what it measured and
+that the console shows no error. It runs once per suite run, from the
+blender -b run (which has the blender binary), never under the bpy module.
+"""
+
+import json
+import os
+import shutil
+import subprocess
+
+import pytest
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(os.path.dirname(HERE))
+SCREENSHOTS = os.environ.get("RAYTRACE_SCREENSHOTS", os.path.join(ROOT, "out", "screenshots"))
+# Lines Blender or Mesa print in any healthy windowed session under Xvfb.
+HARMLESS = ("ALSA", "AL lib", "Color management", "Saved session recovery", "Blender quit", "libdecor",
+            "Read blend", "Warning: Could not find a matching GPU", "Writing:")
+
+
+def console_errors(text):
+    lines = text.splitlines()
+    bad = [line for line in lines if any(word in line for word in ("Traceback", "Error", "ERROR", "error:"))]
+    return [line for line in bad if not any(line.startswith(ok) or ok in line for ok in HARMLESS)]
+
+
+@pytest.fixture(scope="module")
+def window_run(tmp_path_factory):
+    if not os.environ.get("RAYTRACE_INSIDE_BLENDER"):
+        pytest.skip("the window test runs once, from the blender -b run (tests/blender_runner.py)")
+    blender, xvfb = shutil.which("blender"), shutil.which("xvfb-run")
+    if blender is None or xvfb is None:
+        pytest.skip("needs Debian's blender and xvfb-run (./dev installs both)")
+    tmp = tmp_path_factory.mktemp("window")
+    # A file on the command line keeps the splash screen away; the factory scene: cube, camera, light.
+    start = tmp / "start.blend"
+    subprocess.run([blender, "-b", "--factory-startup", "--python-expr",
+                    f"import bpy; bpy.ops.wm.save_as_mainfile(filepath={str(start)!r})"],
+                   check=True, capture_output=True, timeout=120)
+    shutil.rmtree(SCREENSHOTS, ignore_errors=True)
+    os.makedirs(SCREENSHOTS)
+    env = dict(os.environ, BLENDER_USER_RESOURCES=str(tmp / "user"))
+    env.pop("RAYTRACE_INSIDE_BLENDER", None)
+    run = subprocess.run(
+        [xvfb, "-a", "-s", "-screen 0 1600x1000x24", blender, "--factory-startup", str(start),
+         "--python", os.path.join(HERE, "window_session.py"), "--", SCREENSHOTS],
+        capture_output=True, text=True, timeout=600, env=env, cwd=str(tmp),
+    )
+    console = run.stdout + run.stderr
+    results_path = os.path.join(SCREENSHOTS, "results.json")
+    assert os.path.exists(results_path), console[-4000:]
+    with open(results_path) as results:
+        return json.load(results), console
+
+
+def step(results, name):
+    (found,) = [s for s in results["steps"] if s["name"] == name]
+    return found
+
+
+def test_the_session_ran_without_errors_in_the_console(window_run):
+    results, console = window_run
+    assert "error" not in results, results.get("error")
+    assert console_errors(console) == [], console[-4000:]
+    for path in results["screenshots"]:
+        assert os.path.getsize(path) > 10_000, path
+
+
+def test_the_viewport_starts_coarse_and_refines(window_run):
+    results, _ = window_run
+    first = step(results, "first pass")
+    assert first["pass_count"] >= 3
+    refined = step(results, "free view refined")
+    # Drawn in order, ending with the full raster (a fast coarse pass may finish between two redraws).
+    drawn = refined["passes_drawn"]
+    assert refined["seconds"] is not None and drawn == sorted(drawn) and drawn[-1] == first["pass_count"], drawn
+
+
+def test_a_change_cancels_the_running_pass(window_run):
+    results, _ = window_run
+    change = step(results, "cancelled on change")
+    assert change["restarted"] and change["old_cancelled"] and change["old_stopped"] and not change["old_done"]
+    # Within one tile: a 64 x 64 tile of three spheres takes milliseconds; a second is generous
+    # for a shared 2-core machine drawing a software-GL window at the same time.
+    assert change["seconds_to_stop"] < 1.0
+    for name in ("rotated refined", "orthographic refined", "camera view refined", "scene change refined"):
+        assert step(results, name)["seconds"] is not None, name
+
+
+def test_the_free_view_traces_the_views_own_matrices(window_run):
+    results, _ = window_run
+    perspective, orthographic = [s for s in results["steps"] if s["name"] == "view camera vs Blender's projection"]
+    assert perspective["projection"] == "PERSPECTIVE" and orthographic["projection"] == "ORTHOGRAPHIC"
+    for check in (perspective, orthographic):
+        assert check["raster"] == check["region"]
+        # Blender projects in float32 (location_3d_to_region_2d); a hundredth of a pixel is far above that.
+        assert check["worst_pixels"] < 0.01, check
+
+
+def test_the_camera_view_traces_the_cameras_frame(window_run):
+    results, _ = window_run
+    check = step(results, "camera view frame")
+    assert check["frame_difference"] == 0.0 and check["window_difference"] == 0.0
+    # The raster is the camera frame's rectangle on screen, so its aspect is the render's.
+    assert abs(check["aspect"] - check["render_aspect"]) < 0.01

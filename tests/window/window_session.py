@@ -1,0 +1,224 @@
+"""Driven inside Blender's real window (tests/window/test_window.py starts it under Xvfb):
+
+    blender --factory-startup EMPTY.blend --python tests/window/window_session.py -- OUT_DIR
+
+Steps run from bpy.app.timers, so the window draws between them, and
+bpy.ops.screen.screenshot saves what it shows into OUT_DIR. What the steps
+measure goes to OUT_DIR/results.json; the test reads it. A failing step ends
+the session with its traceback in the results (never a window left open).
+"""
+
+import json
+import math
+import os
+import sys
+import time
+import traceback
+
+import bpy
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+sys.path.insert(0, ROOT)
+OUT = sys.argv[sys.argv.index("--") + 1]
+
+import raytrace_addon  # noqa: E402
+
+results = {"screenshots": [], "steps": []}
+
+
+def window_area(kind):
+    window = bpy.context.window_manager.windows[0]
+    for area in window.screen.areas:
+        if area.type == kind:
+            return window, area
+    raise RuntimeError(f"no {kind} area in the window")
+
+
+def screenshot(name):
+    window, area = window_area("VIEW_3D")
+    path = os.path.join(OUT, name)
+    with bpy.context.temp_override(window=window, area=area):
+        bpy.ops.screen.screenshot(filepath=path)
+    results["screenshots"].append(path)
+
+
+def view3d():
+    return window_area("VIEW_3D")[1].spaces.active
+
+
+def redraw():
+    """What navigating with the mouse does besides changing the view: redraw the 3D View."""
+    window_area("VIEW_3D")[1].tag_redraw()
+
+
+def session():
+    from raytrace_addon.blender.viewport import SESSIONS
+
+    live = [s for s in SESSIONS if not s.closed]
+    return live[0] if len(live) == 1 else None
+
+
+def wait_until(condition, timeout):
+    """Yields timer delays until condition() holds; returns the seconds it took (timeout: None)."""
+    start = time.perf_counter()
+    while not condition():
+        if time.perf_counter() - start > timeout:
+            return None
+        yield 0.05
+    return time.perf_counter() - start
+
+
+def trace_finished():
+    s = session()
+    return s is not None and s.trace is not None and s.trace.done and s.texture_version == (
+        id(s.trace.image), s.trace.version)
+
+
+def build_scene():
+    scene = bpy.context.scene
+    scene.render.engine = "RAYTRACE_EUVW"
+    scene.render.resolution_x, scene.render.resolution_y = 960, 540
+    colours = ((0.8, 0.15, 0.1), (0.1, 0.6, 0.2), (0.15, 0.3, 0.8))
+    for index, (x, colour) in enumerate(zip((-2.2, 0.0, 2.2), colours)):
+        bpy.ops.mesh.primitive_uv_sphere_add(segments=32, ring_count=16, radius=1.0, location=(x, 0.0, 1.0))
+        material = bpy.data.materials.new(f"Colour {index}")
+        material.diffuse_color = colour + (1.0,)
+        material.use_nodes = True
+        material.node_tree.nodes["Principled BSDF"].inputs["Base Color"].default_value = colour + (1.0,)
+        bpy.context.active_object.data.materials.append(material)
+    camera = scene.camera
+    camera.location = (0.0, -9.0, 3.0)
+    camera.rotation_euler = (math.radians(75.0), 0.0, 0.0)
+    return scene
+
+
+def record(name, **values):
+    results["steps"].append(dict(name=name, **values))
+
+
+def steps():
+    raytrace_addon.register()
+    scene = build_scene()
+    space = view3d()
+    space.shading.type = "RENDERED"
+    view = space.region_3d
+    view.view_perspective = "PERSP"
+    view.view_location = (0.0, 0.0, 1.0)
+    view.view_distance = 12.0
+    yield 0.3
+    yield from wait_until(lambda: session() is not None and session().trace is not None
+                          and session().trace.image is not None, 10.0)
+    first = session().trace
+    record("first pass", pass_number=first.pass_number, pass_count=first.pass_count,
+           raster=[first.camera.nx, first.camera.ny])
+    screenshot("01_viewport_coarse.png")
+    took = yield from wait_until(trace_finished, 60.0)
+    record("free view refined", seconds=took, passes_drawn=session().passes_drawn)
+    check_free_view(scene)
+    screenshot("02_viewport_refined.png")
+
+    # A change while a pass runs: the old trace stops within one tile.
+    Euler = __import__("mathutils").Euler
+    # 4 x 4 samples make a last pass long enough to change the view in the middle of it.
+    before = session().trace
+    scene.raytrace.samples = 4
+    view.view_rotation.rotate(Euler((0.0, 0.0, math.radians(35.0))))
+    redraw()
+    yield from wait_until(lambda: session().trace is not before and session().trace.pass_number == 4, 20.0)
+    old = session().trace
+    view.view_rotation.rotate(Euler((0.0, 0.0, math.radians(10.0))))
+    redraw()
+    yield from wait_until(lambda: session().trace is not old, 10.0)
+    stopped = old.join(5.0)
+    record("cancelled on change", old_cancelled=old.cancelled, old_stopped=stopped, old_done=old.done,
+           seconds_to_stop=old.stopped_at - old.cancelled_at, restarted=session().trace is not old)
+    scene.raytrace.samples = 1
+    took = yield from wait_until(trace_finished, 60.0)
+    record("rotated refined", seconds=took)
+    screenshot("03_viewport_rotated.png")
+
+    view.view_perspective = "ORTHO"
+    redraw()
+    yield 0.1
+    took = yield from wait_until(trace_finished, 60.0)
+    record("orthographic refined", seconds=took, projection=session().trace.camera.projection)
+    check_free_view(scene)
+    screenshot("04_viewport_orthographic.png")
+
+    view.view_perspective = "CAMERA"
+    redraw()
+    yield 0.1
+    took = yield from wait_until(trace_finished, 60.0)
+    check_camera_view(scene)
+    record("camera view refined", seconds=took)
+    screenshot("05_viewport_camera.png")
+
+    # A scene change restarts it too.
+    bpy.data.objects["Sphere.001"].location.z += 0.8
+    yield 0.1
+    took = yield from wait_until(trace_finished, 60.0)
+    record("scene change refined", seconds=took)
+    screenshot("06_viewport_scene_change.png")
+
+
+def check_free_view(scene):
+    """Our view camera against Blender's own projection of every sphere's centre."""
+    from bpy_extras.view3d_utils import location_3d_to_region_2d
+
+    _, area = window_area("VIEW_3D")
+    region = next(r for r in area.regions if r.type == "WINDOW")
+    view = area.spaces.active.region_3d
+    camera = session().trace.camera
+    worst = 0.0
+    for name in ("Sphere", "Sphere.001", "Sphere.002"):
+        centre = bpy.data.objects[name].matrix_world.translation
+        blender = location_3d_to_region_2d(region, view, centre)
+        q = [centre[k] - camera.e[k] for k in range(3)]
+        qu, qv, qw = (sum(q[k] * axis[k] for k in range(3)) for axis in (camera.u, camera.v, camera.w))
+        if camera.is_perspective:
+            u, v = -camera.d * qu / qw, -camera.d * qv / qw
+        else:
+            u, v = qu, qv
+        i, j = camera.raster_of_uv(u, v)
+        worst = max(worst, abs(i - blender.x), abs(j - blender.y))
+    record("view camera vs Blender's projection", projection=camera.projection, worst_pixels=float(worst),
+           raster=[camera.nx, camera.ny], region=[region.width, region.height])
+
+
+def check_camera_view(scene):
+    """The camera view traces the active camera's own frame and window (as F12), at the frame's size."""
+    from raytrace_addon.blender.scene import read_camera
+
+    traced = session().trace.camera
+    own = read_camera(scene, bpy.context.evaluated_depsgraph_get())
+    frame = max(float(abs(getattr(traced, k) - getattr(own, k)).max()) for k in "euvw")
+    window = max(abs(getattr(traced, k) - getattr(own, k)) for k in "lrbt")
+    record("camera view frame", frame_difference=frame, window_difference=window,
+           raster=[traced.nx, traced.ny], aspect=traced.nx / traced.ny, render_aspect=own.nx / own.ny)
+
+
+def run():
+    plan = steps()
+
+    def tick():
+        try:
+            delay = next(plan)
+        except StopIteration:
+            finish()
+            return None
+        except Exception:
+            results["error"] = traceback.format_exc()
+            finish()
+            return None
+        return delay
+
+    bpy.app.timers.register(tick, first_interval=1.0)
+
+
+def finish():
+    with open(os.path.join(OUT, "results.json"), "w") as out:
+        json.dump(results, out, indent=1)
+    bpy.ops.wm.quit_blender()
+
+
+run()
