@@ -34,7 +34,7 @@ COLOURS = {
     "frame": (0.95, 0.95, 0.95, 1.0), "plane": (0.95, 0.8, 0.2, 1.0), "grid": (0.6, 0.55, 0.35, 1.0),
     "pixel": (1.0, 0.45, 0.0, 1.0), "ray": (0.95, 0.95, 0.95, 1.0), "inside": (0.5, 0.5, 0.5, 1.0),
     "hit": (1.0, 0.2, 0.8, 1.0), "n": (0.2, 0.9, 0.9, 1.0), "lit": (1.0, 0.9, 0.1, 1.0),
-    "shadow": (0.35, 0.35, 0.35, 1.0),
+    "shadow": (0.35, 0.35, 0.35, 1.0), "reflected": (0.75, 0.75, 1.0, 1.0), "refracted": (0.3, 0.95, 0.6, 1.0),
 }
 
 # Sizes relative to the drawing's scale a = half the larger side of the image-plane window.
@@ -162,6 +162,24 @@ def ray_parts(explanation, a):
                       "polylines": [np.array([p, p + a * direction])]})
         parts.append({"key": f"l{k}_label", "name": f"label l{k}", "kind": "label", "text": text,
                       "location": p + 1.1 * a * direction, "colour": colour})
+    parts += bounce_parts(shading, p, a)
+    return parts
+
+
+def bounce_parts(shading, p, a):
+    """The rays that go on from the hit (a mirror's or glass's reflected r, glass's refracted t),
+    each to what it meets, or 4a long into the background."""
+    parts = []
+    for b, bounce in enumerate(shading.get("bounces", [])):
+        direction = np.array(bounce["direction"])
+        reach = bounce["distance"] if np.isfinite(bounce["distance"]) else 4.0 * a
+        text = "r" if bounce["kind"] == "reflected" else "t"
+        tip = p + reach * direction
+        parts.append({"key": f"bounce{b}", "name": f"{text} ({bounce['kind']}, sees {bounce['sees']})", "kind": "curve",
+                      "colour": bounce["kind"], "polylines": [np.array([p, tip])], "radius": 0.8 * LINE_RADIUS})
+        parts.append({"key": f"bounce{b}_label", "name": f"label {text}", "kind": "label", "text": text,
+                      "location": p + min(reach, a) * direction + 0.08 * a * _side(direction),
+                      "colour": bounce["kind"]})
     return parts
 
 

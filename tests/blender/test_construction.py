@@ -219,3 +219,25 @@ def test_rays_by_origin_and_end_point_and_the_scale_option():
     assert_at(parts["s"].location, (6, 6, 0))
     (u_axis,) = curve_points(parts["u_axis"])
     assert_at(u_axis, [(4, 4, 6), (6, 4, 6)])
+
+
+def test_the_reflected_and_refracted_rays_of_a_glass_hit_are_drawn():
+    """At a glass ball the construction draws r and t from the hit, each to where its explanation says
+    it meets the next thing (here the background, 4a long), along its explained direction."""
+    from raytrace_addon.core import Camera, Lights, Materials, SceneData, Shapes
+    from raytrace_addon.core.explain import explain_pixel
+
+    bpy.ops.wm.read_homefile(use_empty=True)
+    scene = bpy.context.scene
+    camera = Camera((0, 0, 5.0), (1, 0, 0), (0, 1, 0), (0, 0, 1), -0.3, 0.3, -0.3, 0.3, 7, 7, d=1.0)
+    data = SceneData(Shapes.spheres([(0, 0, 0)], [1.0]), Materials(kd=[(0, 0, 0)], transmission=[1.0], ior=[1.5]),
+                     Lights())
+    ex = explain_pixel(camera, data, 4, 3)
+    parts = parts_by_key(construction.draw_construction_for(scene, camera, ex))
+    p = np.array(ex["nearest"]["p"])
+    a = construction.drawing_scale(camera)
+    for b, bounce in enumerate(ex["shading"]["bounces"]):
+        (line,) = curve_points(parts[f"bounce{b}"])
+        reach = bounce["distance"] if np.isfinite(bounce["distance"]) else 4 * a
+        assert_at(line, [p, p + reach * np.array(bounce["direction"])])
+    assert [b["kind"] for b in ex["shading"]["bounces"]] == ["reflected", "refracted"]
