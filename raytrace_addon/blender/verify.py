@@ -647,7 +647,9 @@ def check_shadows(scene, depsgraph, reading, settings, model, pixels, result, sk
     k_flat = result.object_index.reshape(-1)[pixels]
     hit = k_flat >= 0
     pix = pixels[hit]
-    if not len(pix) or not len(reading.data.lights) or not settings.shadows:
+    # Blender's ray_cast reports only the first face a ray meets: behind a shape that casts no
+    # shadow (Object.visible_shadow off) it cannot say what blocks, so such scenes go unchecked.
+    if not len(pix) or not len(reading.data.lights) or not settings.shadows or not reading.data.casts_shadow.all():
         return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int8), 0.0
     k = k_flat[hit]
     p = result.position.reshape(-1, 3)[pix]
@@ -658,6 +660,8 @@ def check_shadows(scene, depsgraph, reading, settings, model, pixels, result, sk
     all_pix, all_cls, seconds = [], [], 0.0
     data = reading.data
     for light in range(len(data.lights)):
+        if not data.lights.casts_shadow[light]:
+            continue  # the light's shadow switch is off: our tracer casts no shadow rays for it
         l, distance = light_directions(data.lights, light, p)
         lit = np.flatnonzero(np.einsum("ij,ij->i", n, l) > 0)
         if not len(lit):
@@ -746,6 +750,15 @@ def verify_result(result, scene, depsgraph, settings=None, max_rays=None, seed=0
         report.notes.append("shadows are off in the settings: our tracer casts no shadow rays to verify")
     elif not len(reading.data.lights):
         report.notes.append("the scene has no lights: no shadow rays to verify")
+    elif not reading.data.casts_shadow.all():
+        report.notes.append("some objects cast no shadow (their shadow visibility is off): Blender's first hit "
+                            "cannot tell what blocks behind them, so shadow rays are not verified")
+    if not reading.data.lights.casts_shadow.all():
+        report.notes.append("lights whose shadow switch is off cast no shadow rays: nothing to verify for them")
+    if reading.data.materials.has_mirror or reading.data.materials.has_glass:
+        report.notes.append("reflected and refracted rays are not verified: only viewing and shadow rays are")
+    if any(reading.data.lights.is_soft(k) for k in range(len(reading.data.lights))):
+        report.notes.append("shadow rays are verified towards each light's centre (its 1-sample shadow)")
     if np.isfinite(fraction).any():
         worst = int(np.nanargmax(fraction))
         report.worst_fraction = float(fraction[worst])

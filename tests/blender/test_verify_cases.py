@@ -104,3 +104,30 @@ def test_float32_coarse_coordinates(empty_scene):
     add_light(scene, "POINT", "Lamp", location=tuple(centre + (0.004, -0.006, 0.003)))
     report = verified(scene)
     assert report.primary_counts["agree"] > 0 and report.shadow_rays > 0
+
+
+def test_shadow_switches_and_glass_are_said_not_hidden(empty_scene):
+    """A light whose shadow switch is off gets no shadow rays to check; an object that casts no
+    shadow stops the shadow check (ray_cast's first hit cannot see past it), and the report says so;
+    glass's refracted rays are named as unverified."""
+    front_camera(empty_scene)
+    ball = add_uv_sphere(empty_scene, "Ball", radius=1.0)
+    add_uv_sphere(empty_scene, "Ghost", location=(1.5, 0.0, 1.5), radius=0.5)
+    add_light(empty_scene, "POINT", "Lamp", location=(2.0, -2.0, 3.0))
+    dark = add_light(empty_scene, "POINT", "Dark", location=(-2.0, -2.0, 3.0))
+    if hasattr(dark.data.cycles, "cast_shadow"):
+        dark.data.cycles.cast_shadow = False
+    else:
+        dark.data.use_shadow = False
+    with_both = verified(empty_scene)
+    assert with_both.shadow_rays > 0 and any("shadow switch" in note for note in with_both.notes)
+    empty_scene.objects["Ghost"].visible_shadow = False
+    material = bpy.data.materials.new("Glass")
+    if material.node_tree is None:
+        material.use_nodes = True
+    node = material.node_tree.nodes["Principled BSDF"]
+    (node.inputs.get("Transmission Weight") or node.inputs["Transmission"]).default_value = 1.0
+    ball.data.materials.append(material)
+    report = verified(empty_scene)
+    assert report.shadow_rays == 0 and any("shadow visibility" in note for note in report.notes)
+    assert any("refracted rays are not verified" in note for note in report.notes)
