@@ -32,6 +32,7 @@ from ..core.integrator import secondary_rays, shadow_candidates
 from ..core.scene import Settings
 from ..core.shading import light_directions
 from ..core.spheres import any_hit, robust_roots
+from .fitting import MIN_INNER_RADIUS_FRACTION
 
 CLASSES = ("agree", "silhouette_band", "not_modelled", "float32_slack", "genuine")
 AGREE, SILHOUETTE_BAND, NOT_MODELLED, FLOAT32_SLACK, GENUINE = range(len(CLASSES))
@@ -59,6 +60,10 @@ SLACK_ULPS = 3.0
 NORMAL_ULPS = 4.0
 # Our camera rays against Blender's view_frame and world matrix (float32).
 CAMERA_ULPS = 8.0
+# How far a mesh's vertices may lie off the sphere traced for it (unit space): the
+# scene reader's own rule (fitting.SPHERE_SPREAD_TOLERANCE). Blender's UV spheres
+# measure 1.7e-6 and its ico spheres 1.1e-5 at most.
+MAX_VERTEX_NOISE = 1e-4
 
 # Blender's hit, mapped to our shapes: an index >= 0, or one of these.
 BLENDER_MISS = -1
@@ -77,9 +82,15 @@ class VerifyError(UserError):
 class ShapeModel:
     """What the classifier knows of each shape, all in the unit sphere's space.
 
-    rho: the mesh's inner radius fraction d_min (the mesh holds the ball rho,
-    and lies in the unit ball). face_normals[k]: unit-space normals of shape
-    k's mesh polygons (None when unknown). normal_slack[k]: radians.
+    Every bound comes from the shape's own mesh (the evaluated mesh's faces and
+    vertices of its part, taken into the unit space of the shape we trace), never
+    from the scene reader's fit: a shape that does not sit on its mesh shows as
+    genuine mismatches. rho: the nearest face plane (the part holds the ball rho);
+    outer: the farthest vertex (the part lies in the ball outer, >= 1 by the
+    vertices' measured noise). face_normals[k] and face_rho[k]: per polygon of the
+    mesh, its unit-space normal and its own plane distance (nan outside the part;
+    None when the mesh is unknown). normal_slack[k]: radians. parts[k]: the mesh
+    polygons of shape k's part (sorted), for telling Array copies apart.
     """
 
     centre: np.ndarray
@@ -88,67 +99,111 @@ class ShapeModel:
     radius: np.ndarray  # largest semi-axis (world)
     sigma_min: np.ndarray  # smallest semi-axis (world)
     rho: np.ndarray
+    outer: np.ndarray
     names: tuple
     translations: np.ndarray  # instance matrix translations (world)
     face_normals: list
+    face_rho: list
     normal_slack: np.ndarray
+    parts: list
+    off_mesh: list = field(default_factory=list)  # (name, why its traced sphere is not its mesh's)
 
     def __len__(self):
         return len(self.centre)
 
 
-def _mesh_normals(obj, depsgraph, cache):
-    """Local polygon normals and the shortest edge / radius of an object's evaluated mesh."""
+def _mesh_faces(obj, depsgraph, cache):
+    """Of an object's evaluated mesh: local polygon normals, positions, each corner's vertex and
+    polygon, and the shortest edge / extent (None when the object has no mesh)."""
     evaluated = obj.evaluated_get(depsgraph) if depsgraph is not None else obj
     mesh = getattr(evaluated, "data", None)
     if mesh is None or not hasattr(mesh, "polygons"):
         return None
     key = (mesh.as_pointer(), len(mesh.vertices), len(mesh.polygons))
     if key not in cache:
-        normals = np.empty(len(mesh.polygons) * 3, dtype=np.float32)
-        mesh.polygons.foreach_get("normal", normals)
-        co = np.empty(len(mesh.vertices) * 3, dtype=np.float32)
-        mesh.vertices.foreach_get("co", co)
-        edges = np.empty(len(mesh.edges) * 2, dtype=np.int32)
-        mesh.edges.foreach_get("vertices", edges)
-        co = co.reshape(-1, 3).astype(np.float64)
-        edges = edges.reshape(-1, 2)
+        def read(collection, name, width, dtype):
+            array = np.empty(len(collection) * width, dtype=dtype)
+            collection.foreach_get(name, array)
+            return array.reshape(-1, width) if width > 1 else array
+
+        normals = read(mesh.polygons, "normal", 3, np.float32).astype(np.float64)
+        co = read(mesh.vertices, "co", 3, np.float32).astype(np.float64)
+        edges = read(mesh.edges, "vertices", 2, np.int32)
+        corner_vert = read(mesh.loops, "vertex_index", 1, np.int32)
+        sizes = read(mesh.polygons, "loop_total", 1, np.int32)
         extent = np.abs(co).max() if len(co) else 1.0
         lengths = np.linalg.norm(co[edges[:, 0]] - co[edges[:, 1]], axis=1)
         lengths = lengths[lengths > 0]  # a collapsed edge has no direction to get wrong
         shortest = lengths.min() if len(lengths) else extent
-        cache[key] = (normals.reshape(-1, 3).astype(np.float64), extent / max(shortest, 1e-300))
+        cache[key] = (normals, co, corner_vert, np.repeat(np.arange(len(sizes)), sizes), extent / max(shortest, 1e-300))
     return cache[key]
 
 
 def shape_model(reading, depsgraph):
-    """ShapeModel of a SceneReading's shapes and their meshes."""
+    """ShapeModel of a SceneReading's shapes, each measured against its own mesh part."""
     shapes = reading.data.shapes
     n = len(shapes)
     singular = np.linalg.svd(shapes.matrix, compute_uv=False) if n else np.zeros((0, 3))
     sources = reading.sources
-    rho = np.array([float(s["inner_radius_fraction"]) for s in sources]) if n else np.zeros(0)
+    rho, outer = np.zeros(n), np.ones(n)
     translations = np.array([np.asarray(s["matrix_world"])[:3, 3] for s in sources]).reshape(n, 3)
-    face_normals, normal_slack = [], np.zeros(n)
+    face_normals, face_rho, parts, normal_slack, off_mesh = [], [], [], np.zeros(n), []
     cache = {}
     for k, source in enumerate(sources):
-        mesh = _mesh_normals(source["object"], depsgraph, cache)
-        if mesh is None:
+        mesh = _mesh_faces(source["object"], depsgraph, cache)
+        faces = source.get("faces")
+        if mesh is None or faces is None:
             face_normals.append(None)
+            face_rho.append(None)
+            parts.append(None)
+            rho[k] = float(source["inner_radius_fraction"])
             continue
-        local_normals, radius_per_edge = mesh
-        # Local -> unit space is A = M^-1 W (W the world matrix's 3x3); normals go by A^-T = M^T W^-T.
-        world = np.asarray(source["matrix_world"], dtype=np.float64)[:3, :3]
-        a_inv_t = shapes.matrix[k].T @ np.linalg.inv(world).T
-        unit = local_normals @ a_inv_t.T
+        local_normals, co, corner_vert, face_of_corner, radius_per_edge = mesh
+        # Local -> unit space: x_u = A x + a, with A = M^-1 W and a = M^-1 (t - c).
+        world = np.asarray(source["matrix_world"], dtype=np.float64)
+        a_matrix = shapes.inverse[k] @ world[:3, :3]
+        offset = shapes.inverse[k] @ (world[:3, 3] - shapes.centre[k])
+        # Normals go by A^-T = M^T W^-T.
+        unit = local_normals @ (shapes.matrix[k].T @ np.linalg.inv(world[:3, :3]).T).T
         unit /= np.maximum(np.linalg.norm(unit, axis=1), 1e-300)[:, None]
         face_normals.append(unit)
+        in_part = np.zeros(len(local_normals), dtype=bool)
+        in_part[faces] = True
+        corners = np.flatnonzero(in_part[face_of_corner])
+        u = co[corner_vert[corners]] @ a_matrix.T + offset
+        distance = np.linalg.norm(u, axis=1)
+        # Each face's own plane distance: the nearest of its corners along its normal
+        # (all equal for a planar face); abs: an inside-out mesh's normals point in.
+        along = np.abs(np.einsum("ij,ij->i", unit[face_of_corner[corners]], u))
+        own = np.full(len(local_normals), np.inf)
+        np.minimum.at(own, face_of_corner[corners], along)
+        own[~in_part] = np.nan
+        rho[k], outer[k] = min(float(np.nanmin(own)), 1.0), max(float(distance.max()), 1.0)
+        # The traced sphere must sit on the mesh's vertices: within the vertex noise the
+        # reader accepts (1e-4) plus the float32 rounding of placing them in the world.
+        noise = MAX_VERTEX_NOISE + SLACK_ULPS * EPS32 * (np.linalg.norm(shapes.centre[k]) + singular[k, 0]) / singular[k, -1]
+        off = max(distance.max() - 1.0, 1.0 - distance.min())
+        # ... and its faces must keep a sphere's distance (the rule of docs/scene.md), or the
+        # traced shape is no approximation of this mesh, whatever the reader decided.
+        problem = None
+        if off > noise:
+            problem = f"its mesh's vertices lie {off:.2g} of the radius off the traced sphere"
+        elif rho[k] < MIN_INNER_RADIUS_FRACTION:
+            problem = (f"its mesh's faces come within {rho[k]:.3f} of the traced sphere's radius from its centre, "
+                       f"closer than a sphere's ({MIN_INNER_RADIUS_FRACTION})")
+        if problem is not None:
+            off_mesh.append((source["name"], problem))
+            rho[k], outer[k] = 1.0, 1.0  # no band: every disagreement is genuine
+            own[in_part] = 1.0
+        face_rho.append(own)
+        parts.append(np.asarray(faces))
         condition = singular[k, 0] / singular[k, -1]
         normal_slack[k] = NORMAL_ULPS * EPS32 * (radius_per_edge + condition)
     return ShapeModel(
         centre=shapes.centre, matrix=shapes.matrix, inverse=shapes.inverse, radius=singular[:, 0] if n else np.zeros(0),
-        sigma_min=singular[:, -1] if n else np.zeros(0), rho=rho, names=tuple(s["name"] for s in sources),
-        translations=translations, face_normals=face_normals, normal_slack=normal_slack,
+        sigma_min=singular[:, -1] if n else np.zeros(0), rho=rho, outer=outer, names=tuple(s["name"] for s in sources),
+        translations=translations, face_normals=face_normals, face_rho=face_rho, normal_slack=normal_slack,
+        parts=parts, off_mesh=off_mesh,
     )
 
 
@@ -172,18 +227,20 @@ class Passage:
     d_unit: np.ndarray
 
 
-def passage(model, k, origin, direction, grow=0.0):
-    """The ray against shape k (per-row array or one index), the sphere grown by `grow` (unit space)."""
+def passage(model, k, origin, direction, grow=0.0, radius=1.0, rho=None):
+    """The ray against shape k (per-row array or one index) in its unit space: the ball of `radius`
+    (1: our sphere; model.outer: the ball the mesh lies in) grown by `grow`, and the mesh's
+    inner ball rho (default: the shape's; per ray: the face Blender hit)."""
     inverse, c = model.inverse[k], model.centre[k]
     o_u = np.einsum("...ij,...j->...i", inverse, origin - c)
     d_u = np.einsum("...ij,...j->...i", inverse, direction)
-    t_near, t_far = robust_roots(o_u, d_u, np.zeros(3), 1.0 + grow)
+    t_near, t_far = robust_roots(o_u, d_u, np.zeros(3), radius + grow)
     a = np.einsum("...i,...i->...", d_u, d_u)
     along = np.einsum("...i,...i->...", o_u, d_u) / a
     b = np.linalg.norm(o_u - along[..., None] * d_u, axis=-1)
-    rho = model.rho[k]
+    rho = model.rho[k] if rho is None else rho
     speed = np.sqrt(a)
-    half_chord = np.sqrt(np.maximum((1.0 + grow) ** 2 - b * b, 0.0))
+    half_chord = np.sqrt(np.maximum((radius + grow) ** 2 - b * b, 0.0))
     beta = (half_chord - np.sqrt(np.maximum(rho * rho - b * b, 0.0))) / speed
     return Passage(t_near, t_far, b, beta, np.broadcast_to(rho, b.shape), d_u)
 
@@ -219,17 +276,25 @@ def mesh_reach(p, band, t_min, t_max):
     return E, U, L
 
 
-def reach_with_slack(model, k, origin, direction, t_min, t_max, s):
-    """mesh_reach exactly and with float32 slack s (world): (E, U, L), (E_s, U_s, L_s), passage."""
+def reach_with_slack(model, k, origin, direction, t_min, t_max, s, rho=None):
+    """mesh_reach exactly and with float32 slack s (world): (E, U, L), (E_s, U_s, L_s), and our sphere's passage.
+
+    The mesh lies between its ball rho and its ball outer (its vertices' noise
+    puts outer a little above our unit sphere), so its reach is taken from those.
+    """
     exact = passage(model, k, origin, direction)
-    E, U, L = mesh_reach(exact, exact.b >= exact.rho, t_min, t_max)
+    outer = model.outer[k]
+    mesh = passage(model, k, origin, direction, radius=outer, rho=rho)
+    E, U, L = mesh_reach(mesh, mesh.b >= mesh.rho, t_min, t_max)
     s_unit = s / model.sigma_min[k]
-    grown = passage(model, k, origin, direction, grow=s_unit)
+    grown = passage(model, k, origin, direction, grow=s_unit, radius=outer, rho=rho)
     band = grown.b >= grown.rho - s_unit
     E1, U1, L1 = mesh_reach(grown, band, t_min - s, t_max + s)
     E2, U2, L2 = mesh_reach(grown, band, t_min + s, t_max - s)
     with np.errstate(invalid="ignore"):
         loose = (np.fmin(E1, E2) - s, np.fmax(U1, U2) + s, np.fmax(L1, L2) + s)
+    if rho is not None:
+        exact = Passage(exact.t_near, exact.t_far, exact.b, exact.beta, mesh.rho, exact.d_unit)
     return (E, U, L), loose, exact
 
 
@@ -325,7 +390,7 @@ class BlenderHits:
 
 
 def map_hits(hits, model, skipped_names):
-    """Blender's hits as arrays, each matched to our shape by object name and instance matrix."""
+    """Blender's hits as arrays, each matched to our shape by object name, instance matrix and mesh part."""
     n = len(hits)
     found = np.fromiter((h[0] for h in hits), dtype=bool, count=n)
     rows = np.flatnonzero(found)
@@ -353,6 +418,14 @@ def map_hits(hits, model, skipped_names):
         gap = np.linalg.norm(translation[mine][:, None, :] - model.translations[candidates][None], axis=2)
         tolerance = 1e-5 * (np.linalg.norm(model.translations[candidates], axis=1) + model.radius[candidates])
         near = gap <= tolerance[None]
+        # One mesh of several parts (Array copies, an unmerged Mirror, joined spheres): the part
+        # whose polygons hold the face Blender reports.
+        face = out.face[rows[mine]]
+        for column, c in enumerate(candidates):
+            part = model.parts[c]
+            if part is not None:
+                at = np.clip(np.searchsorted(part, face), 0, max(len(part) - 1, 0))
+                near[:, column] &= (face < 0) | (len(part) > 0) & (part[at] == face)
         # Instances at one place (differently scaled or turned): the one whose surface the hit lies on.
         loc = out.location[rows[mine]]
         offset = loc[:, None, :] - model.centre[candidates][None]
@@ -529,6 +602,35 @@ def _gather_normals(model, shape, face, world_normal, rows):
     return out
 
 
+def coincident(model, a, b):
+    """Whether shapes a and b (index arrays; negative: none) are one sphere twice: parts of one
+    object at one place and size (a Mirror onto itself, an Array with no offset), within float32."""
+    both = (a >= 0) & (b >= 0) & (a != b)
+    out = np.zeros(len(a), dtype=bool)
+    if not both.any():
+        return out
+    i, j = a[both], b[both]
+    names = np.array(model.names, dtype=object)
+    scale = SLACK_ULPS * EPS32 * (np.linalg.norm(model.centre[i], axis=1) + model.radius[i])
+    same_place = np.linalg.norm(model.centre[i] - model.centre[j], axis=1) <= scale
+    same_shape = np.abs(model.matrix[i] - model.matrix[j]).max(axis=(1, 2)) <= scale
+    out[both] = (names[i] == names[j]) & same_place & same_shape
+    return out
+
+
+def _hit_face_rho(model, k, face):
+    """Per ray: the plane distance of the face Blender hit on shape k[i], else the shape's rho."""
+    rho = model.rho[k].copy()
+    for kk in np.unique(k):
+        table = model.face_rho[kk]
+        if table is None:
+            continue
+        these = np.flatnonzero((k == kk) & (face >= 0) & (face < len(table)))
+        own = table[face[these]]
+        rho[these] = np.where(np.isfinite(own), np.minimum(own, 1.0), rho[these])
+    return rho
+
+
 def blender_camera_rays(scene, depsgraph, pixels, nx, ny):
     """Blender's own ray through each pixel centre: origin, unit direction, t_min, t_max.
 
@@ -583,11 +685,14 @@ def check_primary(model, o, d, t_min, t_max, ours_k, ours_t, ours_n, bl):
     blender_t = np.einsum("ij,ij->i", bl.location - o, d)
     both_miss = (ours_k == MISS) & (bl.shape == BLENDER_MISS)
     cls[both_miss] = AGREE
-    same = np.flatnonzero((ours_k >= 0) & (bl.shape == ours_k))
+    matched = (ours_k >= 0) & ((bl.shape == ours_k) | coincident(model, ours_k, bl.shape))
+    same = np.flatnonzero(matched)
     if len(same):
         k = ours_k[same]
         s = slack(model, k, o[same], t_min[same])
-        (E, U, _), (E_s, U_s, _), p = reach_with_slack(model, k, o[same], d[same], t_min[same], t_max[same], s)
+        # The bounds of the very face Blender met (its own plane distance), else the shape's.
+        rho = _hit_face_rho(model, k, bl.face[same])
+        (E, U, _), (E_s, U_s, _), p = reach_with_slack(model, k, o[same], d[same], t_min[same], t_max[same], s, rho)
         root = first_root(p, t_min[same], t_max[same])
         t_o, t_b = ours_t[same], blender_t[same]
         with np.errstate(invalid="ignore"):
@@ -609,7 +714,7 @@ def check_primary(model, o, d, t_min, t_max, ours_k, ours_t, ours_n, bl):
         with np.errstate(invalid="ignore"):
             normal_ok = ~same_side | (np.arccos(np.clip(cos_angle, -1.0, 1.0)) <= allowed)
         cls[same] = np.where(distance_ok & normal_ok, AGREE, GENUINE)
-    rest = np.flatnonzero(~both_miss & ~((ours_k >= 0) & (bl.shape == ours_k)))
+    rest = np.flatnonzero(~both_miss & ~matched)
     if len(rest):
         scan = scan_shapes(model, o[rest], d[rest], t_min[rest], t_max[rest], bl.shape[rest], ours_k[rest])
         t_o, k_o = ours_t[rest], ours_k[rest]
@@ -746,6 +851,8 @@ def verify_result(result, scene, depsgraph, settings=None, max_rays=None, seed=0
         skipped=list(reading.skipped), unknown_objects=sorted(bl.unknown_objects),
         camera_mismatches=int(np.count_nonzero(~camera_ok)),
     )
+    for name, problem in model.off_mesh:
+        report.notes.append(f"'{name}': {problem}, so no silhouette band is allowed for it")
     if not settings.shadows:
         report.notes.append("shadows are off in the settings: our tracer casts no shadow rays to verify")
     elif not len(reading.data.lights):
