@@ -54,11 +54,21 @@ class Aggregate:
         self.dtype = dtype
         casts = np.ones(len(shapes), dtype=bool) if shadow_casters is None else np.asarray(shadow_casters, dtype=bool)
         self.casters = np.flatnonzero(casts)
+        self.all_cast = bool(casts.all())
+        self._casts = casts
+        self._tree = None
         self._views = {}
         self._lock = threading.Lock()
 
     def __len__(self):
         return len(self.shapes)
+
+    @property
+    def tree(self):
+        """The shapes' BallTree, built on first use (two tile threads may both build it: the same tree)."""
+        if self._tree is None:
+            self._tree = packets.BallTree(self.shapes)
+        return self._tree
 
     # --- nearest hit --------------------------------------------------------
 
@@ -77,7 +87,7 @@ class Aggregate:
             return hit
         if len(rays) * len(self.shapes) <= BRUTE_FORCE_PAIRS:
             return nearest_hit(self.shapes, rays, self.method, self.dtype, skip)
-        packets.nearest(self.shapes, rays, self.method, self.dtype, skip, hit)
+        packets.nearest(self.tree, rays, self.method, self.dtype, skip, hit)
         return complete_hits(self.shapes, np.asarray(rays.origin), np.asarray(rays.direction), hit)
 
     def hits_only(self, rays, skip=None):
@@ -106,7 +116,7 @@ class Aggregate:
             return self._light_occluded(rays, skip)
         if n * len(self.casters) <= BRUTE_FORCE_PAIRS:
             return any_hit(self.shapes, rays, self.method, self.dtype, skip, self.casters)
-        return packets.blocked(self.shapes, rays, self.method, self.dtype, skip, self.casters)
+        return packets.blocked(self.tree, rays, self.method, self.dtype, skip, None if self.all_cast else self._casts)
 
     def _light_occluded(self, rays, skip):
         """Shadow rays of one light: the shapes the rays' sweep can reach, spheres all at once."""

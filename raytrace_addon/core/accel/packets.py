@@ -7,9 +7,10 @@ by where they go and where they start, each packet is bounded, the shapes are
 culled once per packet, and each packet's rays are tested densely against its
 few candidates:
 
-1. Sort. Key: the direction's cube face and a DIRECTION_BINS x DIRECTION_BINS
-   cell of it, then the origin's Morton code in the rays' bounding box. Runs of
-   at most PACKET_RAYS consecutive rays of one direction cell are a packet.
+1. Sort. Key: the origin's coarse cell (ORIGIN_BITS of its Morton code per
+   axis), the direction's cube face and a DIRECTION_BINS x DIRECTION_BINS cell
+   of it, then the rest of the Morton code. Runs of at most PACKET_RAYS
+   consecutive rays of one (origin cell, direction cell) are a packet.
 2. Bound. A packet's origins lie in the ball (b, r) around their box; its
    directions within the cone of half-angle theta about their mean a; its
    rays end by t_far (their largest t_max).
@@ -18,11 +19,14 @@ few candidates:
    rays stay within r of each other), so only if |c - b| <= R + r, or the
    angle between a and c - b is at most theta + asin((R + r) / |c - b|), and
    |c - b| - (R + r) <= t_far. This is one test per (packet, shape), in
-   float64, widened by the rounding of the exact test in its float type. A
-   huge sphere (a ground of radius 1000) is just a sphere here: every packet
-   that looks towards it keeps it, and no box around it spoils the others.
+   float64, widened by the rounding of the exact test in its float type,
+   applied breadth-first to (packet, node) pairs down a BallTree of the shapes'
+   bounding balls; t_far is cut where the packet's rays leave the tree's box.
+   A huge sphere (a ground of radius 1000) stays out of the tree and is tested
+   by every packet directly, so no node around it spoils the others.
 4. Test. Every (ray, candidate) pair of a packet, in batches of at most
-   MAX_PAIRS pairs (bounded memory), through spheres.own_shape_distances: the
+   MAX_PAIRS pairs (bounded memory), screened in float64 by the ray's distance
+   from the centre, then through spheres.own_shape_distances: the
    arithmetic of spheres.shape_distances element by element, so the nearest
    hit (smallest t, the lowest shape index on a tie) is exactly the one
    spheres.nearest_hit gives, and a shadow test exactly spheres.any_hit.
@@ -34,8 +38,9 @@ from .. import vectors
 from ..spheres import own_shape_distances
 from ..vectors import dot
 
-PACKET_RAYS = 64
+PACKET_RAYS = 32
 DIRECTION_BINS = 4
+ORIGIN_BITS = 4  # bits per axis of the coarse origin cell that leads the sort key
 MAX_PAIRS = 1 << 17
 MAX_CULL = 1 << 20  # (packet, shape) tests per culling batch
 _MORTON_BITS = 10
@@ -89,9 +94,13 @@ class Packets:
         self.rays = rays
         self.origin = np.broadcast_to(np.asarray(rays.origin), (n, 3))
         direction = np.asarray(rays.direction)
-        key = (_direction_cell(direction) << (3 * _MORTON_BITS)) | _origin_cell(self.origin)
+        morton = _origin_cell(self.origin)
+        fine_bits = 3 * (_MORTON_BITS - ORIGIN_BITS)
+        coarse = morton >> fine_bits
+        cell = (coarse << 12) | _direction_cell(direction)  # at most 6 * 32 * 32 direction cells
+        key = (cell << fine_bits) | (morton & ((1 << fine_bits) - 1))
         self.order = np.argsort(key, kind="stable")
-        sorted_key = key[self.order] >> (3 * _MORTON_BITS)
+        sorted_key = key[self.order] >> fine_bits
         # Packet starts: where the direction cell changes, and every PACKET_RAYS within a cell.
         cell_start = np.flatnonzero(np.r_[True, sorted_key[1:] != sorted_key[:-1]])
         cell_length = np.diff(np.r_[cell_start, n])
@@ -120,49 +129,67 @@ class Packets:
         # A packet whose mean cancels has no cone: theta = pi keeps every shape.
         cos_spread[~ok] = -1.0
         self.axis = axis
-        self.theta = np.arccos(np.clip(cos_spread, -1.0, 1.0)) + 1e-6
-        self.t_far = np.maximum.reduceat(np.asarray(self.rays.t_max, dtype=np.float64)[self.order], start)
+        theta = np.minimum(np.arccos(np.clip(cos_spread, -1.0, 1.0)) + 1e-6, np.pi)
+        self.sin_theta, self.cos_theta = np.sin(theta), np.cos(theta)
+        self.t_max = np.asarray(self.rays.t_max, dtype=np.float64)[self.order]
+        self.t_far = np.maximum.reduceat(self.t_max, start)
         self.origin_size = max(float(np.abs(o[:, i]).max()) for i in range(3))
+        self._o, self._d = o, d
 
-    def candidates(self, shapes, eps, subset=None):
+    def t_far_in_box(self, lo, hi):
+        """Per packet, the farthest any of its rays goes inside the box [lo, hi] (a convex box
+        is left once): by then, or by t_max, every shape in the box is behind it."""
+        o, d = self._o, self._d
+        exit_t = self.t_max.copy()
+        with np.errstate(divide="ignore", invalid="ignore"):
+            for i in range(3):
+                far = np.where(d[:, i] > 0, hi[i], lo[i]) - o[:, i]
+                t = far / d[:, i]
+                np.fmin(exit_t, np.where(d[:, i] == 0, np.inf, t), out=exit_t)
+        return np.maximum.reduceat(exit_t, self.start) * (1.0 + 1e-9) + 1e-9 * (1.0 + self.origin_size)
+
+    def meets(self, packet, centre, R, slack, t_far):
+        """Whether the rays of each packet can meet each ball (centre, R) before t_far: pairs, elementwise."""
+        v = centre - vectors.rows(self.centre, packet)
+        dist = np.sqrt(dot(v, v))
+        reach = (R + self.radius[packet]) * (1.0 + 1e-6) + slack
+        with np.errstate(invalid="ignore", divide="ignore"):
+            cos_va = dot(v, vectors.rows(self.axis, packet)) / dist
+            sin_beta = np.minimum(1.0, reach / dist)
+        cos_beta = np.sqrt(1.0 - sin_beta * sin_beta)
+        sin_t, cos_t = self.sin_theta[packet], self.cos_theta[packet]
+        # angle(a, v) <= theta + beta, written as cosines (theta + beta < pi when theta < pi/2).
+        within = cos_va >= cos_t * cos_beta - sin_t * sin_beta - 1e-12
+        within |= (cos_t <= 0.0) & (sin_beta >= sin_t)
+        return ((dist <= reach) | within) & (dist - reach <= t_far[packet])
+
+    def candidates(self, tree, eps, allowed=None):
         """(packet, shape) pairs that can meet, packet by packet, shapes in ascending order.
 
-        subset: the indices (ascending) of the only shapes to consider, or None for all.
+        tree: the shapes' BallTree. allowed: a bool per shape, the only shapes to consider, or None.
         """
-        centre, R = shapes.centre, shapes.radius
-        if subset is not None:
-            centre, R = centre[subset], R[subset]
-        n_shapes = len(R)
         # Rounding of the exact test in its float type: a few eps of the coordinates beyond R.
-        slack = 16.0 * eps * (vectors.norm(centre) + R + self.origin_size)
-        packets, found = [], []
-        step = max(1, MAX_CULL // max(1, n_shapes))
-        for first in range(0, len(self.start), step):
-            p = slice(first, first + step)
-            v = centre[None, :, :] - self.centre[p, None, :]
-            dist = np.sqrt(dot(v, v))
-            reach = (R[None, :] + self.radius[p, None]) * (1.0 + 1e-6) + slack[None, :]
-            with np.errstate(invalid="ignore", divide="ignore"):
-                cos_va = dot(v, self.axis[p, None, :]) / dist
-                sin_beta = np.minimum(1.0, reach / dist)
-            cos_beta = np.sqrt(1.0 - sin_beta * sin_beta)
-            theta = self.theta[p, None]
-            sin_t, cos_t = np.sin(theta), np.cos(theta)
-            # angle(a, v) <= theta + beta, written as cosines (theta + beta < pi when theta < pi/2).
-            within = cos_va >= cos_t * cos_beta - sin_t * sin_beta - 1e-12
-            within |= (theta >= 0.5 * np.pi) & (sin_beta >= sin_t)
-            keep = ((dist <= reach) | within) & (dist - reach <= self.t_far[p, None])
-            pk, sk = np.nonzero(keep)
-            packets.append(pk + first)
-            found.append(sk if subset is None else subset[sk])
-        return np.concatenate(packets), np.concatenate(found)
+        slack = 16.0 * eps * (tree.size + self.origin_size)
+        n_packets = len(self.start)
+        found = []
+        step = max(1, MAX_CULL // max(1, len(tree.top)))
+        for first in range(0, n_packets, step):
+            packets = np.arange(first, min(first + step, n_packets))
+            found.append(tree.cull(self, packets, slack))
+        packet = np.concatenate([f[0] for f in found])
+        shape = np.concatenate([f[1] for f in found])
+        if allowed is not None:
+            keep = allowed[shape]
+            packet, shape = packet[keep], shape[keep]
+        order = np.argsort(packet * np.int64(tree.n_shapes) + shape, kind="stable")
+        return packet[order], shape[order]
 
-    def pair_batches(self, shapes, eps, subset=None):
+    def pair_batches(self, tree, eps, allowed=None):
         """Batches of (ray index, shape index) pairs, rays in sorted order, at most MAX_PAIRS a batch.
 
         Within a batch the pairs of one ray are consecutive, its shapes ascending.
         """
-        packet, shape = self.candidates(shapes, eps, subset)
+        packet, shape = self.candidates(tree, eps, allowed)
         per_packet = np.bincount(packet, minlength=len(self.start))
         first_candidate = np.cumsum(per_packet) - per_packet
         per_ray = per_packet[self.packet_of]  # pairs of each sorted ray
@@ -180,19 +207,38 @@ class Packets:
 
 
 def pair_distances(shapes, rays, ray, k, method, dtype, skip):
-    """Distance along ray[i] to shape k[i] (inf on a miss or where the ray skips that shape)."""
+    """Distance along ray[i] to shape k[i] (inf on a miss or where the ray skips that shape).
+
+    A float64 screen first drops the pairs whose ray passes the bounding ball
+    clearly outside: its squared distance from the centre, |f|^2 - (f.d)^2
+    (f = o - c), exceeds R^2 by more than the rounding of either this screen
+    or the exact test in its float type (16 eps of |f|^2 + R^2). The pairs left
+    go to the exact test.
+    """
     o = vectors.rows(np.broadcast_to(np.asarray(rays.origin), (len(rays), 3)), ray)
-    t = own_shape_distances(shapes, k, o, vectors.rows(np.asarray(rays.direction), ray),
-                            rays.t_min[ray], rays.t_max[ray], method, dtype)
+    d = vectors.rows(np.asarray(rays.direction), ray)
+    f = o - vectors.rows(shapes.centre, k)
+    along = dot(f, d)
+    f2 = dot(f, f)
+    R = shapes.radius[k]
+    R2 = R * R
+    slack = 16.0 * float(np.finfo(dtype).eps) * (f2 + R2)
+    near = (f2 - along * along <= R2 + slack) | ~shapes.is_sphere[k]
     if skip is not None:
-        t[skip[ray] == k] = np.inf
+        near &= skip[ray] != k
+    t = np.full(len(k), np.inf)
+    rows = np.flatnonzero(near)
+    if len(rows):
+        t[rows] = own_shape_distances(shapes, k[rows], vectors.rows(o, rows), vectors.rows(d, rows),
+                                      rays.t_min[ray[rows]], rays.t_max[ray[rows]], method, dtype)
     return t
 
 
-def nearest(shapes, rays, method, dtype, skip, hit):
+def nearest(tree, rays, method, dtype, skip, hit):
     """Fill hit.distance and hit.object_index with each ray's nearest shape (spheres.nearest_hit's rule)."""
     eps = float(np.finfo(dtype).eps)
-    for ray, k in Packets(rays).pair_batches(shapes, eps):
+    shapes = tree.shapes
+    for ray, k in Packets(rays).pair_batches(tree, eps):
         if len(ray) == 0:
             continue
         t = pair_distances(shapes, rays, ray, k, method, dtype, skip)
@@ -209,12 +255,80 @@ def nearest(shapes, rays, method, dtype, skip, hit):
     return hit
 
 
-def blocked(shapes, rays, method, dtype, skip, subset=None):
-    """True for each ray that meets a shape (of subset) in its range (spheres.any_hit's rule)."""
+def blocked(tree, rays, method, dtype, skip, allowed=None):
+    """True for each ray that meets a shape (an allowed one) in its range (spheres.any_hit's rule)."""
     eps = float(np.finfo(dtype).eps)
+    shapes = tree.shapes
     result = np.zeros(len(rays), dtype=bool)
-    for ray, k in Packets(rays).pair_batches(shapes, eps, subset):
+    for ray, k in Packets(rays).pair_batches(tree, eps, allowed):
         if len(ray):
             t = pair_distances(shapes, rays, ray, k, method, dtype, skip)
             result[ray[np.isfinite(t)]] = True
     return result
+
+
+class BallTree:
+    """The shapes' bounding balls in a tree of BRANCHING children a node, built bottom up.
+
+    Leaves are the shapes in the Morton order of their centres; each node's
+    ball holds its children's. A huge shape (radius above HUGE_RADIUS times
+    the median: a ground sphere of radius 1000 among balls of 0.2) stays out
+    of the tree, or it would swell every node above it; each packet tests it
+    directly. Packets are culled breadth-first as (packet, node) pairs: few
+    packets, few levels, so a handful of array passes.
+    """
+
+    BRANCHING = 4
+    HUGE_RADIUS = 16.0
+
+    def __init__(self, shapes):
+        self.shapes = shapes
+        self.n_shapes = n = len(shapes)
+        centre, R = shapes.centre, shapes.radius
+        self.size = float(vectors.norm(centre).max() + R.max()) if n else 0.0
+        huge = R > self.HUGE_RADIUS * np.median(R) if n else np.zeros(0, dtype=bool)
+        self.huge = np.flatnonzero(huge)
+        leaves = np.flatnonzero(~huge)
+        if len(leaves):
+            leaves = leaves[np.argsort(_origin_cell(centre[leaves]), kind="stable")]
+        self.leaves = leaves
+        # The box of the tree's balls, widened by their rounding: a ray that has left it meets none of them.
+        c, r = centre[leaves], R[leaves]
+        margin = 1e-9 * (1.0 + self.size)
+        self.box_lo = np.array([(c[:, i] - r).min() for i in range(3)]) - margin if len(leaves) else None
+        self.box_hi = np.array([(c[:, i] + r).max() for i in range(3)]) + margin if len(leaves) else None
+        # levels[0] is the top; each: (centre, radius, first child, child count); children of the last are leaves.
+        self.levels = []
+        while len(c) > self.BRANCHING:
+            first = np.arange(0, len(c), self.BRANCHING)
+            count = np.diff(np.r_[first, len(c)])
+            lo = np.column_stack([np.minimum.reduceat(c[:, i] - r, first) for i in range(3)])
+            hi = np.column_stack([np.maximum.reduceat(c[:, i] + r, first) for i in range(3)])
+            node_c = 0.5 * (lo + hi)
+            gap = vectors.norm(c - np.repeat(node_c, count, axis=0)) + r
+            node_r = np.maximum.reduceat(gap, first) * (1.0 + 1e-9)
+            self.levels.insert(0, (node_c, node_r, first, count))
+            c, r = node_c, node_r
+        self.top = np.arange(len(c))
+
+    def cull(self, packets_, packet, slack):
+        """(packet, shape) pairs of these packets whose balls meet, unsorted."""
+        centre, R = self.shapes.centre, self.shapes.radius
+        pk = np.repeat(packet, len(self.top))
+        node = np.tile(self.top, len(packet))
+        t_far = packets_.t_far_in_box(self.box_lo, self.box_hi) if len(self.leaves) else packets_.t_far
+        for node_c, node_r, first, count in self.levels:
+            keep = packets_.meets(pk, vectors.rows(node_c, node), node_r[node], slack, t_far)
+            pk, node = pk[keep], node[keep]
+            n_children = count[node]
+            pk = np.repeat(pk, n_children)
+            node = np.repeat(first[node], n_children) + (np.arange(len(pk)) - np.repeat(np.cumsum(n_children) - n_children, n_children))
+        shape = self.leaves[node]
+        keep = packets_.meets(pk, vectors.rows(centre, shape), R[shape], slack, t_far)
+        pk, shape = pk[keep], shape[keep]
+        if len(self.huge):
+            huge_pk = np.repeat(packet, len(self.huge))
+            huge = np.tile(self.huge, len(packet))
+            keep = packets_.meets(huge_pk, vectors.rows(centre, huge), R[huge], slack, packets_.t_far)
+            pk, shape = np.concatenate((pk, huge_pk[keep])), np.concatenate((shape, huge[keep]))
+        return pk, shape
