@@ -132,10 +132,7 @@ class Aggregate:
         blocked = np.zeros(len(rays), dtype=bool)
         spheres = candidates[shapes.is_sphere[candidates]]
         if len(spheres):
-            met, which = bundle.blockers(shapes, spheres, self.method)
-            if skip is not None:
-                met = met[skip[met] != spheres[which]]
-            blocked[met] = True
+            bundle.block(shapes, spheres, self.method, skip, blocked)
         others = candidates[~shapes.is_sphere[candidates]]
         if len(others):
             open_rows = np.flatnonzero(~blocked)

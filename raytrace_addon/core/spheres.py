@@ -214,6 +214,22 @@ def own_shape_distances(shapes, k, origin, direction, t_min, t_max, method=ROBUS
     return t
 
 
+def may_meet(o, d, centre, R, dtype):
+    """False where a ray o + t d (unit d) clearly passes outside the ball (centre, R): a screen.
+
+    The ray's squared distance from the centre is |f|^2 - (f.d)^2 (f = o - c),
+    the textbook's C - B^2 / 4A rearranged. In float64 it is kept when within
+    16 eps of |f|^2 + R^2 of R^2, eps the exact test's float type: more than
+    the rounding of this screen or of either root method, so a pair it drops
+    is one the exact test misses too.
+    """
+    f = o - centre
+    along = dot(f, d)
+    f2 = dot(f, f)
+    R2 = R * R
+    return f2 - along * along <= R2 + 16.0 * float(np.finfo(dtype).eps) * (f2 + R2)
+
+
 def candidates_in_sweep(shapes, points, towards_point=None, direction=None, extent=0.0, spread=0.0):
     """Indices of shapes that could block segments from `points` to a light.
 

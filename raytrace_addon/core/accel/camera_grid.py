@@ -58,6 +58,11 @@ class SphereFrames:
         near, far = depth - shapes.radius - margin, depth + shapes.radius + margin
         self.clear = shapes.is_sphere & (near > camera.clip_start) & (far < camera.clip_end)
         self.delta = dtype(camera.d)
+        # The nearest any ray from e can meet each shape's bounding ball, less the grid's rounding
+        # (robust roots only: the textbook's can lose every digit, so it is never culled).
+        self.near = (np.sqrt(dot(camera.e - shapes.centre, camera.e - shapes.centre)) - shapes.radius) * (
+            1.0 - 1e4 * np.finfo(dtype).eps)
+        self.cull = method != TEXTBOOK
         self.tau_min = camera.clip_start / camera.d
         self.tau_max = camera.clip_end / camera.d
 
@@ -125,6 +130,12 @@ def grid_hits(camera, shapes, frames, U, V, rectangles):
 
     rectangles: (shape index, row slice, column slice) for each shape whose
     outline can reach the grid. Returns tau (H, W) and index (H, W), -1 = miss.
+
+    The shapes go nearest first, and one whose rectangle is already covered by
+    nearer hits everywhere (every tau there below the least tau any ray of the
+    rectangle can have on it: its nearest distance over the largest |D|) is
+    skipped: it cannot be the nearest there. Ties go to the lower shape index,
+    as they would in index order, so the choice is the same.
     """
     dtype = frames.dtype
     Ud, Vd = U.astype(dtype), V.astype(dtype)
@@ -134,14 +145,25 @@ def grid_hits(camera, shapes, frames, U, V, rectangles):
     # The robust roots of a clear sphere never need A = |D|^2.
     A = grid_A(Ud, Vd, frames.delta) if textbook or not frames.clear.all() else None
     kernel = textbook_tau if textbook else robust_tau
+    rectangles = sorted(rectangles, key=lambda r: frames.near[r[0]])
+    U2, V2 = U * U, V * V
+    drawn = -1  # the largest shape index drawn so far
     with np.errstate(invalid="ignore", divide="ignore"):
         for k, rows, cols in rectangles:
+            best_view = best[rows, cols]
+            if frames.cull and drawn >= 0:
+                D_max = np.sqrt(U2[cols].max() + V2[rows].max() + camera.d * camera.d)
+                if best_view.max() < frames.near[k] / D_max:
+                    continue
             if shapes.is_sphere[k]:
                 tau = kernel(frames, k, Ud[cols], Vd[rows], None if A is None else A[rows, cols])
             else:
                 tau = ellipsoid_tau(camera, shapes, frames, k, U[cols], V[rows])
-            best_view = best[rows, cols]
+            index_view = index[rows, cols]
             closer = tau < best_view
+            if k < drawn:
+                closer |= (tau == best_view) & (index_view > k)
+            drawn = max(drawn, k)
             np.copyto(best_view, tau, where=closer)
-            np.copyto(index[rows, cols], k, where=closer)
+            np.copyto(index_view, k, where=closer)
     return best, index

@@ -13,7 +13,7 @@ import math
 import numpy as np
 
 from .. import vectors
-from ..spheres import ROBUST, TEXTBOOK, own_shape_distances
+from ..spheres import ROBUST, TEXTBOOK, may_meet, own_shape_distances
 from ..vectors import dot
 
 
@@ -23,18 +23,26 @@ class PlaneCells:
     pairs() gives, for discs (cx, cy, reach), every point in a cell that a
     disc's square of side 2 reach touches, as (point, disc) pairs: the cells
     of each disc's column are one run of the sorted points, found by a search.
+    With a depth per point, the points of a cell are sorted by depth too, and
+    pairs(..., min_depth) leaves out the points of each cell shallower than
+    the disc's min_depth (one run per disc and cell).
     """
 
     # At most 255 x 255 cells: a cell's key fits uint16, which numpy sorts by radix sort.
     MAX_SIDE = 255
     MAX_PAIRS = 1 << 18  # pairs per batch: bounded memory whatever the discs
 
-    def __init__(self, x, y):
+    def __init__(self, x, y, depth=None):
         self.side = int(min(self.MAX_SIDE, max(1.0, math.sqrt(len(x) / 2))))  # about 2 points a cell
         self.low = (float(x.min()), float(y.min()))
         self.high = (float(x.max()), float(y.max()))
         self.scale = tuple(self.side / (hi - lo) if hi > lo else 0.0 for lo, hi in zip(self.low, self.high))
         key = (self._cells(x, 0) * self.side + self._cells(y, 1)).astype(np.uint16)
+        self.depth_scale = None
+        if depth is not None:
+            # cell + depth / (a little more than the largest depth): a point's cell, then its depth, in [cell, cell + 1).
+            self.depth_scale = 1.0 / (float(depth.max()) * (1.0 + 1e-6) + 1e-300)
+            key = key + np.clip(depth * self.depth_scale, 0.0, 1.0 - 1e-6)
         self.order = np.argsort(key, kind="stable")  # the point of each sorted entry
         self.key = key[self.order]
 
@@ -54,26 +62,22 @@ class PlaneCells:
         last = np.minimum(self._cells(centre + reach, axis) + 1, self.side - 1)
         return first, last
 
-    def meeting_pairs(self, cx, cy, reach, meet):
-        """(point index, disc index) of the pairs near each other that meet(points, discs) keeps.
-
-        meet gets a batch of pairs and returns the positions in it that meet.
-        """
-        points, discs = [np.zeros(0, dtype=np.intp)], [np.zeros(0, dtype=np.intp)]
-        for batch_points, batch_discs in self.pairs(cx, cy, reach):
-            kept = meet(batch_points, batch_discs)
-            points.append(batch_points[kept])
-            discs.append(batch_discs[kept])
-        return np.concatenate(points), np.concatenate(discs)
-
-    def pairs(self, cx, cy, reach):
-        """Batches of (point index, disc index) arrays covering every point near each disc."""
+    def pairs(self, cx, cy, reach, min_depth=None):
+        """Batches of (point index, disc index) arrays covering every point near each disc
+        (and, given min_depth per disc, no shallower than it)."""
         column0, column1 = self._cell_range(cx, reach, 0)
         row0, row1 = self._cell_range(cy, reach, 1)
         # Segments: one per disc and cell column, a run of keys in the sorted points.
         disc, column = _runs(column0, column1 - column0 + 1)
-        lo = (column * self.side + row0[disc]).astype(np.uint16)
-        hi = (column * self.side + row1[disc] + 1).astype(np.uint16)
+        if min_depth is None:
+            lo = (column * self.side + row0[disc]).astype(self.key.dtype)
+            hi = (column * self.side + row1[disc] + 1).astype(self.key.dtype)
+        else:
+            # One segment per disc and cell: from the disc's depth on.
+            segment, row = _runs(row0[disc], row1[disc] - row0[disc] + 1)
+            disc, cell = disc[segment], column[segment] * self.side + row
+            lo = cell + np.clip(min_depth[disc] * self.depth_scale, 0.0, 1.0 - 1e-6)
+            hi = cell + 1.0
         start, stop = np.searchsorted(self.key, lo), np.searchsorted(self.key, hi)
         length = stop - start
         end = np.cumsum(length)
@@ -127,8 +131,9 @@ class ParallelBundle:
         x, y, z = (dot(relative, axis).astype(dtype, copy=False) for axis in frame)
         return cls(x, y, z, np.asarray(rays.t_min, dtype=dtype), frame.astype(dtype), origin)
 
-    def blockers(self, shapes, spheres, method=ROBUST):
-        """(ray index, position in spheres) of every ray that meets one of these spheres."""
+    def block(self, shapes, spheres, method, skip, blocked):
+        """Mark in `blocked` every ray that meets one of these spheres (skipping its own)."""
+        spheres = spheres[np.argsort(-shapes.radius[spheres], kind="stable")]  # the largest shadows first
         dtype = self.x.dtype.type
         relative = (shapes.centre[spheres] - self.origin).astype(dtype)
         cx, cy, cz = (dot(relative, axis) for axis in self.frame)
@@ -138,8 +143,13 @@ class ParallelBundle:
         R64, h_size = R.astype(np.float64), np.abs(cz) + self.z_size
         reach = np.sqrt(R64 * R64 + 16.0 * self.eps * (R64 * R64 + h_size * h_size)) * (1.0 + 1e-3)
         reach += 8.0 * self.eps * (np.abs(cx) + np.abs(cy) + self.cells.size)
-        return self.cells.meeting_pairs(
-            cx, cy, reach, lambda points, disc: self._pair_test(points, cx[disc], cy[disc], cz[disc], R[disc], method))
+        def meet(points, disc):
+            points, disc = _open_pairs(points, disc, spheres, skip, blocked)
+            kept = self._pair_test(points, cx[disc], cy[disc], cz[disc], R[disc], method)
+            blocked[points[kept]] = True
+
+        for points, disc in self.cells.pairs(cx, cy, reach):
+            meet(points, disc)
 
     def _pair_test(self, points, cx, cy, cz, R, method):
         """Which (point, sphere) pairs meet: positions into the pair arrays."""
@@ -180,12 +190,14 @@ class ConvergingBundle:
         mean = np.array([u[:, i].sum() for i in range(3)])
         length = np.sqrt(mean @ mean)
         self.frame = frame_along(mean / length if length > 0 else np.array([0.0, 0.0, 1.0]))
-        self.cells = PlaneCells(dot(u, self.frame[0]), dot(u, self.frame[1]))
+        # Depth: each ray's length, the distance from its point to L; a sphere
+        # nearer L than a ray's point by more than its radius cannot block it.
+        self.cells = PlaneCells(dot(u, self.frame[0]), dot(u, self.frame[1]), np.asarray(rays.t_max, dtype=np.float64))
         origin = np.asarray(rays.origin)
         self.point_size = max(float(np.abs(origin[:, i]).max()) for i in range(3))
 
-    def blockers(self, shapes, spheres, method=ROBUST):
-        """(ray index, position in spheres) of every ray that meets one of these spheres."""
+    def block(self, shapes, spheres, method, skip, blocked):
+        """Mark in `blocked` every ray that meets one of these spheres (skipping its own)."""
         centre, R = shapes.centre[spheres], shapes.radius[spheres]
         to_centre = centre - self.light
         D = vectors.norm(to_centre)
@@ -199,16 +211,32 @@ class ConvergingBundle:
         s[~(D > reach)] = 0.0  # a sphere around L: every direction, about any centre
         chord = 2.0 * np.sin(0.5 * angle) * (1.0 + 1e-6) + 1e-9
         sx, sy = dot(s, self.frame[0]), dot(s, self.frame[1])
-        return self.cells.meeting_pairs(
-            sx, sy, chord,
-            lambda points, disc: np.flatnonzero(np.isfinite(self._pair_distances(points, spheres[disc], shapes, method))))
-
-    def _pair_distances(self, points, k, shapes, method):
-        """shape_distances of each (ray, sphere) pair, the same arithmetic element by element."""
+        largest_first = np.argsort(-angle, kind="stable")  # the widest shadows first: later pairs find rays blocked
+        spheres, sx, sy, chord = spheres[largest_first], sx[largest_first], sy[largest_first], chord[largest_first]
         rays = self.rays
-        return own_shape_distances(shapes, k, vectors.rows(np.asarray(rays.origin), points),
-                                   vectors.rows(np.asarray(rays.direction), points),
-                                   rays.t_min[points], rays.t_max[points], method, self.dtype)
+        origin, direction = np.asarray(rays.origin), np.asarray(rays.direction)
+
+        def meet(points, disc):
+            points, disc = _open_pairs(points, disc, spheres, skip, blocked)
+            k = spheres[disc]
+            o, d = vectors.rows(origin, points), vectors.rows(direction, points)
+            near = np.flatnonzero(may_meet(o, d, vectors.rows(shapes.centre, k), shapes.radius[k], self.dtype))
+            t = own_shape_distances(shapes, k[near], vectors.rows(o, near), vectors.rows(d, near),
+                                    rays.t_min[points[near]], rays.t_max[points[near]], method, self.dtype)
+            blocked[points[near[np.isfinite(t)]]] = True
+
+        # The nearest any ray can meet a sphere, from L: D - R, less the exact test's rounding.
+        min_depth = (D[largest_first] - reach[largest_first]) * (1.0 - 1e-9) - 4.0 * (reach[largest_first] - R[largest_first])
+        for points, disc in self.cells.pairs(sx, sy, chord, min_depth):
+            meet(points, disc)
+
+
+def _open_pairs(points, disc, spheres, skip, blocked):
+    """The (point, disc) pairs still to decide: the ray not blocked yet, the sphere not the one it skips."""
+    open_ = ~blocked[points]
+    if skip is not None:
+        open_ &= skip[points] != spheres[disc]
+    return points[open_], disc[open_]
 
 
 def frame_along(l):

@@ -35,7 +35,7 @@ few candidates:
 import numpy as np
 
 from .. import vectors
-from ..spheres import own_shape_distances
+from ..spheres import may_meet, own_shape_distances
 from ..vectors import dot
 
 PACKET_RAYS = 32
@@ -209,21 +209,12 @@ class Packets:
 def pair_distances(shapes, rays, ray, k, method, dtype, skip):
     """Distance along ray[i] to shape k[i] (inf on a miss or where the ray skips that shape).
 
-    A float64 screen first drops the pairs whose ray passes the bounding ball
-    clearly outside: its squared distance from the centre, |f|^2 - (f.d)^2
-    (f = o - c), exceeds R^2 by more than the rounding of either this screen
-    or the exact test in its float type (16 eps of |f|^2 + R^2). The pairs left
-    go to the exact test.
+    spheres.may_meet screens the pairs first (an ellipsoid's pairs all go on);
+    the rest go to the exact test.
     """
     o = vectors.rows(np.broadcast_to(np.asarray(rays.origin), (len(rays), 3)), ray)
     d = vectors.rows(np.asarray(rays.direction), ray)
-    f = o - vectors.rows(shapes.centre, k)
-    along = dot(f, d)
-    f2 = dot(f, f)
-    R = shapes.radius[k]
-    R2 = R * R
-    slack = 16.0 * float(np.finfo(dtype).eps) * (f2 + R2)
-    near = (f2 - along * along <= R2 + slack) | ~shapes.is_sphere[k]
+    near = may_meet(o, d, vectors.rows(shapes.centre, k), shapes.radius[k], dtype) | ~shapes.is_sphere[k]
     if skip is not None:
         near &= skip[ray] != k
     t = np.full(len(k), np.inf)
