@@ -1,4 +1,4 @@
-"""The public Python API: raytrace_addon.trace_scene(scene=None, depsgraph=None, **settings).
+"""The public Python API: raytrace_addon.trace_scene(scene=None, depsgraph=None, outputs=..., **settings).
 
 Reads the scene (scene.read_scene), traces it with the core and hands back
 plain numpy arrays; it never writes to bpy.data.
@@ -9,7 +9,7 @@ from dataclasses import dataclass
 import bpy
 import numpy as np
 
-from ..core import AUX_OUTPUTS, Camera, render
+from ..core import AUX_OUTPUTS, LINEAR, Camera, render
 from .convert import SETTING_NAMES, check_setting_names, resolve_settings, scene_setting_keys  # noqa: F401  (API)
 from .scene import SceneReading, read_scene
 
@@ -22,6 +22,8 @@ class TraceResult:
     position, normal, origin, direction (ny, nx, 3) float64 world space (unit
     directions; position and normal nan on a miss); object_index (ny, nx) int32,
     -1 on a miss, indexing objects (names). skipped: [(name, reason)].
+    Passes not asked for (outputs) are None; with encoding="srgb8", rgba is
+    None and rgba8 (ny, nx, 4) uint8 sRGB (core.film).
     """
 
     rgba: np.ndarray
@@ -35,6 +37,7 @@ class TraceResult:
     skipped: list
     camera: Camera
     reading: SceneReading
+    rgba8: np.ndarray = None
 
 
 def settings_from_scene(scene):
@@ -47,18 +50,22 @@ def scene_settings(scene, overrides=None, film_transparent=None):
     return resolve_settings(getattr(scene, "raytrace", None), overrides, film_transparent)
 
 
-def trace_scene(scene=None, depsgraph=None, **settings):
+def trace_scene(scene=None, depsgraph=None, outputs=AUX_OUTPUTS, encoding=LINEAR, **settings):
     """Trace `scene` (default: the context's) through `depsgraph` (default: its evaluated one).
 
-    settings: core.Settings fields; they override the scene's own scene.raytrace.
+    outputs: the passes to compute (core.AUX_OUTPUTS, all by default; each costs
+    memory per pixel, core.film says how much); encoding: core.LINEAR (float32
+    rgba) or core.SRGB8 (8-bit rgba8). settings: core.Settings fields; they
+    override the scene's own scene.raytrace.
     """
     if scene is None:
         scene = bpy.context.scene
     chosen = scene_settings(scene, settings)
     reading = read_scene(scene, depsgraph)
-    result = render(reading.camera, reading.data, chosen, outputs=AUX_OUTPUTS)
+    result = render(reading.camera, reading.data, chosen, outputs=tuple(outputs), encoding=encoding)
     return TraceResult(
         rgba=result.rgba, distance=result.distance, position=result.position, normal=result.normal,
         object_index=result.object_index, origin=result.origin, direction=result.direction,
         objects=reading.data.names, skipped=list(reading.skipped), camera=reading.camera, reading=reading,
+        rgba8=result.rgba8,
     )

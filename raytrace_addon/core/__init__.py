@@ -3,15 +3,17 @@
 
 from .aggregate import Aggregate
 from .camera import Camera, CameraError, CameraRays, look_at, orthonormal_frame, viewing_rays
+from .film import AUX_OUTPUTS, LINEAR, SRGB8, Film, RenderResult
 from .hit import MISS, HitRecord
 from .rays import ParallelRays, Rays, RaysToPoint
-from .render import AUX_OUTPUTS, RenderResult, TileTracer, render
+from .render import TileTracer, render
 from .scene import SceneData, Settings
 from .shading import Lights, Materials
 from .spheres import ROBUST, TEXTBOOK, GeometryError, Shapes, nearest_hit
 
 __all__ = [
-    "AUX_OUTPUTS", "Aggregate", "Camera", "CameraRays", "ParallelRays", "RaysToPoint", "CameraError", "GeometryError", "HitRecord", "Lights", "MISS",
-    "Materials", "ROBUST", "Rays", "RenderResult", "SceneData", "Settings", "Shapes", "TEXTBOOK",
-    "TileTracer", "look_at", "nearest_hit", "orthonormal_frame", "render", "viewing_rays",
+    "AUX_OUTPUTS", "Aggregate", "Camera", "CameraError", "CameraRays", "Film", "GeometryError", "HitRecord",
+    "LINEAR", "Lights", "MISS", "Materials", "ParallelRays", "ROBUST", "Rays", "RaysToPoint", "RenderResult",
+    "SRGB8", "SceneData", "Settings", "Shapes", "TEXTBOOK", "TileTracer", "look_at", "nearest_hit",
+    "orthonormal_frame", "render", "viewing_rays",
 ]

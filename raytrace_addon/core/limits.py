@@ -21,7 +21,7 @@ MAX_TRANSMISSION_DEPTH = 1024
 MIN_RESOLUTION = 4
 MAX_RESOLUTION = 65536
 
-# Bytes per pixel of each whole-frame buffer of a RenderResult (core.render.allocate_result):
+# Bytes per pixel of each whole-frame buffer of a RenderResult (core.film.Film):
 # rgba float32 x 4, distance float64, object_index int32, the 3-vectors float64 x 3.
 FRAME_BYTES = {"rgba": 16, "distance": 8, "object_index": 4,
                "position": 24, "normal": 24, "origin": 24, "direction": 24}

@@ -14,39 +14,16 @@ import numpy as np
 
 from .aggregate import Aggregate
 from .camera import CameraRays
-from .errors import SettingError
+from .film import LINEAR, Film
 from .hit import MISS
 from .integrator import Integrator
 from .shading import light_strata
-
-# What a render can hand back besides colour; each is (ny, nx[, 3]) and
-# describes the ray through the pixel centre.
-AUX_OUTPUTS = ("distance", "position", "normal", "object_index", "origin", "direction")
 
 # Samples across a block: large enough that numpy's per-call cost is shared by
 # many rays and two tile threads seldom wait for each other's Python steps
 # (the GIL), small enough to stay in cache. Of 128..1024 measured at 1920x1080,
 # 1 spp, 2 threads, 512 was fastest at 100 and 1000 spheres.
 BLOCK_SIDE = 512
-
-
-@dataclass
-class RenderResult:
-    """Row 0 is the bottom row (Blender's pixel order)."""
-
-    rgba: np.ndarray
-    distance: np.ndarray = None
-    position: np.ndarray = None
-    normal: np.ndarray = None
-    object_index: np.ndarray = None
-    origin: np.ndarray = None
-    direction: np.ndarray = None
-    tiles_done: int = 0
-    tiles_total: int = 0
-
-    @property
-    def complete(self):
-        return self.tiles_done == self.tiles_total
 
 
 @dataclass(frozen=True)
@@ -66,26 +43,14 @@ def tiles_of(camera, size):
     ]
 
 
-def allocate_result(camera, outputs, n_tiles):
-    ny, nx = camera.ny, camera.nx
-    result = RenderResult(rgba=np.zeros((ny, nx, 4), dtype=np.float32), tiles_total=n_tiles)
-    for name in outputs:
-        if name not in AUX_OUTPUTS:
-            raise SettingError(f"unknown render output {name!r}; choose from {AUX_OUTPUTS}")
-        if name == "distance":
-            buffer = np.full((ny, nx), np.inf)
-        elif name == "object_index":
-            buffer = np.full((ny, nx), MISS, dtype=np.int32)
-        else:
-            buffer = np.full((ny, nx, 3), np.nan)
-        setattr(result, name, buffer)
-    return result
-
-
 class TileTracer:
-    """Renders tiles of one camera and scene into one RenderResult."""
+    """The tile scheduler: renders the tiles of one camera and scene onto one Film.
 
-    def __init__(self, camera, scene, settings, outputs=()):
+    outputs: the passes to keep (film.AUX_OUTPUTS); encoding: the film's
+    (film.LINEAR float32, or film.SRGB8 bytes for an 8-bit file).
+    """
+
+    def __init__(self, camera, scene, settings, outputs=(), encoding=LINEAR):
         self.camera = camera
         self.scene = scene
         self.settings = settings
@@ -99,7 +64,8 @@ class TileTracer:
         self.samples_lights = self.samples_per_axis > 1 and any(lights.is_soft(index) for index in range(len(lights)))
         tile_size = int(settings.tile_size or self.block_side)
         self.tiles = tiles_of(camera, tile_size)
-        self.result = allocate_result(camera, self.outputs, len(self.tiles))
+        self.film = Film(camera, self.outputs, encoding, len(self.tiles))
+        self.result = self.film.result
         # One row of a tile's pixels before anything is hit: background, and alpha 0 when transparent.
         empty = np.append(np.asarray(scene.background, dtype=np.float32), 0.0 if settings.transparent else 1.0)
         self.empty_pixels = np.tile(empty.astype(np.float32), (tile_size, 1))
@@ -111,7 +77,7 @@ class TileTracer:
         batch = CameraRays(self.camera, tile.i0, tile.i1, tile.j0, tile.j1, k)
         rows, rays, hit = self.aggregate.hits_only(batch)
         region = (slice(tile.j0, tile.j1), slice(tile.i0, tile.i1))
-        block = self.result.rgba[region]
+        block = self.film.pixels(region)
         # Background and alpha of every pixel first: whole rows of one repeating pattern.
         block[...] = self.empty_pixels[:w]
         transparent = self.settings.transparent
@@ -134,6 +100,7 @@ class TileTracer:
                 covered = np.zeros(len(batch))
                 covered[rows] = 1.0
                 block[..., 3] = covered.reshape(h, k, w, k).mean(axis=(1, 3))
+        self.film.commit(region, block)
         if self.outputs:
             if k % 2:
                 # The centre sample of each pixel is among the k x k: its grid row and column.
@@ -169,8 +136,7 @@ class TileTracer:
         values["position"][rows] = hit.position
         values["normal"][rows] = hit.normal
         values["object_index"][rows] = hit.object_index
-        for name in self.outputs:
-            getattr(self.result, name)[region] = values[name].reshape((h, w) + values[name].shape[1:])
+        self.film.write_outputs(region, values)
 
     @property
     def block_side(self):
@@ -216,9 +182,9 @@ class TileTracer:
                     raise
 
 
-def render(camera, scene, settings, outputs=()):
-    """Render the whole raster; returns a RenderResult."""
-    tracer = TileTracer(camera, scene, settings, outputs)
+def render(camera, scene, settings, outputs=(), encoding=LINEAR):
+    """Render the whole raster; returns the film's RenderResult (see core.film)."""
+    tracer = TileTracer(camera, scene, settings, outputs, encoding)
     for _ in tracer.run():
         pass
     return tracer.result

@@ -1,0 +1,102 @@
+"""The film: the accumulated image of a render and its passes (pbrt's Film).
+
+The renderer hands the film each finished block of pixels; the film keeps them
+as the caller asked:
+
+- LINEAR (the default): rgba (ny, nx, 4) float32 linear radiance, 16 bytes a pixel.
+- SRGB8: rgba8 (ny, nx, 4) uint8, sRGB-encoded as each block arrives, 4 bytes a
+  pixel: an 8-bit file (PNG) never needs the float image of the whole frame.
+
+Passes (aux outputs), each describing the ray through the pixel centre, cost
+per pixel: distance 8 bytes, position 24, normal 24, object_index 4,
+direction 24, origin 24 (none for a perspective camera: every ray starts at e,
+and the pass is that one point broadcast, a read-only view).
+Row 0 is the bottom row (Blender's pixel order).
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import SettingError
+from .hit import MISS
+from .image import to_8bit
+
+# What a render can hand back besides colour; each is (ny, nx[, 3]) and
+# describes the ray through the pixel centre.
+AUX_OUTPUTS = ("distance", "position", "normal", "object_index", "origin", "direction")
+
+LINEAR = "linear"
+SRGB8 = "srgb8"
+ENCODINGS = (LINEAR, SRGB8)
+
+
+@dataclass
+class RenderResult:
+    """The film's buffers. rgba: float32 linear (LINEAR films); rgba8: uint8 sRGB (SRGB8 films)."""
+
+    rgba: np.ndarray = None
+    distance: np.ndarray = None
+    position: np.ndarray = None
+    normal: np.ndarray = None
+    object_index: np.ndarray = None
+    origin: np.ndarray = None
+    direction: np.ndarray = None
+    tiles_done: int = 0
+    tiles_total: int = 0
+    rgba8: np.ndarray = None
+
+    @property
+    def complete(self):
+        return self.tiles_done == self.tiles_total
+
+
+class Film:
+    """The image and passes of one camera's raster, filled block by block."""
+
+    def __init__(self, camera, outputs=(), encoding=LINEAR, tiles_total=0):
+        if encoding not in ENCODINGS:
+            raise SettingError(f"unknown film encoding {encoding!r}; choose from {ENCODINGS}")
+        ny, nx = camera.ny, camera.nx
+        self.encoding = encoding
+        self.outputs = tuple(outputs)
+        self.result = RenderResult(tiles_total=tiles_total)
+        if encoding == LINEAR:
+            self.result.rgba = np.zeros((ny, nx, 4), dtype=np.float32)
+        else:
+            self.result.rgba8 = np.zeros((ny, nx, 4), dtype=np.uint8)
+        for name in self.outputs:
+            if name not in AUX_OUTPUTS:
+                raise SettingError(f"unknown render output {name!r}; choose from {AUX_OUTPUTS}")
+            if name == "distance":
+                buffer = np.full((ny, nx), np.inf)
+            elif name == "object_index":
+                buffer = np.full((ny, nx), MISS, dtype=np.int32)
+            elif name == "origin" and camera.is_perspective:
+                buffer = np.broadcast_to(camera.e, (ny, nx, 3))
+            else:
+                buffer = np.full((ny, nx, 3), np.nan)
+            setattr(self.result, name, buffer)
+
+    def pixels(self, region):
+        """A float32 (h, w, 4) linear buffer for the block `region` (row slice, column slice), to fill
+        and then hand to commit(): the image itself for a LINEAR film, a scratch buffer otherwise."""
+        if self.encoding == LINEAR:
+            return self.result.rgba[region]
+        rows, cols = region
+        return np.empty((rows.stop - rows.start, cols.stop - cols.start, 4), dtype=np.float32)
+
+    def commit(self, region, pixels):
+        """The block's pixels are final: encode them (SRGB8)."""
+        if self.encoding == SRGB8:
+            # to_8bit turns rows over (a picture's first row is its top): turned over twice, the block's own order.
+            self.result.rgba8[region] = to_8bit(pixels[::-1])
+
+    def write_outputs(self, region, values):
+        """The passes of a block: values[name] is flat over its pixels (h * w[, 3])."""
+        rows, cols = region
+        shape = (rows.stop - rows.start, cols.stop - cols.start)
+        for name in self.outputs:
+            if name == "origin" and not self.result.origin.flags.writeable:
+                continue  # one point for every pixel, already there
+            getattr(self.result, name)[region] = values[name].reshape(shape + values[name].shape[1:])
