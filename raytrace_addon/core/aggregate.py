@@ -34,7 +34,6 @@ import threading
 
 import numpy as np
 
-from . import vectors
 from .accel import camera_grid, light_cells, packets
 from .camera import CameraRays, sphere_raster_bounds
 from .hit import MISS, HitRecord
@@ -200,7 +199,6 @@ class Aggregate:
             rows = np.flatnonzero(index.ravel() != MISS)
             rays = rays.subset(rows)
             t, k = best.ravel()[rows], index.ravel()[rows]
-        n = len(rows)
-        hit = HitRecord(t, vectors.empty(n), vectors.empty(n), k.astype(np.int32, copy=False))
+        hit = HitRecord.found(t, k)
         complete_hits(shapes, np.asarray(rays.origin), rays.direction, hit)
         return rows, rays, hit

@@ -27,12 +27,20 @@ class HitRecord:
     object_index: np.ndarray
 
     @classmethod
+    def found(cls, distance, object_index):
+        """The record of rays whose nearest shape and distance are known, position and normal to fill
+        (spheres.complete_hits): the one memory layout of a record, 3-vectors column by column."""
+        n = len(distance)
+        return cls(np.asarray(distance, dtype=np.float64), vectors.empty(n), vectors.empty(n),
+                   np.asarray(object_index, dtype=np.int32))
+
+    @classmethod
     def empty(cls, n):
-        """The record of n rays that have met nothing yet: the one memory layout of a record."""
-        position, normal = vectors.empty(n), vectors.empty(n)
-        position[:] = np.nan
-        normal[:] = np.nan
-        return cls(np.full(n, np.inf), position, normal, np.full(n, MISS, dtype=np.int32))
+        """The record of n rays that have met nothing yet."""
+        hit = cls.found(np.full(n, np.inf), np.full(n, MISS, dtype=np.int32))
+        hit.position[:] = np.nan
+        hit.normal[:] = np.nan
+        return hit
 
     @property
     def hit(self):

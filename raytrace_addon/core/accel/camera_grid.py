@@ -73,7 +73,11 @@ def grid_A(U, V, delta):
 
 
 def robust_tau(frames, k, U, V, A):
-    """Nearest tau of sphere k on the grid (nan or inf where missed)."""
+    """Nearest tau of sphere k on the grid (nan or inf where missed).
+
+    spheres.robust_roots rearranged: b' = f.D and the discriminant A R^2 - |f x D|^2
+    as column term + row term + one product, then q = -(b' + sign(b') sqrt), tau = C/q or q/A.
+    """
     fu, fv, fw, R = frames.fu[k], frames.fv[k], frames.fw[k], frames.R[k]
     delta = frames.delta
     R2 = R * R

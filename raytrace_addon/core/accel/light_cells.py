@@ -152,7 +152,11 @@ class ParallelBundle:
             meet(points, disc)
 
     def _pair_test(self, points, cx, cy, cz, R, method):
-        """Which (point, sphere) pairs meet: positions into the pair arrays."""
+        """Which (point, sphere) pairs meet: positions into the pair arrays.
+
+        spheres.robust_roots / textbook_roots with d = l, f = p - c written in the frame along l:
+        |f_perp|^2 = gap^2, b' = -h, so only the far root's sign against t_min is needed.
+        """
         gap2 = self.x[points] - cx
         gap2 *= gap2
         gy = self.y[points] - cy
