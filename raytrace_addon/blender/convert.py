@@ -307,7 +307,7 @@ SOFT_FALLOFF_FROM = (4, 1, 0)
 
 def light_terms(light_type, colour, energy, exposure, matrix_world, spot_size=None, spot_blend=None,
                 shape="SQUARE", size=0.0, size_y=0.0, angle=0.0, radius=0.0, casts_shadow=True,
-                spread=math.pi, soft_falloff=None, blender_version=None):
+                spread=math.pi, soft_falloff=None, normalize=True, factors=None, blender_version=None):
     """A core light dict for a Blender light's values, and the notes on what is approximated.
 
     colour: the light's colour (times its blackbody colour when it uses a
@@ -317,7 +317,11 @@ def light_terms(light_type, colour, energy, exposure, matrix_world, spot_size=No
     radius (shadow_soft_size) makes a point or spot light a disk facing each point it lights
     (soft_falloff on, Blender 4.1+'s default, or a Blender before 4.0, whose lights have no such
     switch: soft_falloff None) or a sphere (soft_falloff off, or Blender 4.0). casts_shadow:
-    the light's own shadow switch. blender_version: whose Cycles to match (None: the newest's).
+    the light's own shadow switch. normalize off (Blender 4.x+'s "Normalize"): the power is per
+    unit of the light's size, so P grows by its area (an area light), 4 pi R^2 (a lamp of radius R;
+    4 at R = 0) or pi sin^2 a (a sun of angle 2a; 1 at 0), as measured against Cycles 5.0.
+    factors: the light's Diffuse, Specular, ... multipliers by name (Blender 4.x+): any but 1 is a note.
+    blender_version: whose Cycles to match (None: the newest's).
     Returns (None, [reason]) for a light type the tracer does not model.
     """
     m = np.asarray(matrix_world, dtype=np.float64)
@@ -326,8 +330,11 @@ def light_terms(light_type, colour, energy, exposure, matrix_world, spot_size=No
         return None, [f"light type {light_type} is not supported: it is left out"]
     P = np.asarray(colour, dtype=np.float64)[:3] * float(energy) * 2.0 ** float(exposure) * factor
     position, direction = m[:3, 3].copy(), -m[:3, 2]
+    if not normalize:
+        P = P * unnormalized_factor(light_type, m, shape, size, size_y, angle, radius)
     entry = {"kind": light_type, "P": P, "casts_shadow": bool(casts_shadow)}
-    notes = []
+    notes = [f"its {name} factor {value:.3g} is ignored (traced as 1)"
+             for name, value in (factors or {}).items() if value != 1.0]
     version = None if blender_version is None else tuple(blender_version)[:3]
     old = version is not None and version < SPHERE_LIGHTS_FROM  # None: the newest Blender's rules
     if light_type == "SUN":
@@ -355,6 +362,18 @@ def light_terms(light_type, colour, energy, exposure, matrix_world, spot_size=No
         if spread < math.pi * (1.0 - 1e-6):
             notes.append(f"its spread ({math.degrees(spread):.3g} deg) is ignored: it shines into its whole front half-space")
     return entry, notes
+
+
+def unnormalized_factor(light_type, matrix_world, shape, size, size_y, angle, radius):
+    """How much brighter a light whose Normalize is off is than the normalised one (Cycles 5.0, measured)."""
+    if light_type == "AREA":
+        height = size if shape in ("SQUARE", "DISK") else size_y
+        scale = np.linalg.norm(matrix_world[:3, 0]) * np.linalg.norm(matrix_world[:3, 1])
+        rectangle = float(size) * float(height) * scale
+        return rectangle * (math.pi / 4.0 if shape in ("DISK", "ELLIPSE") else 1.0)
+    if light_type == "SUN":
+        return math.pi * math.sin(0.5 * angle) ** 2 if angle > 0 else 1.0
+    return 4.0 * math.pi * radius * radius if radius > 0 else 4.0
 
 
 def light_strength(P, light_type):

@@ -328,7 +328,10 @@ def light_entry(light, matrix_world):
         angle=getattr(light, "angle", 0.0) if light.type == "SUN" else 0.0,
         radius=getattr(light, "shadow_soft_size", 0.0) if light.type in ("POINT", "SPOT") else 0.0,
         casts_shadow=bool(casts_shadow), spread=getattr(light, "spread", math.pi),
-        soft_falloff=getattr(light, "use_soft_falloff", None), blender_version=bpy.app.version,
+        soft_falloff=getattr(light, "use_soft_falloff", None), normalize=getattr(light, "normalize", True),
+        factors={name: getattr(light, f"{name}_factor") for name in ("diffuse", "specular", "transmission")
+                 if hasattr(light, f"{name}_factor")},
+        blender_version=bpy.app.version,
     )
 
 

@@ -59,6 +59,10 @@ LIGHTS = {
 if "use_soft_falloff" in bpy.types.PointLight.bl_rna.properties:  # Blender 4.1+: the sphere light too
     LIGHTS["point, sphere"] = ("POINT", dict(LIGHTS["point"][1], use_soft_falloff=False))
     LIGHTS["spot, sphere"] = ("SPOT", dict(LIGHTS["spot"][1], use_soft_falloff=False))
+if "normalize" in bpy.types.Light.bl_rna.properties:  # Normalize off: the power is per unit of size
+    for key in ("disk", "rectangle", "point", "point, sphere", "spot", "sun"):
+        if key in LIGHTS:
+            LIGHTS[f"{key}, not normalized"] = (LIGHTS[key][0], dict(LIGHTS[key][1], normalize=False))
 
 
 def uniform_grid(m):

@@ -98,5 +98,11 @@ def test_light_versions_spread_and_shadow_switch():
     assert spot["spot_axis_cosine"]
     narrow, notes = light_terms("AREA", (1, 1, 1), 2.0, 0.0, m, size=1.0, spread=math.radians(60))
     assert len(notes) == 1 and "spread" in notes[0]
+    _, notes = light_terms("POINT", (1, 1, 1), 2.0, 0.0, m, factors={"diffuse": 1.0, "specular": 0.5})
+    assert notes == ["its specular factor 0.5 is ignored (traced as 1)"]
+    # Normalize off: P grows by the light's size (measured against Cycles 5.0: test_radiometry.py).
+    plain, _ = light_terms("AREA", (1, 1, 1), 2.0, 0.0, m, shape="ELLIPSE", size=2.0, size_y=0.5)
+    raw, _ = light_terms("AREA", (1, 1, 1), 2.0, 0.0, m, shape="ELLIPSE", size=2.0, size_y=0.5, normalize=False)
+    np.testing.assert_allclose(raw["P"], plain["P"] * math.pi / 4 * 2.0 * 0.5, rtol=ALGEBRA)
     off, _ = light_terms("POINT", (1, 1, 1), 2.0, 0.0, m, casts_shadow=False)
     assert not Lights.from_list([off]).casts_shadow[0]
