@@ -25,6 +25,7 @@ from ..core.errors import UserError
 from .explain import explain_pixel, read_and_explain_pixel
 
 COLLECTION_NAME = "Raytrace Construction"
+TEXT_NAME = "Raytrace Explain"  # the Text datablock Explain Pixel writes its steps into
 MAX_GRID_LINES = 32
 PART_KEY = "raytrace_part"
 FONTS_KEY = "raytrace_added_fonts"
@@ -221,13 +222,16 @@ def clear_construction(scene):
     for material in set(materials):
         if material.users == 0:
             bpy.data.materials.remove(material)
-    # Blender 3.4 keeps one user on a font after its last text is removed, so
-    # "unused" is asked of the remaining texts rather than of font.users.
+    # Blender 3.4 keeps one user on a font after its last text is removed (a new text counts
+    # 5 users on Bfont, its removal takes 4), so "unused" is asked of the remaining texts, and
+    # the stale count is cleared before the removal, which would otherwise print
+    # "ERROR (bke.lib_id_delete) ... Deleting VFont ... which still has 1 users".
     in_use = {font.name for text in bpy.data.curves if isinstance(text, bpy.types.TextCurve)
               for font in (text.font, text.font_bold, text.font_italic, text.font_bold_italic) if font}
     for name in fonts:
         font = bpy.data.fonts.get(name)
         if font is not None and name not in in_use:
+            font.user_clear()
             bpy.data.fonts.remove(font)
     bpy.data.collections.remove(collection)
     return True
@@ -367,6 +371,8 @@ def _run_on_pixel(operator, context, action):
     except UserError as error:
         operator.report({"ERROR"}, str(error))
         return {"CANCELLED"}
+    # The panel's summary is of this camera's pixel: it goes when the camera does.
+    explanation["camera_object"] = scene.camera.name_full if scene.camera else None
     LAST_EXPLANATION[scene.name_full] = explanation
     return {"FINISHED"}
 
@@ -430,7 +436,7 @@ class RAYTRACE_OT_clear_construction(bpy.types.Operator):
 
 
 class RAYTRACE_OT_explain_pixel(_PixelOperator, bpy.types.Operator):
-    """The lecture's solution steps for one pixel, with this scene's numbers (read-out in the panel and console)"""
+    """The lecture's solution steps for one pixel, with this scene's numbers, into the Text datablock 'Raytrace Explain'"""
 
     bl_idname = "raytrace.explain_pixel"
     bl_label = "Explain Pixel"
@@ -438,9 +444,11 @@ class RAYTRACE_OT_explain_pixel(_PixelOperator, bpy.types.Operator):
     def execute(self, context):
         def explain(scene, i, j, depsgraph, **settings):
             explanation = explain_pixel(scene, i, j, depsgraph=depsgraph, **settings)
-            print(format_explanation(explanation))
+            text = write_explanation_text(explanation)
+            shown = show_text(context, text)
             colour = ", ".join(f"{c:.4g}" for c in explanation["pixel_colour"])
-            self.report({"INFO"}, f"Pixel ({i}, {j}): L = [{colour}] (steps in the panel and the console)")
+            where = "in the Text Editor" if shown else "in the Text Editor (open it)"
+            self.report({"INFO"}, f"Pixel ({i}, {j}): L = [{colour}]; every step in '{text.name}' {where}")
             return explanation
 
         return _run_on_pixel(self, context, explain)
@@ -452,23 +460,81 @@ def readout_lines(scene):
     return format_explanation(explanation, misses=False).splitlines() if explanation else []
 
 
-def draw_panel(layout, scene):
-    """Buttons and read-out for the integration's panels."""
+def summary_lines(scene):
+    """Two short lines on the last explained pixel, or [] (also once its camera is gone or changed)."""
+    explanation = LAST_EXPLANATION.get(scene.name_full)
+    camera = getattr(scene, "camera", None)
+    if not explanation or camera is None or explanation.get("camera_object") != camera.name_full:
+        return []
+    query, near = explanation["query"], explanation["nearest"]
+    pixel = f"({query['i']}, {query['j']})" if query.get("kind") == "pixel" else "the ray"
+    if near is None:
+        hit = f"Pixel {pixel}: no sphere, background"
+    else:
+        hit = f"Pixel {pixel}: {near['name']} at t = {near['t']:.4g}"
+    colour = ", ".join(f"{c:.3g}" for c in explanation["pixel_colour"])
+    return [hit, f"L = [{colour}]"]
+
+
+def write_explanation_text(explanation):
+    """The full steps into the Text datablock TEXT_NAME (created once, then rewritten); returns it."""
+    text = bpy.data.texts.get(TEXT_NAME) or bpy.data.texts.new(TEXT_NAME)
+    text.from_string(format_explanation(explanation) + "\n")
+    return text
+
+
+def show_text(context, text):
+    """Show `text` in a Text Editor: one already open, else a new window (as Blender's Info log opens)."""
+    window_manager = context.window_manager
+    if window_manager is None or bpy.app.background:
+        return False
+    for window in window_manager.windows:
+        for area in window.screen.areas:
+            if area.type == "TEXT_EDITOR":
+                area.spaces.active.text = text
+                area.tag_redraw()
+                return True
+    before = set(window_manager.windows[:])
+    with context.temp_override(window=context.window or window_manager.windows[0]):
+        bpy.ops.screen.info_log_show()
+    new = [window for window in window_manager.windows if window not in before]
+    if not new:
+        return False
+    area = new[0].screen.areas[0]
+    area.type = "TEXT_EDITOR"
+    space = area.spaces.active
+    space.text = text
+    space.show_word_wrap = True
+    space.show_syntax_highlight = False  # the steps are prose and formulas, not Python
+    space.top = 0
+    return True
+
+
+def draw_pixel_panel(layout, scene):
+    """The Teaching panel: the pixel (i, j), the pick tool, Explain, and the last explanation in short."""
     props = getattr(scene, "raytrace", None)
-    col = layout.column(align=True)
     if props is not None:
-        row = col.row(align=True)
-        row.prop(props, "explain_pixel_i")
-        row.prop(props, "explain_pixel_j")
+        layout.use_property_split = True
+        layout.use_property_decorate = False
+        col = layout.column(align=True)
+        col.prop(props, "explain_pixel_i", text="Pixel i")
+        col.prop(props, "explain_pixel_j", text="j")
+    col = layout.column()
+    col.operator("raytrace.pick_pixel", icon="EYEDROPPER")
     col.operator(RAYTRACE_OT_explain_pixel.bl_idname, icon="INFO")
-    row = col.row(align=True)
-    row.operator(RAYTRACE_OT_draw_construction.bl_idname, icon="OUTLINER_OB_CAMERA")
-    row.operator(RAYTRACE_OT_clear_construction.bl_idname, icon="X", text="Clear")
-    lines = readout_lines(scene)
+    lines = summary_lines(scene)
     if lines:
         box = layout.box()
+        column = box.column(align=True)
         for line in lines:
-            box.label(text=line)
+            column.label(text=line)
+        column.label(text=f"All steps: Text Editor, '{TEXT_NAME}'", icon="TEXT")
+
+
+def draw_construction_panel(layout):
+    col = layout.column()
+    col.operator(RAYTRACE_OT_draw_construction.bl_idname, icon="OUTLINER_OB_CAMERA")
+    col.operator(RAYTRACE_OT_clear_construction.bl_idname, icon="X")
 
 
 classes = (RAYTRACE_OT_draw_construction, RAYTRACE_OT_clear_construction, RAYTRACE_OT_explain_pixel)

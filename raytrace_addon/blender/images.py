@@ -30,8 +30,17 @@ def linear_colorspace():
     raise ImageError("this Blender has no linear Rec.709 colour space")
 
 
-def ensure_image(name, nx, ny):
-    """The float image `name` at nx x ny: created if missing, resized if not."""
+# Views that are data, not colour: stored as Non-Color, so no view transform washes them out
+# (as Blender's own Normal and Depth passes).
+DATA_VIEWS = ("NORMALS", "DEPTH")
+NON_COLOR = "Non-Color"
+
+
+def ensure_image(name, nx, ny, data=False):
+    """The float image `name` at nx x ny: created if missing, resized if not.
+
+    data: store it as Non-Color data (the Normals and Depth views), else as linear colour.
+    """
     if not name:
         raise ImageError("no image name given")
     image = bpy.data.images.get(name)
@@ -45,37 +54,63 @@ def ensure_image(name, nx, ny):
             image.use_generated_float = True
         if tuple(image.size) != (nx, ny):
             image.generated_width, image.generated_height = nx, ny
-    colorspace = linear_colorspace()
+    colorspace = NON_COLOR if data else linear_colorspace()
     if image.colorspace_settings.name != colorspace:
         image.colorspace_settings.name = colorspace
     return image
 
 
-def write_image(name, rgba):
-    """Write linear RGBA (ny, nx, 4) into the float image `name`; returns it."""
+def write_image(name, rgba, data=False):
+    """Write linear RGBA (ny, nx, 4) into the float image `name` (data: as Non-Color); returns it."""
     rgba = np.asarray(rgba)
     ny, nx = rgba.shape[:2]
-    image = ensure_image(name, nx, ny)
+    image = ensure_image(name, nx, ny, data)
     image.pixels.foreach_set(np.ascontiguousarray(rgba, dtype=np.float32).reshape(-1))
     image.update()
     return image
 
 
 def show_in_image_editor(image, window_manager):
-    """Show `image` in an open Image Editor (one already showing it, else the first); True if any."""
-    editors = [
-        area
-        for window in window_manager.windows
-        for area in window.screen.areas
-        if area.type == "IMAGE_EDITOR"
-    ]
-    if not editors:
+    """Show `image` as F12 shows its result: in an Image Editor already showing it, else in the
+    first open one, else in a new render window (Blender's Render > View Render, which follows
+    the user's Preferences > Interface > Temporary Editors > Render In); fitted to the editor
+    when newly shown. True if an editor shows it."""
+    if window_manager is None or bpy.app.background:
         return False
-    showing = [area for area in editors if area.spaces.active.image == image]
-    area = (showing or editors)[0]
-    area.spaces.active.image = image
+    editors = [(window, area) for window in window_manager.windows for area in window.screen.areas
+               if area.type == "IMAGE_EDITOR"]
+    if not editors:
+        window = window_manager.windows[0]
+        with bpy.context.temp_override(window=window):
+            bpy.ops.render.view_show("INVOKE_DEFAULT")
+        editors = [(window, area) for window in window_manager.windows for area in window.screen.areas
+                   if area.type == "IMAGE_EDITOR"]
+        if not editors:
+            return False
+    showing = [(window, area) for window, area in editors if area.spaces.active.image == image]
+    window, area = (showing or editors)[0]
+    if not showing:
+        area.spaces.active.image = image
+        # Fitted once the editor has drawn and knows its size (a new window has not yet).
+        name = image.name
+        bpy.app.timers.register(lambda: _fit(name), first_interval=0.05)
     area.tag_redraw()
     return True
+
+
+def _fit(name):
+    """Timer: View > Frame All with fit, in every Image Editor showing the image `name`."""
+    image = bpy.data.images.get(name)
+    window_manager = bpy.context.window_manager
+    if image is None or window_manager is None:
+        return None
+    for window in window_manager.windows:
+        for area in window.screen.areas:
+            if area.type == "IMAGE_EDITOR" and area.spaces.active.image == image:
+                region = next(r for r in area.regions if r.type == "WINDOW")
+                with bpy.context.temp_override(window=window, area=area, region=region):
+                    bpy.ops.image.view_all(fit_view=True)
+    return None
 
 
 def set_pass(render_pass, values):

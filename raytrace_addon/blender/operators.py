@@ -63,7 +63,8 @@ class RenderJob:
         self.tiles = self.tracer.run()
         self.total = len(self.tracer.tiles)
         # Created now, so an Image Editor can show it filling in.
-        self.image = images.ensure_image(image_name, reading.camera.nx, reading.camera.ny)
+        self.data = view_mode in images.DATA_VIEWS
+        self.image = images.ensure_image(image_name, reading.camera.nx, reading.camera.ny, self.data)
         self.image_name = self.image.name
 
     @property
@@ -84,7 +85,7 @@ class RenderJob:
         While tiles are in flight a worker thread may be filling one; after
         step() returned True or cancel() every tile is whole.
         """
-        return images.write_image(self.image_name, images.view_rgba(self.tracer.result, self.view_mode))
+        return images.write_image(self.image_name, images.view_rgba(self.tracer.result, self.view_mode), self.data)
 
     def cancel(self):
         self.tiles.close()

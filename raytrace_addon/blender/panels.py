@@ -1,63 +1,144 @@
 """The add-on's panels: Properties > Render (our engine) and 3D View > Sidebar > Ray Tracer (any engine)."""
 
+import re
+
 import bpy
 
 from . import construction, notes
 from .engine import ENGINE_ID
 
 
-def draw_settings(layout, settings):
-    col = layout.column()
-    col.prop(settings, "samples")
-    col.prop(settings, "precision")
-    col.prop(settings, "method")
-    col.prop(settings, "shadows")
-    col.prop(settings, "specular")
-    col.prop(settings, "reflection_depth")
+# --- the sections: one draw each, shown in Properties > Render and in the sidebar ----------
 
 
-def draw_tools(layout, settings):
-    col = layout.column()
-    col.prop(settings, "view_mode")
-    col.prop(settings, "image_name")
-    op = col.operator("raytrace.render_image", icon="RENDER_STILL")
-    op.image_name = settings.image_name
-    op.view_mode = settings.view_mode
-    col.operator("raytrace.verify", icon="CHECKMARK")
+def split(layout):
+    """Labels left, values right, as Blender's own render panels."""
+    layout.use_property_split = True
+    layout.use_property_decorate = False
+    return layout.column()
 
 
-class RaytracePanel:
+class SamplingSection:
+    bl_label = "Sampling"
+
     def draw(self, context):
-        layout = self.layout
-        layout.use_property_split = True
-        layout.use_property_decorate = False
+        split(self.layout).prop(context.scene.raytrace, "samples")
+
+
+class SamplingAdvancedSection:
+    bl_label = "Advanced"
+    bl_options = {"DEFAULT_CLOSED"}
+
+    def draw(self, context):
+        col = split(self.layout)
         settings = context.scene.raytrace
-        draw_settings(layout, settings)
-        layout.separator()
-        draw_tools(layout, settings)
-        layout.separator()
-        layout.label(text="Explain a pixel (i, j)")
-        construction.draw_panel(layout, context.scene)
-        notes.draw(layout, context.scene)
+        col.prop(settings, "precision")
+        col.prop(settings, "method")
 
 
-class RENDER_PT_raytrace(RaytracePanel, bpy.types.Panel):
-    bl_label = "Ray Tracer"
-    bl_space_type = "PROPERTIES"
-    bl_region_type = "WINDOW"
-    bl_context = "render"
-    COMPAT_ENGINES = {ENGINE_ID}
+class LightPathsSection:
+    bl_label = "Light Paths"
 
-    @classmethod
-    def poll(cls, context):
-        return context.engine in cls.COMPAT_ENGINES
+    def draw(self, context):
+        col = split(self.layout).column(heading="Rays")
+        settings = context.scene.raytrace
+        col.prop(settings, "shadows")
+        col.prop(settings, "specular")
 
 
-class VIEW3D_PT_raytrace(RaytracePanel, bpy.types.Panel):
-    bl_label = "Ray Tracer"
-    bl_space_type = "VIEW_3D"
-    bl_region_type = "UI"
-    bl_category = "Ray Tracer"
+class MaxBouncesSection:
+    bl_label = "Max Bounces"
+
+    def draw(self, context):
+        split(self.layout).prop(context.scene.raytrace, "reflection_depth", text="Reflection")
+
+
+class FilmSection:
+    bl_label = "Film"
+
+    def draw(self, context):
+        # The tracer reads it: alpha becomes the pixel's coverage, the background transparent.
+        split(self.layout).prop(context.scene.render, "film_transparent", text="Transparent")
+
+
+class VerifySection:
+    bl_label = "Verify"
+
+    def draw(self, context):
+        settings = context.scene.raytrace
+        col = split(self.layout)
+        col.prop(settings, "view_mode")
+        col.prop(settings, "image_name")
+        col = self.layout.column()
+        op = col.operator("raytrace.render_image", icon="RENDER_STILL")
+        op.image_name = settings.image_name
+        op.view_mode = settings.view_mode
+        col.operator("raytrace.verify", icon="CHECKMARK")
+
+
+# Verify's picture, class by class (verify.error_image_rgba draws them).
+LEGEND = (
+    ("Grey", "agrees"),
+    ("Blue", "silhouette band"),
+    ("Purple", "not a sphere"),
+    ("Yellow", "float32 slack"),
+    ("Red", "mismatch"),
+    ("Clear", "not checked"),
+)
+
+
+class VerifyLegendSection:
+    """The colours of Verify's picture (and of the Error vs Blender view)."""
+
+    bl_label = "Legend"
+
+    def draw(self, context):
+        col = self.layout.column(align=True)
+        for colour, meaning in LEGEND:
+            row = col.split(factor=0.35)
+            row.label(text=colour)
+            row.label(text=meaning)
+        col.label(text="Brighter grey: nearer the tolerance")
+
+
+class TeachingSection:
+    bl_label = "Teaching"
+
+    def draw(self, context):
+        construction.draw_pixel_panel(self.layout, context.scene)
+
+
+class ConstructionSection:
+    bl_label = "Construction"
+
+    def draw(self, context):
+        construction.draw_construction_panel(self.layout)
+
+
+class NotesSection:
+    bl_label = "Render Notes"
+    bl_options = {"DEFAULT_CLOSED"}
+
+    def draw(self, context):
+        if notes.recall(context.scene) is None:
+            self.layout.label(text="Notes appear after a render")
+        notes.draw(self.layout, context.scene)
+
+
+# (section, parent section or None) in the order they show.
+SECTIONS = (
+    (SamplingSection, None), (SamplingAdvancedSection, SamplingSection),
+    (LightPathsSection, None), (MaxBouncesSection, LightPathsSection),
+    (FilmSection, None),
+    (VerifySection, None), (VerifyLegendSection, VerifySection),
+    (TeachingSection, None), (ConstructionSection, TeachingSection),
+    (NotesSection, None),
+)
+
+
+def _section_key(section):
+    """SamplingAdvancedSection -> "sampling_advanced"."""
+    return re.sub(r"(?<!^)(?=[A-Z])", "_", section.__name__[: -len("Section")]).lower()
 
 
 class EnginePropertiesPanel:
@@ -70,6 +151,46 @@ class EnginePropertiesPanel:
     @classmethod
     def poll(cls, context):
         return context.engine in cls.COMPAT_ENGINES
+
+
+class RenderPropertiesPanel(EnginePropertiesPanel):
+    """Properties > Render, while our engine is the render engine (as Cycles' panels)."""
+
+    bl_context = "render"
+
+
+class VIEW3D_PT_raytrace(bpy.types.Panel):
+    """3D View > Sidebar > Ray Tracer, for any render engine: the same sections as subpanels."""
+
+    bl_label = "Ray Tracer"
+    bl_space_type = "VIEW_3D"
+    bl_region_type = "UI"
+    bl_category = "Ray Tracer"
+
+    def draw(self, context):
+        self.layout.label(text="The textbook ray tracer, checked against Blender")
+
+
+def _panel_classes():
+    """RENDER_PT_raytrace_<section> and VIEW3D_PT_raytrace_<section> for every section."""
+    made = []
+    for prefix, base, root in (("RENDER_PT_raytrace", RenderPropertiesPanel, None),
+                               ("VIEW3D_PT_raytrace", None, VIEW3D_PT_raytrace)):
+        names = {}
+        for order, (section, parent) in enumerate(SECTIONS):
+            name = f"{prefix}_{_section_key(section)}"
+            # Before Blender's own panels that serve every engine (Simplify, Color Management):
+            # their order is 0, and ours start below it, as an engine's own panels come first.
+            attributes = {"bl_order": order - len(SECTIONS)}
+            if base is None:
+                attributes.update(bl_space_type="VIEW_3D", bl_region_type="UI", bl_category="Ray Tracer",
+                                  bl_parent_id=names[parent] if parent else root.__name__)
+            elif parent is not None:
+                attributes["bl_parent_id"] = names[parent]
+            names[section] = name
+            bases = (section,) + ((base,) if base else ()) + (bpy.types.Panel,)
+            made.append(type(name, bases, attributes))
+    return tuple(made)
 
 
 class VIEWLAYER_PT_raytrace_passes(EnginePropertiesPanel, bpy.types.Panel):
@@ -131,4 +252,4 @@ class DATA_PT_raytrace_light(EnginePropertiesPanel, bpy.types.Panel):
             col.prop(light, "use_shadow", text="Cast Shadow")
 
 
-classes = (RENDER_PT_raytrace, VIEW3D_PT_raytrace, VIEWLAYER_PT_raytrace_passes, DATA_PT_raytrace_light)
+classes = (VIEW3D_PT_raytrace,) + _panel_classes() + (VIEWLAYER_PT_raytrace_passes, DATA_PT_raytrace_light)

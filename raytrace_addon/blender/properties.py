@@ -7,6 +7,8 @@ turns them into Settings keys (precision -> dtype).
 import bpy
 from bpy.props import BoolProperty, EnumProperty, IntProperty, PointerProperty, StringProperty
 
+from .convert import render_size
+
 VIEW_MODES = (
     ("SHADED", "Shaded", "The shaded image: L = ka Ia + sum of kd I max(0, n.l) + ks I max(0, n.h)^p, plus mirror"),
     ("NORMALS", "Normals", "The unit normal n at the first hit, mapped from [-1, 1] to [0, 1] per axis"),
@@ -14,6 +16,23 @@ VIEW_MODES = (
     ("OBJECT_ID", "Object ID", "A distinct flat colour per sphere that the viewing ray hits first"),
     ("ERROR", "Error vs Blender", "Hit-distance disagreement with Blender's own ray_cast, by class"),
 )
+
+
+# The chosen pixel is kept under these keys; a pixel never chosen is the middle of the raster
+# (the corner (0, 0) is usually background, and the middle follows the render size).
+_PIXEL_KEYS = ("explain_pixel_i_chosen", "explain_pixel_j_chosen")
+
+
+def _pixel_get(settings, axis):
+    chosen = settings.get(_PIXEL_KEYS[axis])
+    if chosen is not None:
+        return int(chosen)
+    render = settings.id_data.render
+    return render_size(render.resolution_x, render.resolution_y, render.resolution_percentage)[axis] // 2
+
+
+def _pixel_set(settings, axis, value):
+    settings[_PIXEL_KEYS[axis]] = max(int(value), 0)
 
 
 class RaytraceSettings(bpy.types.PropertyGroup):
@@ -43,7 +62,8 @@ class RaytraceSettings(bpy.types.PropertyGroup):
     shadows: BoolProperty(name="Shadows", description="Cast a shadow ray towards every light", default=True)
     specular: BoolProperty(name="Specular", description="Blinn-Phong highlights ks max(0, n.h)^p", default=True)
     reflection_depth: IntProperty(
-        name="Reflection Depth", description="Mirror bounces r = d - 2(d.n)n followed", default=2, min=0, max=16,
+        name="Reflection Depth", description="Mirror bounces r = d - 2(d.n)n followed (Light Paths > Max Bounces)",
+        default=2, min=0, max=16,
     )
     view_mode: EnumProperty(
         name="View", description="What Render to Image writes into the image", items=VIEW_MODES, default="SHADED",
@@ -51,8 +71,14 @@ class RaytraceSettings(bpy.types.PropertyGroup):
     image_name: StringProperty(
         name="Image", description="Image datablock that Render to Image writes into", default="Raytrace",
     )
-    explain_pixel_i: IntProperty(name="i", description="Column of the pixel to explain (0 = left)", default=0, min=0)
-    explain_pixel_j: IntProperty(name="j", description="Row of the pixel to explain (0 = bottom)", default=0, min=0)
+    explain_pixel_i: IntProperty(
+        name="i", description="Column of the pixel to explain and draw (0 = left; until set, the middle column)",
+        min=0, get=lambda self: _pixel_get(self, 0), set=lambda self, value: _pixel_set(self, 0, value),
+    )
+    explain_pixel_j: IntProperty(
+        name="j", description="Row of the pixel to explain and draw (0 = bottom; until set, the middle row)",
+        min=0, get=lambda self: _pixel_get(self, 1), set=lambda self, value: _pixel_set(self, 1, value),
+    )
 
 
 def register():

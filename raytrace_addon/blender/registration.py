@@ -2,10 +2,10 @@
 
 import bpy
 
-from . import construction, engine, operators, panels, properties, verify_ops
+from . import construction, engine, operators, panels, pick, properties, verify_ops
 
 # In dependency order: the PropertyGroup before what reads it, panels last.
-MODULES = (properties, engine, operators, verify_ops, construction, panels)
+MODULES = (properties, engine, operators, verify_ops, construction, pick, panels)
 
 _register_classes, _unregister_classes = bpy.utils.register_classes_factory(
     tuple(cls for module in MODULES for cls in module.classes)

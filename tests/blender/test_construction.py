@@ -187,7 +187,7 @@ def operators():
         bpy.utils.unregister_class(cls)
 
 
-def test_operators_draw_explain_and_clear(operators):
+def test_operators_draw_explain_and_clear(operators, capfd):
     scene = build_scene()
     counts = datablock_counts()
     assert bpy.ops.raytrace.clear_construction.poll() is False
@@ -197,12 +197,26 @@ def test_operators_draw_explain_and_clear(operators):
     assert bpy.ops.raytrace.explain_pixel(i=30, j=14) == {"FINISHED"}
     lines = construction.readout_lines(scene)
     assert any(line.startswith("5. Nearest hit: 'Big'") for line in lines)
+    # Every step goes into the add-on's own Text datablock; the panel shows two short lines.
+    text = bpy.data.texts[construction.TEXT_NAME]
+    assert text.as_string().splitlines() == construction.format_explanation(
+        construction.LAST_EXPLANATION[scene.name_full]).splitlines()
+    summary = construction.summary_lines(scene)
+    assert summary[0].startswith("Pixel (30, 14): Big at t = ") and summary[1].startswith("L = [")
     with pytest.raises(RuntimeError, match="outside the 48 x 32 raster"):
         bpy.ops.raytrace.explain_pixel(i=99, j=0)
+    capfd.readouterr()
     assert bpy.ops.raytrace.clear_construction() == {"FINISHED"}
+    # Blender 3.4 printed "ERROR (bke.lib_id_delete) ... Deleting VFont Bfont Regular which still has 1 users".
+    console = capfd.readouterr()
+    assert "Deleting" not in console.out + console.err
+    bpy.data.texts.remove(text)
     assert datablock_counts() == counts
+    assert bpy.ops.raytrace.explain_pixel(i=30, j=14) == {"FINISHED"}
+    assert construction.summary_lines(scene)
     scene.camera = None
     assert bpy.ops.raytrace.draw_construction.poll() is False
+    assert construction.summary_lines(scene) == []  # the summary goes with its camera
 
 
 def test_rays_by_origin_and_end_point_and_the_scale_option():

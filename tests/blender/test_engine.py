@@ -198,7 +198,9 @@ def test_panels_follow_the_engine():
     for engine, shown in (("RAYTRACE_EUVW", True), ("BLENDER_WORKBENCH", False)):
         scene.render.engine = engine
         assert bpy.context.engine == engine
-        assert panels.RENDER_PT_raytrace.poll(bpy.context) is shown
+        for panel in panels.classes:
+            if panel.__name__.startswith("RENDER_PT_raytrace"):
+                assert panel.poll(bpy.context) is shown, panel.__name__
         assert panels.VIEWLAYER_PT_raytrace_passes.poll(bpy.context) is shown
         # Blender's own camera lens and output format panels serve our engine too.
         assert ("RAYTRACE_EUVW" in bpy.types.DATA_PT_lens.COMPAT_ENGINES) and (
@@ -206,7 +208,13 @@ def test_panels_follow_the_engine():
     # Our own light panel replaces Blender's generic one, which would repeat the type.
     assert "RAYTRACE_EUVW" in panels.DATA_PT_raytrace_light.COMPAT_ENGINES
     assert "RAYTRACE_EUVW" not in bpy.types.DATA_PT_light.COMPAT_ENGINES
-    assert not hasattr(panels.VIEW3D_PT_raytrace, "poll")  # the sidebar tab is there for any engine
+    # The sidebar tab is there for any engine, with the same sections.
+    sidebar = [p for p in panels.classes if p.__name__.startswith("VIEW3D_PT_raytrace")]
+    assert not any(hasattr(p, "poll") for p in sidebar)
+    render = [p for p in panels.classes if p.__name__.startswith("RENDER_PT_raytrace")]
+    assert len(sidebar) == len(render) + 1
+    assert {"RENDER_PT_raytrace_sampling", "RENDER_PT_raytrace_light_paths", "RENDER_PT_raytrace_film",
+            "RENDER_PT_raytrace_verify", "RENDER_PT_raytrace_teaching"} <= {p.__name__ for p in render}
 
 
 def test_headless_engine_saved_in_the_file(tmp_path):

@@ -200,7 +200,7 @@ def test_register_unregister_twenty_times_leaves_nothing():
         registered["operators"])
     assert "RaytraceSettings" in registered["classes"]
     assert before["classes"] == []
-    assert {"DATA_PT_lens", "RENDER_PT_format", "RENDER_PT_raytrace"} <= set(registered["compat_panels"])
+    assert {"DATA_PT_lens", "RENDER_PT_format", "RENDER_PT_raytrace_sampling"} <= set(registered["compat_panels"])
 
 
 def test_loads_as_a_legacy_add_on():

@@ -107,3 +107,23 @@ def test_the_camera_view_traces_the_cameras_frame(window_run):
     assert check["frame_difference"] == 0.0 and check["window_difference"] == 0.0
     # The raster is the camera frame's rectangle on screen, so its aspect is the render's.
     assert abs(check["aspect"] - check["render_aspect"]) < 0.01
+
+
+def test_panels_pick_explain_and_render_to_image_as_a_user_sees_them(window_run):
+    results, _ = window_run
+    picked = step(results, "pick in the camera view")
+    # A click on a sphere's centre in the camera view picks a pixel whose ray hits that sphere.
+    assert picked["hits"] == "Sphere.002" and picked["outside"] is None
+    explain = step(results, "explain")
+    assert explain["result"] == ["FINISHED"] and explain["text_editor_shows"] == "Raytrace Explain"
+    assert explain["new_windows"] == 1 and explain["lines"] > 20
+    render = step(results, "render to image")
+    assert render["seconds"] is not None and render["new_windows"] == 1
+    assert render["colorspace"] == "Non-Color"  # the Normals view is data
+    # Fitted, as F12's result: inside the editor and filling its width or its height.
+    x0, y0, x1, y1 = render["corners"]
+    width, height = render["region"]
+    assert 0 <= x0 < x1 <= width and 0 <= y0 < y1 <= height
+    assert max((x1 - x0) / width, (y1 - y0) / height) > 0.95
+    # Picking on the image: its middle is the raster's middle pixel (960 x 540 at 100 %).
+    assert render["pick_middle"] == [480, 270]

@@ -159,6 +159,96 @@ def steps():
     took = yield from wait_until(trace_finished, 60.0)
     record("scene change refined", seconds=took)
     screenshot("06_viewport_scene_change.png")
+    yield from panels(scene)
+
+
+def panels(scene):
+    """Properties > Render and the sidebar as a user opens them; Explain, Render to Image, Pick."""
+    window, properties = window_area("PROPERTIES")
+    properties.spaces.active.context = "RENDER"
+    space = view3d()
+    space.show_region_ui = True
+    properties.tag_redraw()
+    redraw()
+    yield 0.5
+    screenshot("07_panels_render_properties.png")
+    # The whole Render tab, the Properties editor maximised (Ctrl Space), then back.
+    with bpy.context.temp_override(window=window, area=properties):
+        bpy.ops.screen.screen_full_area()
+    yield 0.5
+    screenshot_window(window, "07b_panels_render_properties_full.png")
+    _, properties = window_area("PROPERTIES")
+    with bpy.context.temp_override(window=window, area=properties):
+        bpy.ops.screen.screen_full_area()
+    yield 0.3
+    window, properties = window_area("PROPERTIES")
+
+    # Pick: the camera view's pixel under a sphere's centre is the pixel whose ray hits it.
+    from bpy_extras.view3d_utils import location_3d_to_region_2d
+    from raytrace_addon.blender import pick
+
+    _, area = window_area("VIEW_3D")
+    region = next(r for r in area.regions if r.type == "WINDOW")
+    centre = bpy.data.objects["Sphere.002"].matrix_world.translation
+    at = location_3d_to_region_2d(region, area.spaces.active.region_3d, centre)
+    picked = pick.pixel_at(bpy.context, window, region.x + at.x, region.y + at.y)
+    traced = raytrace_addon.trace_scene(scene)
+    hit = traced.objects[traced.object_index[picked[1], picked[0]]] if picked else None
+    record("pick in the camera view", pixel=picked, hits=hit,
+           outside=pick.pixel_at(bpy.context, window, region.x + 2, region.y + 2))
+
+    # Explain: the full steps in a Text Editor (a new window), two short lines in the panel.
+    scene.raytrace.explain_pixel_i, scene.raytrace.explain_pixel_j = picked
+    before = len(bpy.context.window_manager.windows)
+    with bpy.context.temp_override(window=window, area=properties):
+        result = bpy.ops.raytrace.explain_pixel()
+    yield 0.5
+    windows = bpy.context.window_manager.windows
+    editors = [a for w in windows for a in w.screen.areas if a.type == "TEXT_EDITOR"]
+    record("explain", result=sorted(result), new_windows=len(windows) - before,
+           text_editor_shows=editors[0].spaces.active.text.name if editors else None,
+           lines=len(bpy.data.texts["Raytrace Explain"].lines))
+    if len(windows) > before:
+        screenshot_window(windows[-1], "08_explain_text_editor.png")
+    screenshot("09_panels_after_explain.png")
+
+    # Render to Image: shown as F12 shows its result (here: a new render window), fitted.
+    from raytrace_addon.blender import notes
+
+    scene.raytrace.view_mode = "NORMALS"
+    before = len(windows)
+    notes.forget(scene) if hasattr(notes, "forget") else notes._last.pop(scene.name_full, None)
+    with bpy.context.temp_override(window=window, area=properties):
+        bpy.ops.raytrace.render_image("INVOKE_DEFAULT")
+    image = bpy.data.images.get("Raytrace")
+    # The modal render remembers the render's notes when its last tile is in.
+    took = yield from wait_until(lambda: notes.recall(scene) is not None, 60.0)
+    yield 0.5
+    editors = [(w, a) for w in windows for a in w.screen.areas if a.type == "IMAGE_EDITOR"
+               and a.spaces.active.image is not None and a.spaces.active.image.name == "Raytrace"]
+    shown = {}
+    if editors:
+        render_window, editor = editors[0]
+        editor_region = next(r for r in editor.regions if r.type == "WINDOW")
+        # Fitted: the image's corners land inside the editor, and it fills one of its sides.
+        x0, y0 = editor_region.view2d.view_to_region(0.0, 0.0, clip=False)
+        x1, y1 = editor_region.view2d.view_to_region(1.0, 1.0, clip=False)
+        shown = {"corners": [x0, y0, x1, y1], "region": [editor_region.width, editor_region.height]}
+        # Pick on the image: the image's middle is the raster's middle pixel.
+        middle = editor_region.view2d.view_to_region(0.5, 0.5, clip=False)
+        shown["pick_middle"] = pick.pixel_at(bpy.context, render_window, editor_region.x + middle[0] + 0.5,
+                                             editor_region.y + middle[1] + 0.5)
+        screenshot_window(render_window, "10_render_to_image_normals.png")
+    record("render to image", seconds=took, new_windows=len(windows) - before,
+           colorspace=image.colorspace_settings.name, **shown)
+
+
+def screenshot_window(window, name):
+    path = os.path.join(OUT, name)
+    area = max(window.screen.areas, key=lambda a: a.width * a.height)
+    with bpy.context.temp_override(window=window, area=area):
+        bpy.ops.screen.screenshot(filepath=path)
+    results["screenshots"].append(path)
 
 
 def check_free_view(scene):
