@@ -9,6 +9,8 @@ from contextlib import redirect_stdout
 
 import numpy as np
 
+from .scenes import WEEKEND_SPAN
+
 # Runs of one measurement spreading wider than this (max / min) get a warning.
 SPREAD_WARNING = 1.3
 
@@ -213,6 +215,100 @@ def errors_markdown(results):
     return "\n".join(lines)
 
 
+FAMILY_TITLES = {
+    "field": "field (today's): jittered grid seen at an angle, one sun",
+    "volume": "random volume in front of the camera, one point light",
+    "weekend": "Ray Tracing in One Weekend rebuild (published layout, our seed), one sun",
+    "mirrors": "field with every other sphere a mirror, one sun",
+}
+
+
+def _family_ratios(entry):
+    ours = entry["times"]["ours"]["median"]
+    return {name: entry["times"][name]["median"] / ours for name in ("Cycles", "Workbench")}
+
+
+def worst_families(families):
+    """The family keys where ours compares worst with Cycles and with Workbench."""
+    if not families:
+        return {}
+    return {name: min(families, key=lambda key: _family_ratios(families[key])[name]) for name in ("Cycles", "Workbench")}
+
+
+def _family_what(entry):
+    what = FAMILY_TITLES.get(entry["family"], entry["family"])
+    extra = []
+    if entry["family"] == "weekend" and entry["n"] != WEEKEND_SPAN:
+        extra.append(f"a reduced layout: a, b in -{entry['n']}..{entry['n'] - 1}")
+    if "covered_image_areas" in entry:
+        extra.append(f"covers {entry['covered_image_areas']:.1f} image areas")
+    if entry.get("mirrors"):
+        extra.append(f"{entry['mirrors']} mirrors/metals")
+    if entry.get("glass"):
+        extra.append(f"{entry['glass']} glass")
+    return what + (f" ({', '.join(extra)})" if extra else "")
+
+
+def families_markdown(families):
+    """Every family end to end beside Cycles and Workbench; ratios > 1: ours is faster; the worst marked."""
+    worst = worst_families(families)
+    lines = ["| scene | spheres | raster | ours end to end s | of it read_scene | Cycles 1 spp s | Workbench s | "
+             "Cycles / ours | Workbench / ours |", "|---|---|---|---|---|---|---|---|---|"]
+    for key, e in families.items():
+        ratios = _family_ratios(e)
+        cells = [f"{ratios[name]:.2f}x" + (" **worst**" if worst.get(name) == key else "") for name in ratios]
+        times = e["times"]
+        lines.append(f"| {_family_what(e)} | {e['spheres']} | {e['nx']}x{e['ny']} | {_timing(times['ours'])} | "
+                     f"{_seconds(e['read']['median'])} | {_timing(times['Cycles'])} | {_timing(times['Workbench'])} | "
+                     + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def terms_markdown(terms):
+    """The cost of each term: ours on the same read scene with and without it (render only)."""
+    lines = ["| term | scene | with s | without s | cost s | with / without |", "|---|---|---|---|---|---|"]
+    for t in terms:
+        with_s, without_s = t["with"]["median"], t["without"]["median"]
+        lines.append(f"| {t['term']} ({t['count']}) | {t['family']} {t['n']} @ {t['nx']}x{t['ny']} | "
+                     f"{_timing(t['with'])} | {_timing(t['without'])} | {with_s - without_s:+.3g} | "
+                     f"{with_s / without_s:.2f}x |")
+    return "\n".join(lines)
+
+
+def glass_note(families):
+    """What the tracer made of Blender's glass balls in this run (the scene reader's terms, its notes)."""
+    for e in families.values():
+        if e.get("glass_as_read"):
+            terms = "; ".join(f"{name} {value}" for name, value in e["glass_as_read"].items())
+            notes = "; ".join(e["notes"]) or "none"
+            return (f"Glass: the {e['glass']} glass balls of the {e['family']} scene are Principled BSDFs with "
+                    f"Transmission 1 and IOR 1.5 in Blender, which Cycles refracts; our scene reader read each "
+                    f"as the tracer's terms {terms} (reader notes: {notes}), and the tracer renders them so.")
+    return None
+
+
+def families_section(results):
+    """The families' part of results.md and the README: the table, the terms, how they were timed."""
+    families = results.get("families") or {}
+    if not families:
+        return []
+    parts = ["### Every family, end to end", "",
+             "Each scene timed end to end in interleaved rounds (one warm-up each, then every renderer once a "
+             "round): ours is the depsgraph, `read_scene` and `core.render` at the add-on's defaults (1 sample, "
+             "float64 robust, shadows, Blinn-Phong, mirror depth 2); Cycles on the CPU at 1 sample with its "
+             "default bounces, no denoising; Workbench with anti-aliasing off. Ratios above 1: ours is faster.",
+             "", families_markdown(families), ""]
+    note = glass_note(families)
+    if note:
+        parts += [note, ""]
+    if results.get("terms"):
+        parts += ["### The cost of each term", "",
+                  "Ours on the same read scene with the term and without it (shadows off; the mirrors or the "
+                  "glass balls made diffuse in their base colour), render only, interleaved rounds:", "",
+                  terms_markdown(results["terms"]), ""]
+    return parts
+
+
 def results_markdown(results, chart_name=None):
     parts = [
         f"Machine: {machine_markdown(results['machine'])}",
@@ -226,6 +322,7 @@ def results_markdown(results, chart_name=None):
     ]
     if results.get("interleaved"):
         parts += [interleaved_markdown(results["interleaved"]), ""]
+    parts += families_section(results)
     if chart_name:
         parts += [f"![time against error]({chart_name})", ""]
     parts += ["### Seconds per frame", "", "(*: extrapolated from a sample of the rays; (!): runs spread > "
@@ -243,8 +340,9 @@ README_BEGIN = "<!-- bench results: written by `python -m raytrace_addon bench -
 README_END = "<!-- end of bench results -->"
 
 
-def readme_markdown(results, chart_path):
-    """The README's summary: the machine, the targets, the errors in one paragraph, the chart."""
+def readme_markdown(results, chart_path=None):
+    """The README's summary: the machine, every family with its ratios (the worst marked), the
+    targets, the cost of each term, the errors in one paragraph, the chart (when there is one)."""
     errors = results["hard_case_errors"]
     verify = results.get("verify", {})
     parts = []
@@ -252,16 +350,30 @@ def readme_markdown(results, chart_path):
         if key in errors:
             genuine = sum(v["genuine"] for name, v in verify.items() if name.endswith(" " + key))
             parts.append(f"{key} {_error(errors[key]['max_rel'])} ({genuine} genuine mismatches against ray_cast)")
-    return "\n".join([
+    lines = [
         f"Measured on {machine_markdown(results['machine'])} {results['mode'].capitalize()} run, "
-        f"medians of {results['runs']} runs; the targets' times from interleaved rounds:",
+        f"medians of {results['runs']} runs; the targets' times from interleaved rounds.",
         "",
-        targets_markdown(results["targets"]),
-        "",
-        "Errors on the hard cases (largest relative error of t): " + "; ".join(parts) + ".",
-        "",
-        f"![Time against error]({chart_path})",
-    ])
+    ]
+    families = results.get("families") or {}
+    if families:
+        worst = worst_families(families)
+        lines += ["Every family, end to end (scene reading included) beside Cycles at 1 sample and Workbench; "
+                  "ratios above 1: ours is faster. Worst: "
+                  + "; ".join(f"against {name}, {_family_what(families[key])} "
+                              f"({_family_ratios(families[key])[name]:.2f}x)" for name, key in worst.items()) + ".",
+                  "", families_markdown(families), ""]
+        note = glass_note(families)
+        if note:
+            lines += [note, ""]
+    lines += ["Targets:", "", targets_markdown(results["targets"]), ""]
+    if results.get("terms"):
+        lines += ["The cost of each term (ours, the same read scene with and without it):", "",
+                  terms_markdown(results["terms"]), ""]
+    lines.append("Errors on the hard cases (largest relative error of t): " + "; ".join(parts) + ".")
+    if chart_path:
+        lines += ["", f"![Time against error]({chart_path})"]
+    return "\n".join(lines)
 
 
 def replace_readme_section(text, section):
@@ -291,28 +403,60 @@ def write_json(path, results):
 
 DOCS_INTRO = """# Benchmark: speed against error
 
-`.venv/bin/python -m raytrace_addon bench` (needs the bpy module and
-matplotlib: the project's `.venv`; a full run takes about 11 minutes here)
-builds the same scenes in Blender and for our tracer, times both side by side
-and measures each configuration's error. It prints the folder it writes
-(`bench_out/` by default: `results.md`, `results.json`, `chart.png`).
-`--quick` takes about 10 seconds (640x480, 1 and 100 spheres, five configurations);
-the full run covers 1, 10, 100 and 1000 UV spheres (32 x 16) at 640x480 and
-1920x1080, shadows on and off, float32/float64 x textbook/robust x 1, 4, 16
-samples per pixel. `--docs docs` also rewrites this page and `docs/bench.png`,
-`--readme README.md` the README's summary; `--from bench_out/results.json`
-writes the outputs again without measuring.
+`.venv/bin/python -m raytrace_addon bench` (needs the bpy module; matplotlib for the
+chart, without it the tables are written and one line says so: the project's `.venv`
+has both) builds each benchmark scene once as core objects and once in Blender from
+those same objects (`raytrace_addon/blender/build.py`, so both halves are one scene:
+`tests/blender/test_bench_scenes.py` reads the Blender half back), times our tracer
+beside Blender's renderers in one process, and measures each configuration's error.
+It prints the folder it writes (`bench_out/` by default: `results.md`, `results.json`,
+`chart.png`). `--docs docs` also rewrites this page and `docs/bench.png`, `--readme
+README.md` the README's summary; `--from bench_out/results.json` writes the outputs
+again without measuring. A full run takes about a quarter of an hour here; `--quick`
+(small rasters, one round, the weekend's layout cut to a, b in -3..2) 10 to 20 seconds.
+
+The scene families (`raytrace_addon/bench/scenes.py`), each timed end to end:
+
+- **field** (the first family): n UV spheres (32 x 16) on a jittered grid seen at an
+  angle, one sun; their radius shrinks with n, so about as much of the image is
+  covered at 1, 10, 100 or 1000 spheres. The detailed tables below are on it: 640x480
+  and 1920x1080, shadows on and off, float32/float64 x textbook/robust x 1, 4, 16
+  samples per pixel.
+- **volume**: 100, 1000 and 10000 spheres of radius 1 uniformly in a frustum slab 4
+  to 40 units in front of the camera, one point light, 1920x1080, seeded: the covered
+  area and the depth complexity grow with n (about 1.9, 17 and 170 image areas).
+- **weekend**: Ray Tracing in One Weekend's book-1 final scene (ground r = 1000 at
+  (0, -1000, 0); for a, b in -11..10 a sphere of r = 0.2 at (a + 0.9 rand, 0.2,
+  b + 0.9 rand) unless within 0.9 of (4, 0.2, 0), diffuse (albedo rand x rand) below
+  0.8, metal (albedo 0.5..1, fuzz 0..0.5) below 0.95, else glass of IOR 1.5; glass at
+  (0, 1, 0), diffuse (0.4, 0.2, 0.1) at (-4, 1, 0), metal (0.7, 0.6, 0.5) at (4, 1, 0);
+  camera at (13, 2, 3) towards the origin, vertical fov 20 degrees, no defocus),
+  1200x675, one sun, turned from the book's y-up to Blender's z-up in both halves.
+  The book draws from an unseeded generator, so this is its published layout with
+  our seed. Metal fuzz is the Principled roughness; glass is a Principled BSDF with
+  Transmission 1 and IOR 1.5, rendered by our tracer as its scene reader reads it
+  at the time (the report says how). The ground is a 256 x 128 UV sphere (a 32 x 16
+  one would sag 9.6 units below the analytic sphere).
+- **mirrors**: the field of 100 spheres at 1920x1080 with every other sphere a
+  perfect mirror (a polished metal).
 
 What is compared, in the same process on the same scene:
 
-- **ours**: `core.render` on the scene `read_scene` reads from Blender: primary
-  rays, Lambert with one sun, hard shadows, 2 threads (one row with 1 thread).
-- **scene.ray_cast per ray** and **mathutils BVHTree per ray**: primary rays only,
-  one Python call per pixel; on big rasters a uniform random sample of the
+- **ours** in the families: end to end, as F12 renders (the evaluated depsgraph,
+  `read_scene`, `core.render` at the add-on's defaults: 1 sample, float64 robust,
+  shadows, Blinn-Phong, mirror depth 2). In the field tables: `core.render` on the
+  scene `read_scene` read (reading not timed), Lambert with one sun, hard shadows,
+  2 threads (one row with 1 thread).
+- **scene.ray_cast per ray** and **mathutils BVHTree per ray** (field only): primary
+  rays, one Python call per pixel; on big rasters a uniform random sample of the
   pixels is timed and scaled to the full raster (marked "from N rays").
 - **Cycles** on the CPU at 1 sample, no denoising, no adaptive sampling, with
-  Blender's default bounces and with `max_bounces = 0` (direct light only: the
-  same primary and shadow rays as ours); **Workbench** with anti-aliasing off.
+  Blender's default bounces (and, in the field tables, with `max_bounces = 0`:
+  direct light only, the same primary and shadow rays as ours); **Workbench** with
+  anti-aliasing off.
+- **the cost of each term**: ours on the same read scene with and without shadows
+  (volume of 1000), mirrors (the mirrors family, its mirrors made diffuse) and glass
+  (the weekend, its glass balls made diffuse).
 
 Errors: *hard cases* are rays where the textbook quadratic loses digits
 (a radius-1 sphere 1e2 .. 1e7 away, spheres of radius 1e4 and 1e6 just below
@@ -324,8 +468,8 @@ is exact arithmetic on the float64 inputs (`raytrace_addon/bench/reference.py`).
 slack), 1 means at the bound, and the count of unexplained ("genuine")
 mismatches. Each time is the median of several runs; runs spreading more than
 1.3x are marked (!). The machine is shared: its load drifts over a run, so the
-target ratios come from extra interleaved rounds (every renderer once per
-round) rather than from measurements taken minutes apart.
+families and the target ratios come from interleaved rounds (every renderer once
+per round) rather than from measurements taken minutes apart.
 
 How the core got this fast, step by step with side-by-side measurements,
 and why two threads help only with large blocks: [speed.md](speed.md).

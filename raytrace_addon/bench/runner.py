@@ -14,9 +14,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..core import Settings, render
+from ..core import Materials, SceneData, Settings, render
 from . import report
 from .reference import exact_distance, hard_case_errors, hard_cases
+from .scenes import bench_scene, covered_image_areas
 
 RESOLUTIONS = ((640, 480), (1920, 1080))
 SPHERE_COUNTS = (1, 10, 100, 1000)
@@ -39,23 +40,44 @@ class Plan:
     bvh_rays: int
     verify_rays: int
     chart_scene: tuple
+    families: tuple  # (family, n, nx, ny): timed end to end beside Cycles and Workbench
+    family_rounds: int
+    terms: tuple  # (term, family, n, nx, ny): ours with and without the term
 
 
 FULL = Plan(
     mode="full", scenes=tuple((n, nx, ny) for nx, ny in RESOLUTIONS for n in SPHERE_COUNTS),
     shadows=(True, False), configs=ALL_CONFIGS, runs=3, ray_cast_rays=40_000, bvh_rays=200_000,
     verify_rays=10_000, chart_scene=TARGET_SCENE,
+    families=(("field", 100, 1920, 1080), ("volume", 100, 1920, 1080), ("volume", 1000, 1920, 1080),
+              ("volume", 10000, 1920, 1080), ("weekend", 11, 1200, 675), ("mirrors", 100, 1920, 1080)),
+    family_rounds=3,
+    terms=(("shadows", "volume", 1000, 1920, 1080), ("mirrors", "mirrors", 100, 1920, 1080),
+           ("glass", "weekend", 11, 1200, 675)),
 )
 QUICK = Plan(
     mode="quick", scenes=((1, 640, 480), (100, 640, 480)), shadows=(True,),
     configs=(("float64", "robust", 1), ("float32", "robust", 1), ("float64", "textbook", 1),
              ("float32", "textbook", 1), ("float64", "robust", 2)),
     runs=3, ray_cast_rays=10_000, bvh_rays=50_000, verify_rays=4_000, chart_scene=(100, 640, 480, True),
+    families=(("field", 100, 480, 270), ("volume", 100, 480, 270), ("weekend", 3, 400, 225),
+              ("mirrors", 100, 480, 270)),
+    family_rounds=1,
+    terms=(("shadows", "volume", 100, 480, 270), ("mirrors", "mirrors", 100, 480, 270),
+           ("glass", "weekend", 3, 400, 225)),
 )
+# What ours traces in the families: the add-on's default settings (as F12 renders).
+FAMILY_SETTINGS = Settings()
+# The families' targets (issue 12), on the full run's scenes.
+WEEKEND_SCENE = ("weekend", 11, 1200, 675)
+VOLUME_SCENE, BIG_VOLUME_SCENE = ("volume", 100, 1920, 1080), ("volume", 1000, 1920, 1080)
+
+
+_STARTED = time.perf_counter()
 
 
 def log(message):
-    print(message, flush=True)
+    print(f"[{time.perf_counter() - _STARTED:6.1f} s] {message}", flush=True)
 
 
 def timed(fn, runs):
@@ -76,6 +98,11 @@ def settings_of(dtype, method, k, shadows, threads=None):
 def scene_row(kind, name, n, nx, ny, shadows, times, **extra):
     return {"kind": kind, "name": name, "n_spheres": n, "nx": nx, "ny": ny, "shadows": shadows,
             **report.summarise(times), **extra}
+
+
+def build_blender(blender_side, bench):
+    """The Blender half of a benchmark scene (bench.scenes.BenchScene), built from its core objects."""
+    return blender_side.build_scene(bench.camera, bench.data, bench.segments, bench.rings, bench.transmission)
 
 
 def per_ray_baselines(blender_side, scene, n, nx, ny, plan):
@@ -147,7 +174,7 @@ def interleaved_rounds(blender_side, readings, rounds):
     measurements minutes apart.
     """
     n, nx, ny, shadows = TARGET_SCENE
-    scene = blender_side.build_scene(n, nx, ny)
+    scene = build_blender(blender_side, bench_scene("field", n, nx, ny))
     settings = settings_of("float64", "robust", 1, shadows)
     jobs = {
         f"ours, {n} spheres": lambda: render(*readings[TARGET_SCENE[:3]], settings),
@@ -162,6 +189,147 @@ def interleaved_rounds(blender_side, readings, rounds):
         for name, job in jobs.items():
             times[name] += timed(job, 1)
     return {name: report.summarise(t) for name, t in times.items()}
+
+
+FAMILY_ENGINES = (("Cycles", "CYCLES"), ("Workbench", "BLENDER_WORKBENCH"))
+
+
+def family_key(family, n, nx, ny):
+    return f"{family} {n} {nx}x{ny}"
+
+
+def names_at(reading_names, names):
+    """Indices in a reading (the depsgraph's order) of the spheres called `names`."""
+    where = {name: k for k, name in enumerate(reading_names)}
+    return np.array([where[name] for name in names], dtype=int)
+
+
+def material_fields(materials, k):
+    """Every field of the tracer's Materials for sphere k, as plain numbers (whatever fields it has now)."""
+    values = {}
+    for name, value in vars(materials).items():
+        if isinstance(value, np.ndarray) and len(value) > k:
+            values[name] = np.round(np.asarray(value[k], dtype=np.float64), 4).tolist()
+    return values
+
+
+def measure_family(blender_side, read_scene, spec, rounds):
+    """One family scene timed end to end: ours (depsgraph, read_scene, render) beside Cycles at
+    1 sample (default bounces) and Workbench, in interleaved rounds after one warm-up each."""
+    bench = bench_scene(*spec)
+    start = time.perf_counter()
+    scene = build_blender(blender_side, bench)
+    built = time.perf_counter() - start
+    read_times, last = [], {}
+
+    def ours():
+        t0 = time.perf_counter()
+        reading = read_scene(scene, blender_side.evaluated_depsgraph())
+        read_times.append(time.perf_counter() - t0)
+        last["reading"] = reading
+        render(reading.camera, reading.data, FAMILY_SETTINGS)
+
+    jobs = {"ours": ours}
+    for name, engine in FAMILY_ENGINES:
+        jobs[name] = lambda engine=engine: blender_side.render_seconds(scene, engine, True)
+    for job in jobs.values():
+        job()  # warm-up: kernels, shaders, the first scene sync, the first read of every mesh
+    times = {name: [] for name in jobs}
+    for _ in range(rounds):
+        for name, job in jobs.items():
+            times[name] += timed(job, 1)
+    reading = last["reading"]
+    glass = names_at(reading.data.names, [bench.data.names[k] for k in bench.glass])
+    entry = {
+        "family": bench.family, "n": bench.n, "spheres": len(bench.data.shapes), "nx": bench.nx, "ny": bench.ny,
+        "build_seconds": built, "read": report.summarise(read_times[1:] or read_times),
+        "times": {name: report.summarise(t) for name, t in times.items()},
+        "glass": len(bench.glass), "mirrors": len(bench.mirrors),
+        "lights": [int(k) for k in bench.data.lights.kind],
+        "notes": list(reading.notes), "skipped": len(reading.skipped),
+        "glass_as_read": material_fields(reading.data.materials, int(glass[0])) if len(glass) else None,
+    }
+    if bench.family == "volume":
+        entry["covered_image_areas"] = covered_image_areas(bench.camera, bench.data.shapes)
+    return scene, bench, reading, entry
+
+
+def without_term(term, bench, reading):
+    """(data, settings) of the same scene with the term taken out: shadows off, or the
+    mirrors / glass balls made diffuse in their base colour (the textbook's four terms only)."""
+    data = reading.data
+    if term == "shadows":
+        return data, Settings(**{**vars(FAMILY_SETTINGS), "shadows": False})
+    which = names_at(data.names, [bench.data.names[k] for k in (bench.mirrors if term == "mirrors" else bench.glass)])
+    m = data.materials
+    kd, ks, p, km = m.kd.copy(), m.ks.copy(), m.p.copy(), m.km.copy()
+    base = m.kd[which] + m.km[which]  # a mirror's km is its base colour; glass reads its base as kd
+    kd[which], ks[which], p[which], km[which] = np.clip(base, 0.0, 1.0), 0.0, 32.0, 0.0
+    plain = SceneData(data.shapes, Materials(kd, ks, p, km), data.lights, data.ambient, data.background, data.names)
+    return plain, FAMILY_SETTINGS
+
+
+def measure_term(term, bench, reading, rounds):
+    """Ours on the read scene with and without the term (render only: the reading is the same), interleaved."""
+    plain, plain_settings = without_term(term, bench, reading)
+    jobs = {"with": lambda: render(reading.camera, reading.data, FAMILY_SETTINGS),
+            "without": lambda: render(reading.camera, plain, plain_settings)}
+    for job in jobs.values():
+        job()
+    times = {name: [] for name in jobs}
+    for _ in range(rounds):
+        for name, job in jobs.items():
+            times[name] += timed(job, 1)
+    return {"term": term, "family": bench.family, "n": bench.n, "nx": bench.nx, "ny": bench.ny,
+            "count": {"shadows": len(bench.data.lights), "mirrors": len(bench.mirrors),
+                      "glass": len(bench.glass)}[term],
+            "with": report.summarise(times["with"]), "without": report.summarise(times["without"])}
+
+
+def measure_families(blender_side, read_scene, plan):
+    """Every family scene of the plan, and the cost of each term on the scenes the plan names."""
+    families, terms = {}, []
+    for spec in plan.families:
+        log(f"  family {family_key(*spec)}: ours end to end, Cycles, Workbench")
+        _, bench, reading, entry = measure_family(blender_side, read_scene, spec, plan.family_rounds)
+        families[family_key(*spec)] = entry
+        log(f"    ours {entry['times']['ours']['median']:.3f} s (reading {entry['read']['median']:.3f} s), "
+            f"Cycles {entry['times']['Cycles']['median']:.3f} s, Workbench {entry['times']['Workbench']['median']:.3f} s")
+        for term, *term_spec in plan.terms:
+            if tuple(term_spec) == spec:
+                log(f"    cost of {term}")
+                terms.append(measure_term(term, bench, reading, plan.family_rounds + 1))
+    return families, terms
+
+
+def family_targets(families):
+    """Issue 12's targets on the families (end to end, scene reading included)."""
+    out = []
+
+    def entry(spec):
+        return families.get(family_key(*spec))
+
+    def ratio(spec, engine, text, at_least):
+        e = entry(spec)
+        if e is None:
+            out.append({"target": text, "measured": "-", "met": None})
+            return
+        ours, base = e["times"]["ours"]["median"], e["times"][engine]["median"]
+        out.append({"target": text, "measured": f"ours {ours:.3g} s, {engine} {base:.3g} s: {base / ours:.2f}x",
+                    "met": base / ours >= at_least})
+
+    ratio(WEEKEND_SCENE, "Cycles", "One Weekend rebuild 1200x675: >= 3x faster than Cycles at 1 sample", 3)
+    ratio(WEEKEND_SCENE, "Workbench", "One Weekend rebuild 1200x675: within 2x of Workbench (AA off)", 0.5)
+    ratio(VOLUME_SCENE, "Cycles", "random volume, 100 spheres 1920x1080: >= 3x faster than Cycles at 1 sample", 3)
+    ratio(VOLUME_SCENE, "Workbench", "random volume, 100 spheres 1920x1080: no slower than Workbench (AA off)", 1)
+    small, big = entry(VOLUME_SCENE), entry(BIG_VOLUME_SCENE)
+    text = "random volume: 1000 spheres take at most 2.5x the time of 100 (1920x1080)"
+    if small and big:
+        a, b = small["times"]["ours"]["median"], big["times"]["ours"]["median"]
+        out.append({"target": text, "measured": f"{b:.3g} s / {a:.3g} s = {b / a:.2f}x", "met": b / a <= 2.5})
+    else:
+        out.append({"target": text, "measured": "-", "met": None})
+    return out
 
 
 def find_row(rows, scene, kind, name=None, config=None):
@@ -232,8 +400,10 @@ def run(plan, out_dir, docs_dir=None, readme=None):
     info = report.machine()
     info["blender"] = blender_side.blender_version()
     notes = [
-        "Ours: core.render on the scene read from Blender (read_scene), Lambert with one sun, "
-        "no specular, no mirrors, 2 threads unless marked; read_scene itself is not timed.",
+        "Ours, in the field tables: core.render on the scene read from Blender (read_scene), Lambert with one sun, "
+        "no specular, no mirrors, 2 threads unless marked; read_scene itself is not timed there. "
+        "In the families: end to end (the depsgraph, read_scene and core.render with the add-on's default "
+        "settings: 1 sample, float64 robust, shadows, Blinn-Phong, mirror depth 2), as F12 renders.",
         "Cycles and Workbench: bpy.ops.render.render of the same scene (wall time, image kept in memory, "
         "one untimed warm-up render first). scene.ray_cast and BVHTree: primary rays only, called from Python.",
         f"Per-ray baselines time at most {plan.ray_cast_rays:,} (ray_cast) / {plan.bvh_rays:,} (BVHTree) rays "
@@ -249,7 +419,7 @@ def run(plan, out_dir, docs_dir=None, readme=None):
     errors = {f"{d} {m}": hard_case_errors(m, np.dtype(d).type, cases, exact) for d, m in pairs}
     rows, verify, readings = [], {}, {}
     for n, nx, ny in plan.scenes:
-        scene = blender_side.build_scene(n, nx, ny)
+        scene = build_blender(blender_side, bench_scene("field", n, nx, ny))
         depsgraph = blender_side.evaluated_depsgraph()
         reading = read_scene(scene, depsgraph)
         camera, data = reading.camera, reading.data
@@ -291,6 +461,7 @@ def run(plan, out_dir, docs_dir=None, readme=None):
     if readings.get(TARGET_SCENE[:3]) and readings.get(BIG_SCENE[:3]):
         log("  targets: ours and Blender's renderers in interleaved rounds")
         interleaved = interleaved_rounds(blender_side, readings, plan.runs + 2)
+    families, terms = measure_families(blender_side, read_scene, plan)
     log("  memory: 3840x2160, 1000 spheres in a fresh process")
     memory = measure_memory()
     try:
@@ -299,7 +470,8 @@ def run(plan, out_dir, docs_dir=None, readme=None):
         pass
     results = {"mode": plan.mode, "runs": plan.runs, "machine": info, "rows": rows,
                "hard_case_errors": errors, "verify": verify, "memory": memory,
-               "interleaved": interleaved, "targets": targets(rows, memory, interleaved), "notes": notes,
+               "interleaved": interleaved, "families": families, "terms": terms,
+               "targets": targets(rows, memory, interleaved) + family_targets(families), "notes": notes,
                "chart_scene": list(plan.chart_scene)}
     write_outputs(results, out_dir, docs_dir, readme)
     return results
@@ -307,22 +479,31 @@ def run(plan, out_dir, docs_dir=None, readme=None):
 
 def write_outputs(results, out_dir, docs_dir=None, readme=None):
     """results.json, results.md and chart.png in out_dir; bench.md and bench.png in docs_dir;
-    the summary section of the readme (which needs docs_dir, for the chart)."""
-    from .chart import write_chart
-
+    the summary section of the readme. Without matplotlib the tables are written all the
+    same, without the chart, and one line says so."""
     os.makedirs(out_dir, exist_ok=True)
     report.write_json(os.path.join(out_dir, "results.json"), results)
-    write_chart(os.path.join(out_dir, "chart.png"), results, tuple(results["chart_scene"]))
+    try:
+        from .chart import write_chart
+    except ImportError as error:
+        log(f"no chart: the chart needs matplotlib (pip install -r requirements.txt): {error}")
+        chart = None
+    else:
+        chart = os.path.join(out_dir, "chart.png")
+        write_chart(chart, results, tuple(results["chart_scene"]))
     with open(os.path.join(out_dir, "results.md"), "w") as out:
-        out.write(report.results_markdown(results, "chart.png"))
+        out.write(report.results_markdown(results, chart and "chart.png"))
+    docs_chart = None
     if docs_dir:
-        shutil.copyfile(os.path.join(out_dir, "chart.png"), os.path.join(docs_dir, "bench.png"))
+        if chart:
+            docs_chart = os.path.join(docs_dir, "bench.png")
+            shutil.copyfile(chart, docs_chart)
         with open(os.path.join(docs_dir, "bench.md"), "w") as out:
-            out.write(report.docs_markdown(results, "bench.png"))
+            out.write(report.docs_markdown(results, docs_chart and "bench.png"))
     if readme:
-        chart = os.path.relpath(os.path.join(docs_dir, "bench.png"), os.path.dirname(os.path.abspath(readme)))
+        link = docs_chart and os.path.relpath(docs_chart, os.path.dirname(os.path.abspath(readme)))
         with open(readme) as source:
-            text = report.replace_readme_section(source.read(), report.readme_markdown(results, chart))
+            text = report.replace_readme_section(source.read(), report.readme_markdown(results, link))
         with open(readme, "w") as out:
             out.write(text)
 

@@ -1,6 +1,8 @@
-"""The Blender half of the benchmark (raytrace_addon.bench): the same scene in bpy, and Blender's own timings.
+"""The Blender half of the benchmark (raytrace_addon.bench): its core scenes built in bpy, and Blender's own timings.
 
-Only the bench command loads it; nothing in the add-on does. Baselines:
+The benchmark imports this module, never the other way round: it knows only core
+objects (Camera, SceneData), which blender/build.py turns into the Blender scene.
+Nothing in the add-on loads it. Baselines:
 - scene.ray_cast called per primary ray from Python,
 - one world-space mathutils BVHTree (built from the evaluated meshes) cast per ray,
 - Cycles on the CPU at 1 sample, no denoising, no adaptive sampling,
@@ -9,14 +11,14 @@ Only the bench command loads it; nothing in the add-on does. Baselines:
 
 import time
 
-import bpy  # first: bmesh and mathutils load with it
-import bmesh
+import bpy  # first: mathutils loads with it
 import numpy as np
-from mathutils import Matrix, Vector
+from mathutils import Vector
 from mathutils.bvhtree import BVHTree
 
-from ..bench import scenes
+from . import build
 
+# The benchmark's spheres: Blender's default UV sphere resolution.
 SEGMENTS = 32
 RINGS = 16
 
@@ -29,57 +31,21 @@ def evaluated_depsgraph():
     return bpy.context.evaluated_depsgraph_get()
 
 
-def _matrix(u, v, w, origin):
-    """4x4 world matrix whose columns are u, v, w and origin."""
-    m = Matrix.Identity(4)
-    for row in range(3):
-        m[row][0], m[row][1], m[row][2], m[row][3] = u[row], v[row], w[row], origin[row]
-    return m
+def build_scene(camera, data, segments=SEGMENTS, rings=RINGS, transmission=None, ior=None):
+    """Replace the open file with the core scene built by blender/build.py (factory settings); returns it."""
+    return build.build_scene(camera, data, segments=segments, rings=rings, transmission=transmission, ior=ior,
+                             factory=True)
 
 
-def build_scene(n_spheres, nx, ny):
-    """Replace the open file with the benchmark scene; returns the bpy scene."""
-    bpy.ops.wm.read_factory_settings(use_empty=True)
-    scene = bpy.context.scene
-    scene.render.resolution_x, scene.render.resolution_y = nx, ny
-    scene.render.resolution_percentage = 100
-    mesh = bpy.data.meshes.new("bench_uv_sphere")
-    bm = bmesh.new()
-    bmesh.ops.create_uvsphere(bm, u_segments=SEGMENTS, v_segments=RINGS, radius=1.0)
-    bm.to_mesh(mesh)
-    bm.free()
-    material = bpy.data.materials.new("bench_diffuse")
-    material.diffuse_color = (*scenes.KD, 1.0)
-    mesh.materials.append(material)
-    centres, radii = scenes.sphere_layout(n_spheres)
-    for k, (centre, radius) in enumerate(zip(centres, radii)):
-        obj = bpy.data.objects.new(f"sphere_{k}", mesh)
-        obj.location = centre
-        obj.scale = (radius, radius, radius)
-        scene.collection.objects.link(obj)
-    camera_data = bpy.data.cameras.new("bench_camera")
-    camera_data.lens, camera_data.sensor_width, camera_data.sensor_fit = scenes.LENS_MM, scenes.SENSOR_MM, "AUTO"
-    camera_data.clip_start, camera_data.clip_end = 0.1, 1000.0
-    camera = bpy.data.objects.new("bench_camera", camera_data)
-    e, u, v, w = scenes.camera_frame()
-    camera.matrix_world = _matrix(u, v, w, e)
-    scene.collection.objects.link(camera)
-    scene.camera = camera
-    sun_data = bpy.data.lights.new("bench_sun", type="SUN")
-    sun_data.energy = scenes.SUN_P[0]
-    sun_data.angle = 0.0  # a point-like sun: hard shadows, as ours
-    sun = bpy.data.objects.new("bench_sun", sun_data)
-    # A sun shines along its local -z.
-    w = -scenes.sun_direction()
-    u = np.cross((0.0, 0.0, 1.0), w) if abs(w[2]) < 0.99 else np.array([1.0, 0.0, 0.0])
-    u /= np.linalg.norm(u)
-    sun.matrix_world = _matrix(u, np.cross(w, u), w, (0.0, 0.0, 10.0))
-    scene.collection.objects.link(sun)
-    world = bpy.data.worlds.new("bench_world")
-    world.color = scenes.BACKGROUND
-    scene.world = world
-    bpy.context.view_layer.update()
-    return scene
+def set_shadows(scene, shadows):
+    """Every light's shadow switch: Cycles' moved from light.cycles.cast_shadow (3.x) to light.use_shadow (4.x+)."""
+    for obj in scene.objects:
+        if obj.type != "LIGHT":
+            continue
+        if hasattr(obj.data.cycles, "cast_shadow"):
+            obj.data.cycles.cast_shadow = shadows
+        else:
+            obj.data.use_shadow = shadows
 
 
 def render_seconds(scene, engine, shadows, bounces=None):
@@ -98,12 +64,7 @@ def render_seconds(scene, engine, shadows, bounces=None):
         cycles.use_adaptive_sampling = False
         default = cycles.bl_rna.properties["max_bounces"].default
         cycles.max_bounces = default if bounces is None else bounces
-        sun = scene.objects["bench_sun"].data
-        # Cycles' shadow switch moved from light.cycles.cast_shadow (3.x) to light.use_shadow (4.x+).
-        if hasattr(sun.cycles, "cast_shadow"):
-            sun.cycles.cast_shadow = shadows
-        else:
-            sun.use_shadow = shadows
+        set_shadows(scene, shadows)
     else:
         scene.display.render_aa = "OFF"
         scene.display.shading.show_shadows = shadows

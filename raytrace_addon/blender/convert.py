@@ -257,28 +257,35 @@ def material_notes(name, values):
 def principled_parameters(kd, ks, p, km):
     """Base colour, metallic, roughness and F0 that surface_terms maps to (kd, ks, p, km).
 
-    Inverts docs/scene.md's rules: p = 2 / roughness^4 - 2 (roughness 0 for the
-    clamped p = 1000, a perfect mirror), km = metallic (1 - roughness) base,
-    kd = base (1 - metallic), ks = ((1 - metallic) F0 + metallic base) (p + 8) / 8.
-    Raises ValueError when no Principled BSDF with its sliders in range (base
-    colour and metallic in [0, 1], F0 in [0, MAX_F0]) has these terms.
+    Inverts docs/scene.md's rules: p = 2 / roughness^4 - 2, km = metallic (1 - roughness) base,
+    kd = base (1 - metallic), ks = ((1 - metallic) F0 + metallic base) (p + 8) / 8. The clamped
+    p = 1000 holds every roughness up to (2 / 1002)^(1/4): roughness 0 (a perfect mirror) is
+    tried first, then the one a pure metal's km / ks gives (a polished metal of small roughness,
+    as the One Weekend rebuild's fuzz below 0.21).
+    Raises ValueError when no Principled BSDF with its sliders in range (base colour and
+    metallic in [0, 1], F0 in [0, MAX_F0]) has these terms.
     """
     kd, ks, km = (np.asarray(a, dtype=np.float64) for a in (kd, ks, km))
     p = float(p)
-    roughness = 0.0 if p >= MAX_PHONG_EXPONENT else (2.0 / (p + 2.0)) ** 0.25
-    metal = km / (1.0 - roughness)  # metallic * base
-    base = kd + metal
-    metallic = float(metal.sum() / base.sum()) if base.sum() > 0.0 else 0.0
     lobe = ks * 8.0 / (p + 8.0)  # (1 - metallic) F0 + metallic base
-    f0 = float(np.mean(lobe - metal) / (1.0 - metallic)) if metallic < 1.0 else 0.0
-    terms = surface_terms(base, metallic, roughness, f0)
-    in_range = (0.0 <= base.min() and base.max() <= 1.0 and 0.0 <= metallic <= 1.0
-                and 0.0 <= f0 <= MAX_F0 * (1.0 + INVERSION_TOLERANCE))
-    same = all(np.allclose(got, want, rtol=INVERSION_TOLERANCE, atol=1e-12)
-               for got, want in zip(terms, (kd, ks, p, km)))
-    if not (in_range and same):
-        raise ValueError(f"kd {kd}, ks {ks}, p {p}, km {km}: no Principled BSDF has these terms (docs/scene.md)")
-    return base, metallic, roughness, f0
+    if p < MAX_PHONG_EXPONENT:
+        candidates = [(2.0 / (p + 2.0)) ** 0.25]
+    else:
+        largest = (2.0 / (MAX_PHONG_EXPONENT + 2.0)) ** 0.25
+        candidates = [0.0, min(max(1.0 - km.sum() / lobe.sum(), 0.0), largest) if lobe.sum() > 0.0 else 0.0]
+    for roughness in candidates:
+        metal = km / (1.0 - roughness)  # metallic * base
+        base = kd + metal
+        metallic = float(metal.sum() / base.sum()) if base.sum() > 0.0 else 0.0
+        f0 = float(np.mean(lobe - metal) / (1.0 - metallic)) if metallic < 1.0 else 0.0
+        terms = surface_terms(base, metallic, roughness, f0)
+        in_range = (0.0 <= base.min() and base.max() <= 1.0 and 0.0 <= metallic <= 1.0
+                    and 0.0 <= f0 <= MAX_F0 * (1.0 + INVERSION_TOLERANCE))
+        same = all(np.allclose(got, want, rtol=INVERSION_TOLERANCE, atol=1e-12)
+                   for got, want in zip(terms, (kd, ks, p, km)))
+        if in_range and same:
+            return base, metallic, roughness, f0
+    raise ValueError(f"kd {kd}, ks {ks}, p {p}, km {km}: no Principled BSDF has these terms (docs/scene.md)")
 
 
 # --- lights -----------------------------------------------------------------------

@@ -1,14 +1,18 @@
 """python -m raytrace_addon bench [--quick] [-o DIR] [--docs DIR [--readme README.md]] [--from RESULTS.json]"""
 
+import importlib.util
 import os
 import sys
 
 from . import CommandError
 
+NOT_SHIPPED = ("the benchmark (raytrace_addon/bench) is a developer tool, not part of the extension: "
+               "run it from a clone of the repository")
+
 
 def add_arguments(parser):
     parser.add_argument("--quick", action="store_true",
-                        help="about 10 seconds: 640x480, 1 and 100 spheres, five configurations")
+                        help="10 to 20 seconds: small rasters, every family once, five configurations")
     parser.add_argument("-o", "--output", default="bench_out", help="folder for results.md, results.json, chart.png")
     parser.add_argument("--docs", metavar="DIR", help="also write DIR/bench.md and DIR/bench.png (e.g. docs)")
     parser.add_argument("--readme", metavar="FILE",
@@ -19,6 +23,9 @@ def add_arguments(parser):
 
 def run(args):
     try:
+        # The add-on never needs the benchmark; only this command looks for it (the zip leaves it out).
+        if importlib.util.find_spec("..bench", __package__) is None:
+            raise CommandError(NOT_SHIPPED)
         if args.docs and not os.path.isdir(args.docs):
             raise CommandError(f"--docs {args.docs}: no such folder")
         if args.readme:

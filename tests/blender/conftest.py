@@ -15,6 +15,8 @@ import pytest
 bpy = pytest.importorskip("bpy")
 import bmesh  # noqa: E402  (only after bpy is known to exist)
 
+from raytrace_addon.blender.build import uv_sphere_mesh  # noqa: E402
+
 EPS32 = float(np.finfo(np.float32).eps)
 
 
@@ -62,9 +64,11 @@ def _mesh_object(scene, name, build, location, scale):
 
 
 def add_uv_sphere(scene, name="Sphere", location=(0.0, 0.0, 0.0), radius=1.0, segments=32, rings=16, scale=(1, 1, 1)):
-    """A UV sphere mesh object (Blender's generator, as Add > Mesh > UV Sphere)."""
-    build = lambda bm: bmesh.ops.create_uvsphere(bm, u_segments=segments, v_segments=rings, radius=radius)  # noqa: E731
-    return _mesh_object(scene, name, build, location, scale)
+    """A UV sphere mesh object (Blender's generator, as Add > Mesh > UV Sphere; blender/build.py's mesh)."""
+    obj = link(scene, bpy.data.objects.new(name, uv_sphere_mesh(name, segments, rings, radius, smooth=False)))
+    obj.location = location
+    obj.scale = scale
+    return obj
 
 
 def add_ico_sphere(scene, name="Ico", location=(0.0, 0.0, 0.0), radius=1.0, subdivisions=2, scale=(1, 1, 1)):

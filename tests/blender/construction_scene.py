@@ -3,8 +3,9 @@ spheres, a sun and a point light, built with bpy.data (no operators)."""
 
 import math
 
-import bmesh
 import bpy
+
+from raytrace_addon.blender.build import uv_sphere_mesh
 
 
 def build_scene(projection="PERSP", nx=48, ny=32):
@@ -19,12 +20,7 @@ def build_scene(projection="PERSP", nx=48, ny=32):
         camera.data.ortho_scale = 5.0
     scene.camera = camera
     for name, location, radius in (("Big", (0.0, 0.0, 0.0), 1.0), ("Small", (1.6, -1.0, 0.6), 0.5)):
-        mesh = bpy.data.meshes.new(name)
-        bm = bmesh.new()
-        bmesh.ops.create_uvsphere(bm, u_segments=32, v_segments=16, radius=radius)
-        bm.to_mesh(mesh)
-        bm.free()
-        obj = bpy.data.objects.new(name, mesh)
+        obj = bpy.data.objects.new(name, uv_sphere_mesh(name, 32, 16, radius, smooth=False))
         obj.location = location
         scene.collection.objects.link(obj)
     sun = bpy.data.objects.new("Sun", bpy.data.lights.new("Sun", "SUN"))

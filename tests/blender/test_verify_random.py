@@ -23,6 +23,7 @@ bpy = pytest.importorskip("bpy")
 import bmesh  # noqa: E402
 
 from raytrace_addon.blender.api import trace_scene  # noqa: E402
+from raytrace_addon.blender.build import uv_sphere_mesh  # noqa: E402
 from raytrace_addon.blender.scene import read_camera  # noqa: E402
 from raytrace_addon.blender.verify import CLASSES, verify_scene  # noqa: E402
 from raytrace_addon.core.camera import viewing_rays  # noqa: E402
@@ -110,8 +111,7 @@ def build_scene(scene, seed):
         how = rng.choice(["plain", "plain", "parented", "instanced"])
         if how == "instanced":
             source = bpy.data.collections.new(f"Source{n}")
-            ball = bpy.data.objects.new(f"Ball{n}", mesh_of(
-                lambda bm: bmesh.ops.create_uvsphere(bm, u_segments=segments, v_segments=rings, radius=radius)))
+            ball = bpy.data.objects.new(f"Ball{n}", uv_sphere_mesh(f"Ball{n}", segments, rings, radius, smooth=False))
             source.objects.link(ball)
             copies = 2 if rng.random() < 0.5 else 1
             for c in range(copies):

@@ -15,9 +15,9 @@ import time
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))))
 
 import bpy  # noqa: E402
-import bmesh  # noqa: E402  (after bpy, which makes it importable)
 import numpy as np  # noqa: E402
 
+from raytrace_addon.blender.build import uv_sphere_mesh  # noqa: E402
 from raytrace_addon.blender.verify import verify_scene  # noqa: E402
 
 
@@ -29,11 +29,7 @@ def build(nx, ny, count, seed=0):
     scene.collection.objects.link(camera)
     scene.camera = camera
     camera.location, camera.rotation_euler = (0.0, -30.0, 0.0), (np.pi / 2, 0.0, 0.0)
-    mesh = bpy.data.meshes.new("Ball")
-    bm = bmesh.new()
-    bmesh.ops.create_uvsphere(bm, u_segments=32, v_segments=16, radius=1.0)
-    bm.to_mesh(mesh)
-    bm.free()
+    mesh = uv_sphere_mesh("Ball", 32, 16, smooth=False)
     rng = np.random.default_rng(seed)
     for k in range(count):
         ball = bpy.data.objects.new(f"Ball{k}", mesh)

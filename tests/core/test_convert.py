@@ -100,7 +100,9 @@ def test_principled_f0_of_both_versions():
 
 @pytest.mark.parametrize("base, metallic, roughness, f0", (
     ((0.8, 0.1, 0.05), 0.25, 0.4, 0.04), ((0.2, 0.5, 0.9), 0.0, 0.7, 0.08), ((0.9, 0.9, 0.9), 1.0, 0.3, 0.0),
-    ((0.3, 0.3, 0.3), 0.5, 0.0, 0.02)))
+    ((0.3, 0.3, 0.3), 0.5, 0.0, 0.02),
+    # A polished metal below the clamped p = 1000's largest roughness (the One Weekend's fuzz 0.15).
+    ((0.7, 0.6, 0.5), 1.0, 0.15, 0.0)))
 def test_principled_parameters_invert_surface_terms(base, metallic, roughness, f0):
     terms = surface_terms(base, metallic, roughness, f0)
     back = principled_parameters(*terms)
