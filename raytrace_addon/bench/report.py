@@ -246,6 +246,8 @@ def _family_what(entry):
         extra.append(f"{entry['mirrors']} mirrors/metals")
     if entry.get("glass"):
         extra.append(f"{entry['glass']} glass")
+    if not entry.get("warm_up", True):
+        extra.append("one cold run each")
     return what + (f" ({', '.join(extra)})" if extra else "")
 
 

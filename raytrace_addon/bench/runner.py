@@ -66,6 +66,9 @@ QUICK = Plan(
     terms=(("shadows", "volume", 100, 480, 270), ("mirrors", "mirrors", 100, 480, 270),
            ("glass", "weekend", 3, 400, 225)),
 )
+# From this many spheres a family scene is timed once per renderer without a warm-up
+# (the volume of 10000: about a minute per renderer on 2 cores), to keep the full run short.
+HEAVY_SPHERES = 10_000
 # What ours traces in the families: the add-on's default settings (as F12 renders).
 FAMILY_SETTINGS = Settings()
 # The families' targets (issue 12), on the full run's scenes.
@@ -232,8 +235,12 @@ def measure_family(blender_side, read_scene, spec, rounds):
     jobs = {"ours": ours}
     for name, engine in FAMILY_ENGINES:
         jobs[name] = lambda engine=engine: blender_side.render_seconds(scene, engine, True)
-    for job in jobs.values():
-        job()  # warm-up: kernels, shaders, the first scene sync, the first read of every mesh
+    heavy = len(bench.data.shapes) >= HEAVY_SPHERES
+    if heavy:
+        rounds = 1  # minutes a round: once each, cold (every renderer syncs the whole scene anyway)
+    else:
+        for job in jobs.values():
+            job()  # warm-up: kernels, shaders, the first scene sync, the first read of every mesh
     times = {name: [] for name in jobs}
     for _ in range(rounds):
         for name, job in jobs.items():
@@ -242,7 +249,7 @@ def measure_family(blender_side, read_scene, spec, rounds):
     glass = names_at(reading.data.names, [bench.data.names[k] for k in bench.glass])
     entry = {
         "family": bench.family, "n": bench.n, "spheres": len(bench.data.shapes), "nx": bench.nx, "ny": bench.ny,
-        "build_seconds": built, "read": report.summarise(read_times[1:] or read_times),
+        "build_seconds": built, "read": report.summarise(read_times[1:] or read_times), "warm_up": not heavy,
         "times": {name: report.summarise(t) for name, t in times.items()},
         "glass": len(bench.glass), "mirrors": len(bench.mirrors),
         "lights": [int(k) for k in bench.data.lights.kind],
@@ -270,12 +277,11 @@ def without_term(term, bench, reading):
 
 
 def measure_term(term, bench, reading, rounds):
-    """Ours on the read scene with and without the term (render only: the reading is the same), interleaved."""
+    """Ours on the read scene with and without the term (render only: the reading is the same), interleaved;
+    no warm-up: the family's rounds have just rendered the scene."""
     plain, plain_settings = without_term(term, bench, reading)
     jobs = {"with": lambda: render(reading.camera, reading.data, FAMILY_SETTINGS),
             "without": lambda: render(reading.camera, plain, plain_settings)}
-    for job in jobs.values():
-        job()
     times = {name: [] for name in jobs}
     for _ in range(rounds):
         for name, job in jobs.items():
@@ -298,7 +304,7 @@ def measure_families(blender_side, read_scene, plan):
         for term, *term_spec in plan.terms:
             if tuple(term_spec) == spec:
                 log(f"    cost of {term}")
-                terms.append(measure_term(term, bench, reading, plan.family_rounds + 1))
+                terms.append(measure_term(term, bench, reading, plan.family_rounds))
     return families, terms
 
 
