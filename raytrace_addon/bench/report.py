@@ -281,11 +281,14 @@ def glass_note(families):
     """What the tracer made of Blender's glass balls in this run (the scene reader's terms, its notes)."""
     for e in families.values():
         if e.get("glass_as_read"):
-            terms = "; ".join(f"{name} {value}" for name, value in e["glass_as_read"].items())
+            read = e["glass_as_read"]
+            terms = "; ".join(f"{name} {value}" for name, value in read.items())
             notes = "; ".join(e["notes"]) or "none"
+            verdict = ("so the tracer refracts them" if read.get("transmission", 0.0) > 0.0 else
+                       "transmission 0: the tracer renders them as opaque balls, not as glass")
             return (f"Glass: the {e['glass']} glass balls of the {e['family']} scene are Principled BSDFs with "
                     f"Transmission 1 and IOR 1.5 in Blender, which Cycles refracts; our scene reader read each "
-                    f"as the tracer's terms {terms} (reader notes: {notes}), and the tracer renders them so.")
+                    f"as the tracer's terms {terms} (reader notes: {notes}), {verdict}.")
     return None
 
 
@@ -426,7 +429,7 @@ The scene families (`raytrace_addon/bench/scenes.py`), each timed end to end:
   samples per pixel.
 - **volume**: 100, 1000 and 10000 spheres of radius 1 uniformly in a frustum slab 4
   to 40 units in front of the camera, one point light, 1920x1080, seeded: the covered
-  area and the depth complexity grow with n (about 1.9, 17 and 170 image areas).
+  area and the depth complexity grow with n (1.9, 17 and 185 image areas).
 - **weekend**: Ray Tracing in One Weekend's book-1 final scene (ground r = 1000 at
   (0, -1000, 0); for a, b in -11..10 a sphere of r = 0.2 at (a + 0.9 rand, 0.2,
   b + 0.9 rand) unless within 0.9 of (4, 0.2, 0), diffuse (albedo rand x rand) below

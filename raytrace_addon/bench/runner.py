@@ -105,7 +105,7 @@ def scene_row(kind, name, n, nx, ny, shadows, times, **extra):
 
 def build_blender(blender_side, bench):
     """The Blender half of a benchmark scene (bench.scenes.BenchScene), built from its core objects."""
-    return blender_side.build_scene(bench.camera, bench.data, bench.segments, bench.rings, bench.transmission)
+    return blender_side.build_scene(bench.camera, bench.data, bench.segments, bench.rings)
 
 
 def per_ray_baselines(blender_side, scene, n, nx, ny, plan):
@@ -263,14 +263,16 @@ def measure_family(blender_side, read_scene, spec, rounds):
 
 def without_term(term, bench, reading):
     """(data, settings) of the same scene with the term taken out: shadows off, or the
-    mirrors / glass balls made diffuse in their base colour (the textbook's four terms only)."""
+    mirrors / glass balls made diffuse in their base colour (the textbook's four terms only:
+    no transmission anywhere)."""
     data = reading.data
     if term == "shadows":
         return data, Settings(**{**vars(FAMILY_SETTINGS), "shadows": False})
     which = names_at(data.names, [bench.data.names[k] for k in (bench.mirrors if term == "mirrors" else bench.glass)])
     m = data.materials
     kd, ks, p, km = m.kd.copy(), m.ks.copy(), m.p.copy(), m.km.copy()
-    base = m.kd[which] + m.km[which]  # a mirror's km is its base colour; glass reads its base as kd
+    # The base colour: a polished metal's km, a glass's tint kt (its kd is what transmission leaves).
+    base = m.kd[which] + (m.km[which] if term == "mirrors" else m.kt[which] * m.transmission[which, None])
     kd[which], ks[which], p[which], km[which] = np.clip(base, 0.0, 1.0), 0.0, 32.0, 0.0
     plain = SceneData(data.shapes, Materials(kd, ks, p, km), data.lights, data.ambient, data.background, data.names)
     return plain, FAMILY_SETTINGS

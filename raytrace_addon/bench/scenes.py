@@ -9,7 +9,7 @@ are one scene (tests/blender/test_bench_scenes.py reads the Blender half back).
   as much of it is covered) for 1, 10, 100 or 1000 spheres.
 - volume: n spheres of radius 1 uniformly in a fixed frustum slab in front of the
   camera, one point light: the covered area and the depth complexity grow with n
-  (about 1.9 image areas at 100 spheres, 17 at 1000, 170 at 10000).
+  (1.9 image areas at 100 spheres, 17 at 1000, 185 at 10000).
 - weekend: Ray Tracing in One Weekend's book-1 final scene (published layout, our
   seed), rotated from the book's y-up to Blender's z-up, one sun.
 - mirrors: the field of 100 spheres with every other sphere a perfect mirror.
@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..blender.convert import surface_terms  # the scene reader's rule for a Principled BSDF (bpy-free)
+from ..blender.convert import glass_terms  # the scene reader's rule for a Principled BSDF (bpy-free)
 from ..core import Camera, Lights, Materials, SceneData, Shapes, look_at
 
 FIELD_WIDTH = 10.0
@@ -58,9 +58,9 @@ class BenchScene:
 
     n: the family's size parameter: the number of spheres, or the weekend's span.
     segments, rings: per sphere (the ground of the weekend scene is finer). glass:
-    indices of spheres that are Principled glass in Blender (Transmission 1, IOR 1.5);
-    the core half holds the opaque terms of that material, and the tracer renders
-    whatever the scene reader makes of it. mirrors: indices of perfect mirrors.
+    indices of glass spheres (the core's transmission 1, IOR 1.5 beside the terms of a
+    white dielectric; Principled Transmission 1, IOR 1.5 in Blender), which ours renders
+    as the scene reader reads them. mirrors: indices of perfect mirrors and metals.
     """
 
     family: str
@@ -83,12 +83,6 @@ class BenchScene:
     @property
     def label(self):
         return f"{self.family} {self.n} @ {self.nx}x{self.ny}"
-
-    @property
-    def transmission(self):
-        weights = np.zeros(len(self.data.shapes))
-        weights[self.glass] = 1.0
-        return weights
 
 
 def _segments(n, resolution=(32, 16)):
@@ -240,25 +234,26 @@ def weekend_layout(span=WEEKEND_SPAN, seed=3):
 
 
 def weekend_principled(kind, albedo, fuzz):
-    """Principled BSDF parameters (base, metallic, roughness, F0) of the book's materials:
-    lambertian (no specular lobe), metal (its fuzz as roughness) and dielectric (white, IOR 1.5)."""
+    """Principled BSDF parameters (base, metallic, roughness, F0, transmission, IOR) of the book's
+    materials: lambertian (no specular lobe), metal (its fuzz as roughness) and dielectric
+    (white glass of IOR 1.5)."""
     if kind == DIFFUSE:
-        return albedo, 0.0, 1.0, 0.0
+        return albedo, 0.0, 1.0, 0.0, 0.0, GLASS_IOR
     if kind == METAL:
-        return albedo, 1.0, float(fuzz), 0.0
-    return albedo, 0.0, 0.0, ((GLASS_IOR - 1.0) / (GLASS_IOR + 1.0)) ** 2
+        return albedo, 1.0, float(fuzz), 0.0, 0.0, GLASS_IOR
+    return albedo, 0.0, 0.0, ((GLASS_IOR - 1.0) / (GLASS_IOR + 1.0)) ** 2, 1.0, GLASS_IOR
 
 
 def weekend_scene(nx, ny, span=WEEKEND_SPAN):
     """The One Weekend final scene in z-up: camera from (13, 2, 3) towards the origin, vertical fov 20°,
-    no defocus, one sun; materials as the scene reader reads their Principled BSDFs."""
+    no defocus, one sun; materials as the scene reader reads their Principled BSDFs (glass_terms)."""
     centres, radii, kinds, albedo, fuzz = weekend_layout(span)
     n = len(radii)
-    terms = [surface_terms(*weekend_principled(kinds[k], albedo[k], fuzz[k])) for k in range(n)]
-    kd, ks, p, km = (np.array(column, dtype=np.float64) for column in zip(*terms))
+    terms = [glass_terms(*weekend_principled(kinds[k], albedo[k], fuzz[k])) for k in range(n)]
+    materials = Materials(**{name: np.array([t[name] for t in terms], dtype=np.float64) for name in terms[0]})
     rotate = Y_UP_TO_Z_UP
     sun = Lights.from_list([{"kind": "SUN", "P": SUN_P, "direction": rotate @ np.asarray(WEEKEND_SUN)}])
-    data = SceneData(Shapes.spheres(centres @ rotate.T, radii), Materials(kd, ks, p, km), sun,
+    data = SceneData(Shapes.spheres(centres @ rotate.T, radii), materials, sun,
                      ambient=WEEKEND_BACKGROUND, background=WEEKEND_BACKGROUND)
     e = rotate @ np.asarray(WEEKEND_EYE)
     u, v, w = look_at(e, rotate @ np.asarray(WEEKEND_TARGET), rotate @ np.asarray(WEEKEND_UP))

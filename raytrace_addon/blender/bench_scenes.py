@@ -31,10 +31,9 @@ def evaluated_depsgraph():
     return bpy.context.evaluated_depsgraph_get()
 
 
-def build_scene(camera, data, segments=SEGMENTS, rings=RINGS, transmission=None, ior=None):
+def build_scene(camera, data, segments=SEGMENTS, rings=RINGS):
     """Replace the open file with the core scene built by blender/build.py (factory settings); returns it."""
-    return build.build_scene(camera, data, segments=segments, rings=rings, transmission=transmission, ior=ior,
-                             factory=True)
+    return build.build_scene(camera, data, segments=segments, rings=rings, factory=True)
 
 
 def set_shadows(scene, shadows):

@@ -18,7 +18,7 @@ import numpy as np
 from mathutils import Matrix, Vector
 
 from ..core.shading import POINT, SPOT, SUN
-from .convert import camera_settings, frame_matrix, light_strength, principled_parameters
+from .convert import camera_settings, frame_matrix, glass_parameters, light_strength, principled_parameters
 
 # Fine enough that the mesh stays within 0.24 % of the analytic sphere (1 - d_min, facts.md),
 # which keeps verify's silhouette band thin.
@@ -29,13 +29,20 @@ MIN_CLIP_START, DEFAULT_CLIP_END = 1e-6, 1e6
 
 # --- materials ----------------------------------------------------------------
 
-def principled_material(name, kd, ks, p, km, transmission=0.0, ior=1.5):
-    """A node material whose Principled BSDF the scene reader reads as kd, ks, p, km.
+def principled_material(name, materials, k):
+    """A node material whose Principled BSDF the scene reader reads as materials' terms of shape k.
 
-    transmission and ior: Blender's glass (Transmission 1, IOR 1.5 for the One Weekend
-    balls); how the tracer reads them is the scene reader's business, not the builder's.
+    Glass (transmission > 0) sets Transmission (Weight) and IOR, its tint the base colour
+    (convert.glass_parameters); an opaque surface inverts kd, ks, p, km
+    (convert.principled_parameters).
     """
-    base, metallic, roughness, f0 = principled_parameters(kd, ks, p, km)
+    m = materials
+    if m.transmission[k] > 0.0:
+        base, metallic, roughness, f0, transmission, ior = glass_parameters(
+            m.kd[k], m.ks[k], m.p[k], m.km[k], m.transmission[k], m.ior[k], m.kt[k], m.kr[k])
+    else:
+        base, metallic, roughness, f0 = principled_parameters(m.kd[k], m.ks[k], m.p[k], m.km[k])
+        transmission, ior = 0.0, 1.5
     material = bpy.data.materials.new(name)
     if material.node_tree is None:  # before Blender 5.0 a new material has no nodes
         material.use_nodes = True
@@ -45,9 +52,8 @@ def principled_material(name, kd, ks, p, km, transmission=0.0, ior=1.5):
     node.inputs["Metallic"].default_value = metallic
     node.inputs["Roughness"].default_value = roughness
     node.inputs["IOR"].default_value = ior
-    if transmission:
-        # Transmission Weight from Blender 4.0, Transmission before.
-        (node.inputs.get("Transmission Weight") or node.inputs["Transmission"]).default_value = transmission
+    # Transmission Weight from Blender 4.0, Transmission before.
+    (node.inputs.get("Transmission Weight") or node.inputs["Transmission"]).default_value = transmission
     level = node.inputs.get("Specular IOR Level")
     if level is None:  # Blender 3.x: F0 = 0.08 Specular
         node.inputs["Specular"].default_value = f0 / 0.08
@@ -169,29 +175,27 @@ def new_file(factory=False):
     return bpy.context.scene
 
 
-def add_spheres(scene, data, segments=SEGMENTS, rings=RINGS, transmission=None, ior=None):
+def add_spheres(scene, data, segments=SEGMENTS, rings=RINGS):
     """One object per shape of data, named data.names, with its material.
 
     segments, rings: an int for every sphere, or one per sphere; every sphere of one
     resolution shares one unit UV-sphere mesh (the reader fits it once), and the object's
     matrix is the shape's M and centre. Shapes with the same material terms share one
-    material, linked to the object. transmission, ior: optional per-shape Blender glass.
+    material, linked to the object.
     """
     n = len(data.shapes)
     segments, rings = np.broadcast_to(segments, n), np.broadcast_to(rings, n)
-    transmission = np.zeros(n) if transmission is None else np.broadcast_to(transmission, n)
-    ior = np.full(n, 1.5) if ior is None else np.broadcast_to(ior, n)
     m = data.materials
+    fields = [np.asarray(value) for value in vars(m).values()]  # every term the tracer's Materials has
     meshes, materials, objects = {}, {}, []
     for k, name in enumerate(data.names):
         resolution = (int(segments[k]), int(rings[k]))
         if resolution not in meshes:
             meshes[resolution] = uv_sphere_mesh("UV sphere {}x{}".format(*resolution), *resolution)
             meshes[resolution].materials.append(None)  # one slot, filled per object
-        terms = (tuple(m.kd[k]), tuple(m.ks[k]), float(m.p[k]), tuple(m.km[k]), float(transmission[k]), float(ior[k]))
+        terms = tuple(np.ravel(field[k]).tobytes() for field in fields)
         if terms not in materials:
-            materials[terms] = principled_material(name, m.kd[k], m.ks[k], m.p[k], m.km[k],
-                                                   transmission=terms[4], ior=terms[5])
+            materials[terms] = principled_material(name, m, k)
         obj = add_object(scene, name, meshes[resolution], affine(data.shapes.matrix[k], data.shapes.centre[k]))
         slot = obj.material_slots[0]
         slot.link = "OBJECT"
@@ -200,8 +204,7 @@ def add_spheres(scene, data, segments=SEGMENTS, rings=RINGS, transmission=None, 
     return objects
 
 
-def build_scene(camera, data, scene=None, segments=SEGMENTS, rings=RINGS, transmission=None, ior=None,
-                factory=False):
+def build_scene(camera, data, scene=None, segments=SEGMENTS, rings=RINGS, factory=False):
     """The core camera and scene as a Blender scene; returns it.
 
     scene: an empty scene to fill, else the open file is replaced by a new empty one.
@@ -213,7 +216,7 @@ def build_scene(camera, data, scene=None, segments=SEGMENTS, rings=RINGS, transm
     if scene is None:
         scene = new_file(factory)
     add_camera(scene, camera, data.shapes)
-    add_spheres(scene, data, segments, rings, transmission, ior)
+    add_spheres(scene, data, segments, rings)
     for k in range(len(data.lights)):
         add_light(scene, data.lights, k)
     set_world(scene, tuple(data.background))

@@ -288,6 +288,30 @@ def principled_parameters(kd, ks, p, km):
     raise ValueError(f"kd {kd}, ks {ks}, p {p}, km {km}: no Principled BSDF has these terms (docs/scene.md)")
 
 
+def glass_parameters(kd, ks, p, km, transmission, ior, kt, kr):
+    """Base colour, metallic, roughness, F0, transmission and IOR of a Principled BSDF whose
+    glass_terms are these Materials fields (the inverse direction, for a dielectric glass).
+
+    The base colour is the refraction's tint kt, the roughness comes from p as for an opaque
+    surface, and F0 (the specular layer under the glass's own Fresnel highlight) from what is
+    left of ks, which transmission 1 leaves free: then the IOR's own reflectance is used.
+    Raises ValueError for what no Principled BSDF gives: metal or tinted reflection on glass.
+    """
+    kd, ks, km, kt, kr = (np.asarray(a, dtype=np.float64) for a in (kd, ks, km, kt, kr))
+    p, transmission, ior = float(p), float(transmission), float(ior)
+    roughness = 0.0 if p >= MAX_PHONG_EXPONENT else (2.0 / (p + 2.0)) ** 0.25
+    glass_f0 = ((ior - 1.0) / (ior + 1.0)) ** 2
+    lobe = ks * 8.0 / (p + 8.0)  # (1 - t) F0 + t glass_f0 for a white reflection
+    f0 = float(np.mean(lobe - transmission * glass_f0) / (1.0 - transmission)) if transmission < 1.0 else glass_f0
+    back = glass_terms(kt, 0.0, roughness, f0, transmission, ior)
+    want = {"kd": kd, "ks": ks, "p": p, "km": km, "transmission": transmission, "ior": ior, "kt": kt, "kr": kr}
+    same = all(np.allclose(back[name], value, rtol=INVERSION_TOLERANCE, atol=1e-12) for name, value in want.items())
+    if not (same and 0.0 <= f0 <= MAX_F0 * (1.0 + INVERSION_TOLERANCE) and 0.0 <= kt.min() and kt.max() <= 1.0):
+        raise ValueError(f"glass kd {kd}, ks {ks}, p {p}, km {km}, transmission {transmission}, kt {kt}, kr {kr}: "
+                         "no Principled BSDF has these terms (docs/scene.md)")
+    return kt, 0.0, roughness, f0, transmission, ior
+
+
 # --- lights -----------------------------------------------------------------------
 
 # Blender light power -> the core's P (docs/scene.md, 'Lights'). Cycles: a point

@@ -54,26 +54,30 @@ def assert_shapes_round_trip(reading, data):
     np.testing.assert_array_equal(shapes.is_sphere[order], data.shapes.is_sphere)
 
 
-def assert_materials_round_trip(reading, data, skip=()):
+def assert_materials_round_trip(reading, data):
     """Each Principled socket is one float32 rounding (U relative) of the inverted value.
-    kd = B (1 - m): <= 2 U |B|; km = m (1 - roughness) B: <= 3 U |B|; p + 2 = 2 / roughness^4:
-    <= 4.01 U (p + 2); ks = ((1 - m) F0 + m B) (p + 8) / 8 with F0, B, m and (p + 8) each
-    within 4.01 U: <= 7 U (ks + B (p + 8) / 8). skip: names whose material is more than the
-    four terms (glass), which the scene reader may read its own way."""
+    kd = B (1 - m) (1 - transmission): <= 2 U |B| (3 U with transmission); km = m (1 - roughness) B:
+    <= 3 U |B|; p + 2 = 2 / roughness^4: <= 4.01 U (p + 2); ks = ((1 - m) F0 + m B) (p + 8) / 8
+    with F0, B, m and (p + 8) each within 4.01 U: <= 7 U (ks + B (p + 8) / 8) (glass: its F0 from
+    the float32 IOR, the same order). Glass: transmission and IOR one rounding each (U), its tint
+    kt the base colour (U |B|), its reflection white (exact)."""
     order = in_core_order(reading, data)
     got, want = reading.data.materials, data.materials
     for k, name in enumerate(data.names):
-        if name in skip:
-            continue
         material = bpy.data.objects[name].material_slots[0].material
         node = next(n for n in material.node_tree.nodes if n.bl_idname == "ShaderNodeBsdfPrincipled")
         base = np.abs(np.array(node.inputs["Base Color"].default_value[:3])).max()
         i = order[k]
         p = want.p[k]
-        assert np.abs(got.kd[i] - want.kd[k]).max() <= 2 * U * base, name
+        assert np.abs(got.kd[i] - want.kd[k]).max() <= (3 if want.transmission[k] > 0 else 2) * U * base, name
         assert np.abs(got.km[i] - want.km[k]).max() <= 3 * U * base, name
         assert abs(got.p[i] - p) <= 4.01 * U * (p + 2), name
         assert np.abs(got.ks[i] - want.ks[k]).max() <= 7 * U * (want.ks[k].max() + base * (p + 8) / 8), name
+        assert abs(got.transmission[i] - want.transmission[k]) <= U * want.transmission[k], name
+        if want.transmission[k] > 0:
+            assert abs(got.ior[i] - want.ior[k]) <= U * want.ior[k], name
+            assert np.abs(got.kt[i] - want.kt[k]).max() <= U * base, name
+            np.testing.assert_array_equal(got.kr[i], want.kr[k])
 
 
 def assert_lights_and_world_round_trip(reading, data):

@@ -36,8 +36,7 @@ def test_the_blender_half_reads_back_as_the_core_half(built):
     assert reading.skipped == []
     assert_camera_round_trip(reading, bench.camera, bench.data)
     assert_shapes_round_trip(reading, bench.data)
-    glass = {bench.data.names[k] for k in bench.glass}
-    assert_materials_round_trip(reading, bench.data, skip=glass)
+    assert_materials_round_trip(reading, bench.data)
     assert_lights_and_world_round_trip(reading, bench.data)
 
 

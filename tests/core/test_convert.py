@@ -14,8 +14,8 @@ import pytest
 
 from raytrace_addon.blender.convert import (
     AREA_FACTOR, POINT_FACTOR, SUN_FACTOR, SceneError, camera_frame, camera_settings, frame_matrix,
-    image_window, light_strength, light_terms, principled_f0, principled_parameters, render_size,
-    resolve_settings, surface_terms,
+    glass_parameters, glass_terms, image_window, light_strength, light_terms, principled_f0,
+    principled_parameters, render_size, resolve_settings, surface_terms,
 )
 from raytrace_addon.core import Camera, Settings
 from raytrace_addon.core.camera import ORTHOGRAPHIC, PERSPECTIVE
@@ -109,6 +109,18 @@ def test_principled_parameters_invert_surface_terms(base, metallic, roughness, f
     again = surface_terms(*back)
     for got, want in zip(again, terms):
         np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-12)  # the inversion's own tolerance
+
+
+@pytest.mark.parametrize("base, roughness, f0, transmission, ior", (
+    ((1.0, 1.0, 1.0), 0.0, 0.04, 1.0, 1.5), ((0.9, 0.6, 0.3), 0.3, 0.05, 0.5, 1.33), ((0.8, 0.8, 1.0), 0.0, 0.0, 0.25, 2.4)))
+def test_glass_parameters_invert_glass_terms(base, roughness, f0, transmission, ior):
+    terms = glass_terms(base, 0.0, roughness, f0, transmission, ior)
+    back = glass_parameters(*(terms[name] for name in ("kd", "ks", "p", "km", "transmission", "ior", "kt", "kr")))
+    again = glass_terms(*back)
+    for name, want in terms.items():
+        np.testing.assert_allclose(again[name], want, rtol=1e-9, atol=1e-12)  # the inversion's own tolerance
+    with pytest.raises(ValueError, match="no Principled BSDF"):  # a tinted reflection is a Glass BSDF's, not a Principled's
+        glass_parameters(*(terms[name] for name in ("kd", "ks", "p", "km", "transmission", "ior", "kt")), (0.5, 0.5, 0.5))
 
 
 def test_no_principled_bsdf_for_impossible_terms():
