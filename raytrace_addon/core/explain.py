@@ -12,9 +12,9 @@ For a pixel (i, j) the steps are the lecture's (practice problem 3):
 A, B, C, D, t1, t2 are shown as the lecture's formula gives them
 (spheres.textbook_roots, in float64, with the lecture's d = s - e, which need
 not be unit length). Which hit is nearest, its point and normal, and every
-shading term come from the renderer's own functions (nearest_hit, the
-integrator's shadow rays, lambert, blinn_phong, shade), so the explained colour
-is the colour the renderer gives the pixel.
+shading term are the renderer's own: its aggregate finds the hit, and its
+integrator's shade() runs with a TermRecorder that keeps each term as it is
+added, so the explained colour is the colour the renderer gives the pixel.
 
 Everything returned is plain Python (floats, lists, dicts): it prints as text
 (format_explanation) and serialises as JSON.
@@ -28,12 +28,11 @@ from .camera import CameraRays
 from .errors import SettingError
 from .hit import HitRecord
 from .rays import Rays
-from .integrator import secondary_bounces, secondary_rays, shade, shadow_candidates
+from .integrator import Integrator, shade
 from .render import Tile, TileTracer
 from .scene import Settings
-from .shading import AREA, POINT, SPOT, SUN, blinn_phong, lambert, light_directions, light_P, refraction
-from .spheres import any_hit, first_root, nearest_hit, textbook_roots
-from .vectors import dot
+from .shading import AREA, POINT, SPOT, SUN, refraction
+from .spheres import first_root, nearest_hit, textbook_roots
 
 LIGHT_KIND_NAMES = {POINT: "point", SUN: "sun", SPOT: "spot", AREA: "area"}
 
@@ -131,106 +130,114 @@ def sphere_steps(shapes, names, origin, d, t_min, t_max):
     return steps
 
 
-def _blocker(scene, settings, shadow, skip, subset):
-    """Name and distance of what blocks a shadow ray (for the read-out only)."""
-    hit = nearest_hit(scene.shapes, shadow, settings.method, settings.float_type, skip, subset)
-    k = int(hit.object_index[0])
-    return scene.names[k], float(hit.distance[0])
+class TermRecorder:
+    """What the integrator's shade() did for one ray, term by term (Integrator(recorder=...))."""
+
+    def __init__(self):
+        self.lights = {}
+        self.bounce = None
+
+    def surface(self, **values):
+        self.at = values
+
+    def light(self, light, **values):
+        self.lights[light] = dict(values)
+
+    def arrives(self, light, **values):
+        self.lights[light]["arrives"] = values
+
+    def shadow(self, light, **values):
+        self.lights[light]["shadow"] = values
+
+    def terms(self, light, **values):
+        self.lights[light]["terms"] = values
+
+    def bounces(self, **values):
+        self.bounce = values
+
+    def total(self, L):
+        self.L = L
+
+
+def _light_status(scene, settings, light, seen):
+    """The read-out of one light's terms for the explained ray."""
+    if not seen["n_dot_l"][0] > 0:
+        return "faces away from the light: max(0, n.l) = 0"
+    arrives = seen.get("arrives")
+    if arrives is None or not arrives["P"].max() > 0:
+        return "outside the light's cone: P = 0"
+    shadow = seen.get("shadow")
+    if shadow is not None and shadow["blocked"][0]:
+        casters = np.flatnonzero(scene.casts_shadow)
+        blocker = nearest_hit(scene.shapes, shadow["rays"], settings.method, settings.float_type, shadow["skip"],
+                              casters)
+        name, at = scene.names[int(blocker.object_index[0])], float(blocker.distance[0])
+        return f"in shadow: the shadow ray meets {name!r} at distance {at:.6g}"
+    if shadow is not None:
+        return "lit: the shadow ray reaches the light"
+    if settings.shadows:
+        return "lit (the light casts no shadows)"
+    return "lit (shadows off)"
 
 
 def shading_steps(scene, settings, rays, hit, depth=0, transmissions=0):
     """The shading terms of the renderer for one ray and its hit, term by term.
 
-    Mirrors integrator.shade, calling the same functions in the same order, so
-    the sum of the terms is the renderer's colour for this ray.
+    The integrator's own shade() runs, and a TermRecorder keeps each term as
+    it is added, so the terms are the renderer's and their sum its colour.
     """
-    k = int(hit.object_index[0])
-    p = hit.position[:1]
-    d = np.asarray(rays.direction)[:1]
-    n_out = hit.normal[:1]
-    sees_outside = float(dot(n_out, d)[0]) < 0
-    n = n_out if sees_outside else -n_out
+    recorder = TermRecorder()
+    Integrator(scene, settings, recorder=recorder).shade(rays, hit, depth, transmissions)
+    at = recorder.at
+    k = int(at["k"][0])
+    sees_outside = bool(at["sees_outside"][0])
     materials = scene.materials
-    kd = materials.kd[k:k + 1]
-    ambient = kd * scene.ambient
-    L = ambient.copy()
     specular_on = settings.specular and materials.has_specular
-    dtype = settings.float_type
     lights = []
     for light in range(len(scene.lights)):
-        l, distance = light_directions(scene.lights, light, p)
-        l = np.ascontiguousarray(l)
-        n_dot_l = dot(n, l)
+        seen = recorder.lights[light]
+        arrives, terms = seen.get("arrives"), seen.get("terms")
         entry = {
             "index": light, "kind": LIGHT_KIND_NAMES[int(scene.lights.kind[light])],
-            "l": _vec(l[0]), "distance": float(distance[0]), "n_dot_l": float(n_dot_l[0]),
+            "l": _vec(seen["l"][0]), "distance": float(seen["distance"][0]), "n_dot_l": float(seen["n_dot_l"][0]),
             "P_source": _vec(scene.lights.P[light]),
-            "P": None, "diffuse": [0.0, 0.0, 0.0], "specular": [0.0, 0.0, 0.0],
+            "P": _vec(arrives["P"][0]) if arrives is not None and len(arrives["lit"]) else None,
+            "diffuse": [0.0, 0.0, 0.0], "specular": [0.0, 0.0, 0.0],
+            "status": _light_status(scene, settings, light, seen),
         }
+        if terms is not None and len(terms["lit"]):
+            entry["diffuse"] = _vec(terms["diffuse"][0])
+            if terms["specular"] is not None:
+                entry["specular"] = _vec(terms["specular"][0])
         lights.append(entry)
-        if not n_dot_l[0] > 0:
-            entry["status"] = "faces away from the light: max(0, n.l) = 0"
-            continue
-        P = light_P(scene.lights, light, l, distance)
-        entry["P"] = _vec(P[0])
-        if not P.max() > 0:
-            entry["status"] = "outside the light's cone: P = 0"
-            continue
-        if settings.shadows and not scene.lights.casts_shadow[light]:
-            entry["status"] = "lit (the light casts no shadows)"
-        elif settings.shadows:
-            shadow, skip = secondary_rays(p, l, n_out, np.array([k]), distance, dtype)
-            subset = shadow_candidates(scene, light, p)
-            if any_hit(scene.shapes, shadow, settings.method, dtype, skip, subset)[0]:
-                name, at = _blocker(scene, settings, shadow, skip, subset)
-                entry["status"] = f"in shadow: the shadow ray meets {name!r} at distance {at:.6g}"
-                continue
-            entry["status"] = "lit: the shadow ray reaches the light"
-        else:
-            entry["status"] = "lit (shadows off)"
-        diffuse = lambert(kd, P, n_dot_l)
-        L += diffuse
-        entry["diffuse"] = _vec(diffuse[0])
-        if specular_on:
-            specular = blinn_phong(materials.ks[k:k + 1], materials.p[k:k + 1], P, n, l, -d)
-            L += specular
-            entry["specular"] = _vec(specular[0])
     steps = {
         "object": scene.names[k], "index": k,
-        "p": _vec(p[0]), "n": _vec(n[0]), "seen_from": "outside" if sees_outside else "inside (n flipped)",
+        "p": _vec(at["p"][0]), "n": _vec(at["n"][0]), "seen_from": "outside" if sees_outside else "inside (n flipped)",
         "sphere": bool(scene.shapes.is_sphere[k]),
-        "kd": _vec(kd[0]), "Ia": _vec(scene.ambient), "ambient": _vec(ambient[0]),
+        "kd": _vec(at["kd"][0]), "Ia": _vec(scene.ambient), "ambient": _vec(at["ambient"][0]),
         "ks": _vec(materials.ks[k]), "phong_p": float(materials.p[k]), "specular_on": bool(specular_on),
-        "lights": lights, "glass": None,
+        "lights": lights, "glass": None, "bounces": [],
     }
-    bounces = None
-    if materials.has_mirror or materials.has_glass:
-        bounces = secondary_bounces(scene, settings, p, d, n, n_out, np.array([k]), np.array([sees_outside]),
-                                    np.array([depth]), np.array([transmissions]))
-    steps["bounces"] = []
     if materials.transmission[k] > 0:
         ior = float(materials.ior[k])
+        eta = ior if sees_outside else 1.0 / ior
         steps["glass"] = {
-            "transmission": float(materials.transmission[k]), "ior": ior,
-            "eta": ior if sees_outside else 1.0 / ior,
-            "F": float(refraction(d, n, np.array([ior if sees_outside else 1.0 / ior]))[1][0]),
+            "transmission": float(materials.transmission[k]), "ior": ior, "eta": eta,
+            "F": float(refraction(at["d"][:1], at["n"][:1], np.array([eta]))[1][0]),
             "kr": _vec(materials.kr[k]), "kt": _vec(materials.kt[k]),
         }
-    if bounces is not None:
-        bounce, skip, weight, _, bounce_depth, bounce_transmissions = bounces
-        bounce_hit = nearest_hit(scene.shapes, bounce, settings.method, dtype, skip)
-        seen_colour = shade(scene, settings, bounce, bounce_hit, bounce_depth, bounce_transmissions)
-        for b in range(len(bounce)):
-            term = weight[b] * seen_colour[b]
-            L += term
-            seen = int(bounce_hit.object_index[b])
+    bounce = recorder.bounce
+    if bounce is not None:
+        for b in range(len(bounce["rays"])):
+            term = bounce["weight"][b] * bounce["colour"][b]
+            seen = int(bounce["hit"].object_index[b])
             steps["bounces"].append({
-                "kind": "refracted" if bounce_transmissions[b] > transmissions else "reflected",
-                "direction": _vec(bounce.direction[b]), "weight": _vec(weight[b]),
+                "kind": "refracted" if bounce["refracted"][b] else "reflected",
+                "direction": _vec(bounce["rays"].direction[b]), "weight": _vec(bounce["weight"][b]),
                 "sees": scene.names[seen] if seen >= 0 else "background",
-                "distance": float(bounce_hit.distance[b]), "colour": _vec(seen_colour[b]), "term": _vec(term),
+                "distance": float(bounce["hit"].distance[b]), "colour": _vec(bounce["colour"][b]), "term": _vec(term),
             })
-    steps["L"] = _vec(L[0])
+    steps["L"] = _vec(recorder.L[0])
     return steps
 
 

@@ -50,9 +50,10 @@ class Integrator:
     cast shadows (scene.casts_shadow) are asked to block them.
     """
 
-    def __init__(self, scene, settings, aggregate=None):
+    def __init__(self, scene, settings, aggregate=None, recorder=None):
         self.scene = scene
         self.settings = settings
+        self.recorder = recorder  # sees every term of the first shade() call (explain's read-out)
         self.aggregate = aggregate or Aggregate(scene.shapes, settings.method, settings.float_type,
                                                 shadow_casters=scene.casts_shadow)
 
@@ -96,6 +97,10 @@ class Integrator:
         L = kd * scene.ambient
         specular_rows = settings.specular and materials.has_specular
         dtype = settings.float_type
+        # The recorder watches this call only, not the bounces' own shading.
+        record, self.recorder = self.recorder, None
+        if record is not None:
+            record.surface(k=k, p=p, n=n, n_out=n_out, sees_outside=sees_outside, kd=kd, ambient=L.copy(), d=d)
         for light in range(len(lights)):
             sampled = uv is not None and lights.is_soft(light)
             if sampled:
@@ -103,6 +108,8 @@ class Integrator:
             else:
                 l, distance = light_directions(lights, light, p)
             n_dot_l = dot(n, l)
+            if record is not None:
+                record.light(light, l=l, distance=distance, n_dot_l=n_dot_l)
             lit = np.flatnonzero(n_dot_l > 0)
             if len(lit) == 0:
                 continue
@@ -110,6 +117,8 @@ class Integrator:
             # A sun's l is one vector: kept broadcast, not gathered (any_hit sees the shared direction at once).
             towards = np.broadcast_to(l[0], (len(lit), 3)) if sun else vectors.rows(l, lit)
             P = vectors.rows(sampled_P, lit) if sampled else light_P(lights, light, towards, distance[lit])
+            if record is not None:
+                record.arrives(light, lit=lit, P=P)
             if sun:
                 if not P[0].max() > 0:  # a sun brings the same P to every point
                     continue
@@ -122,6 +131,8 @@ class Integrator:
                 shadow, skip = self.shadow_batch(light, sampled, vectors.rows(p, lit), towards,
                                                  vectors.rows(n_out, lit), k[lit], distance[lit])
                 blocked = self.aggregate.occluded(shadow, skip)
+                if record is not None:
+                    record.shadow(light, lit=lit, blocked=blocked, rays=shadow, skip=skip)
                 shadowed = lit[blocked]
                 lit = lit[~blocked]
                 P = np.broadcast_to(P[0], (len(lit), 3)) if sun else P[~blocked]
@@ -132,12 +143,20 @@ class Integrator:
                 weight = np.maximum(0.0, n_dot_l)
                 if shadowed is not None:
                     weight[shadowed] = 0.0
-                L += lambert(kd, P[0], weight)
+                diffuse = lambert(kd, P[0], weight)
+                L += diffuse
+                if record is not None:
+                    diffuse = vectors.rows(diffuse, lit)
             else:
-                L[lit] += lambert(vectors.rows(kd, lit), P, n_dot_l[lit])
+                diffuse = lambert(vectors.rows(kd, lit), P, n_dot_l[lit])
+                L[lit] += diffuse
+            specular = None
             if specular_rows:
-                L[lit] += blinn_phong(vectors.rows(materials.ks, k[lit]), materials.p[k[lit]], P,
-                                      vectors.rows(n, lit), vectors.rows(l, lit), -vectors.rows(d, lit))
+                specular = blinn_phong(vectors.rows(materials.ks, k[lit]), materials.p[k[lit]], P,
+                                       vectors.rows(n, lit), vectors.rows(l, lit), -vectors.rows(d, lit))
+                L[lit] += specular
+            if record is not None:
+                record.terms(light, lit=lit, diffuse=diffuse, specular=specular)
         if materials.has_mirror or materials.has_glass:
             depth = np.broadcast_to(depth, len(rays))[rows]
             transmissions = np.broadcast_to(transmissions, len(rays))[rows]
@@ -148,6 +167,12 @@ class Integrator:
                 seen = self.shade(bounce, bounce_hit, bounce_depth, bounce_transmissions,
                                   None if uv is None else uv[to_row])
                 np.add.at(L, to_row, weight * seen)
+                if record is not None:
+                    record.bounces(rays=bounce, hit=bounce_hit, weight=weight, to_row=to_row, colour=seen,
+                                   refracted=bounce_transmissions > transmissions[to_row])
+        if record is not None:
+            record.total(L=L)
+        self.recorder = record
         if every_ray_hit:
             return L
         colour = vectors.empty(len(rays))
