@@ -40,8 +40,11 @@ from .hit import MISS, HitRecord
 from .rays import ParallelRays, RaysToPoint
 from .spheres import ROBUST, any_hit, candidates_in_sweep, complete_hits, nearest_hit, own_shape_distances, shape_distances
 
-# Below this many (ray, shape) tests, testing every pair costs less than sorting rays into packets.
+# Below this many (ray, shape) tests, or this many shapes, testing every pair costs less than sorting
+# rays into packets (measured on 100,000 incoherent rays: packets 0.11 s against 0.07 s at 8 spheres,
+# 0.24 s against 0.28 s at 32; at 487 spheres of a One Weekend layout they win tenfold).
 BRUTE_FORCE_PAIRS = 1 << 14
+BRUTE_FORCE_SHAPES = 32
 
 
 class Aggregate:
@@ -84,7 +87,7 @@ class Aggregate:
         hit = HitRecord.empty(len(rays))
         if len(rays) == 0 or len(self.shapes) == 0:
             return hit
-        if len(rays) * len(self.shapes) <= BRUTE_FORCE_PAIRS:
+        if len(self.shapes) <= BRUTE_FORCE_SHAPES or len(rays) * len(self.shapes) <= BRUTE_FORCE_PAIRS:
             return nearest_hit(self.shapes, rays, self.method, self.dtype, skip)
         packets.nearest(self.tree, rays, self.method, self.dtype, skip, hit)
         return complete_hits(self.shapes, np.asarray(rays.origin), np.asarray(rays.direction), hit)
@@ -113,7 +116,7 @@ class Aggregate:
             return np.zeros(n, dtype=bool)
         if isinstance(rays, (ParallelRays, RaysToPoint)):
             return self._light_occluded(rays, skip)
-        if n * len(self.casters) <= BRUTE_FORCE_PAIRS:
+        if len(self.casters) <= BRUTE_FORCE_SHAPES or n * len(self.casters) <= BRUTE_FORCE_PAIRS:
             return any_hit(self.shapes, rays, self.method, self.dtype, skip, self.casters)
         return packets.blocked(self.tree, rays, self.method, self.dtype, skip, None if self.all_cast else self._casts)
 
