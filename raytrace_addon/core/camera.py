@@ -252,11 +252,7 @@ def pixel_rays(camera, i0, i1, j0, j1, samples_per_axis=1):
 
     Ray index = ((j - j0) * (i1 - i0) + (i - i0)) * k^2 + sample.
     """
-    return block_rays(camera, i0, i1, j0, j1, sample_offsets(samples_per_axis))
-
-
-def block_rays(camera, i0, i1, j0, j1, offsets):
-    """Viewing rays of the pixel block at the given in-pixel sample offsets (m, 2), samples innermost."""
+    offsets = sample_offsets(samples_per_axis)
     jj, ii = np.mgrid[j0:j1, i0:i1]
     ri = (ii.reshape(-1, 1) + offsets[None, :, 0]).ravel()
     rj = (jj.reshape(-1, 1) + offsets[None, :, 1]).ravel()

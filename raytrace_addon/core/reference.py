@@ -6,7 +6,7 @@
         set pixel color computed from hit point, light, and n
 
 Here it is with every step the plainest one: the viewing rays of all pixels'
-samples (camera.viewing_rays: e, u, v, w, l, r, b, t, d), the first hit of
+samples (camera.pixel_rays: e, u, v, w, l, r, b, t, d), the first hit of
 each by testing every shape (spheres.nearest_hit: A, B, C, D, t1, t2 and the
 nearest-root rule), and the colour by the integrator (Lambert, ambient,
 Blinn-Phong, shadows, mirrors), whose shadow and reflected rays also test
@@ -16,7 +16,7 @@ aggregate's fast paths; tests hold it to this one, pixel for pixel.
 
 import numpy as np
 
-from .camera import sample_offsets, viewing_rays
+from .camera import pixel_rays
 from .integrator import Integrator
 from .spheres import any_hit, nearest_hit
 
@@ -39,10 +39,8 @@ class EveryShape:
 def reference_render(camera, scene, settings):
     """The (ny, nx, 3) colour image, row 0 at the bottom: the mean of each pixel's k x k samples."""
     integrator = Integrator(scene, settings, EveryShape(scene, settings.method, settings.float_type))
-    offsets = sample_offsets(settings.samples)  # k x k sample positions inside a pixel
-    j, i = np.mgrid[0:camera.ny, 0:camera.nx]
-    # For each pixel (i, j) and sample (x, y): the raster position (i + x, j + y).
-    rays = viewing_rays(camera, (i.reshape(-1, 1) + offsets[:, 0]).ravel(), (j.reshape(-1, 1) + offsets[:, 1]).ravel())
+    k = settings.samples
+    rays = pixel_rays(camera, 0, camera.nx, 0, camera.ny, k)  # each pixel's k x k viewing rays
     hit = integrator.aggregate.nearest_hit(rays)  # the first object hit, its point and normal
     colour = integrator.shade(rays, hit)  # the colour from the hit point, the lights and n
-    return colour.reshape(camera.ny, camera.nx, len(offsets), 3).mean(axis=2)
+    return colour.reshape(camera.ny, camera.nx, k * k, 3).mean(axis=2)
