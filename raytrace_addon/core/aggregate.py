@@ -40,11 +40,13 @@ from .hit import MISS, HitRecord
 from .rays import ParallelRays, RaysToPoint
 from .spheres import ROBUST, any_hit, candidates_in_sweep, complete_hits, nearest_hit, own_shape_distances, shape_distances
 
-# Below this many (ray, shape) tests, or this many shapes, testing every pair costs less than sorting
-# rays into packets (measured on 100,000 incoherent rays: packets 0.11 s against 0.07 s at 8 spheres,
-# 0.24 s against 0.28 s at 32; at 487 spheres of a One Weekend layout they win tenfold).
-BRUTE_FORCE_PAIRS = 1 << 14
+# Up to this many shapes, testing every shape in turn costs less than sorting rays into packets
+# (measured on 100,000 incoherent rays: packets 0.11 s against 0.07 s at 8 spheres, 0.24 s against
+# 0.28 s at 32; at 487 spheres of a One Weekend layout they win tenfold).
 BRUTE_FORCE_SHAPES = 32
+# Up to this many (ray, shape) pairs, all pairs go through the pair test at once, no packets
+# (a few deep glass rays among hundreds of shapes).
+DENSE_PAIRS = 1 << 15
 
 
 class Aggregate:
@@ -87,9 +89,10 @@ class Aggregate:
         hit = HitRecord.empty(len(rays))
         if len(rays) == 0 or len(self.shapes) == 0:
             return hit
-        if len(self.shapes) <= BRUTE_FORCE_SHAPES or len(rays) * len(self.shapes) <= BRUTE_FORCE_PAIRS:
+        if len(self.shapes) <= BRUTE_FORCE_SHAPES:
             return nearest_hit(self.shapes, rays, self.method, self.dtype, skip)
-        packets.nearest(self.tree, rays, self.method, self.dtype, skip, hit)
+        packets.nearest(self.tree, rays, self.method, self.dtype, skip, hit,
+                        dense=len(rays) * len(self.shapes) <= DENSE_PAIRS)
         return complete_hits(self.shapes, np.asarray(rays.origin), np.asarray(rays.direction), hit)
 
     def hits_only(self, rays, skip=None):
@@ -116,9 +119,10 @@ class Aggregate:
             return np.zeros(n, dtype=bool)
         if isinstance(rays, (ParallelRays, RaysToPoint)):
             return self._light_occluded(rays, skip)
-        if len(self.casters) <= BRUTE_FORCE_SHAPES or n * len(self.casters) <= BRUTE_FORCE_PAIRS:
+        if len(self.casters) <= BRUTE_FORCE_SHAPES:
             return any_hit(self.shapes, rays, self.method, self.dtype, skip, self.casters)
-        return packets.blocked(self.tree, rays, self.method, self.dtype, skip, None if self.all_cast else self._casts)
+        return packets.blocked(self.tree, rays, self.method, self.dtype, skip, None if self.all_cast else self._casts,
+                               dense=n * len(self.casters) <= DENSE_PAIRS)
 
     def _light_occluded(self, rays, skip):
         """Shadow rays of one light: the shapes the rays' sweep can reach, spheres all at once."""

@@ -8,6 +8,7 @@ each pair by the same arithmetic, so nothing looser than equality is justified.
 import numpy as np
 import pytest
 
+from raytrace_addon.core import aggregate as aggregate_module
 from raytrace_addon.core.accel import packets
 from raytrace_addon.core.aggregate import Aggregate
 from raytrace_addon.core.camera import CameraRays
@@ -67,6 +68,14 @@ def test_general_rays_nearest_hit_and_occluded_equal_the_definitions(monkeypatch
     np.testing.assert_array_equal(got.normal, want.normal)
     blocked = aggregate.occluded(rays, skip)
     np.testing.assert_array_equal(blocked, any_hit(shapes, rays, method, dtype, skip))
+    # A few rays: every pair at once, no packets (aggregate.DENSE_PAIRS).
+    few = rays.subset(np.arange(150))
+    assert len(few) * len(shapes) <= aggregate_module.DENSE_PAIRS
+    np.testing.assert_array_equal(aggregate.nearest_hit(few, skip[:150]).distance,
+                                  nearest_hit(shapes, few, method, dtype, skip[:150]).distance)
+    np.testing.assert_array_equal(aggregate.nearest_hit(few, skip[:150]).object_index,
+                                  nearest_hit(shapes, few, method, dtype, skip[:150]).object_index)
+    np.testing.assert_array_equal(aggregate.occluded(few, skip[:150]), any_hit(shapes, few, method, dtype, skip[:150]))
 
 
 def test_rays_from_one_point_and_parallel_rays_equal_the_definitions():

@@ -225,11 +225,21 @@ def pair_distances(shapes, rays, ray, k, method, dtype, skip):
     return t
 
 
-def nearest(tree, rays, method, dtype, skip, hit):
-    """Fill hit.distance and hit.object_index with each ray's nearest shape (spheres.nearest_hit's rule)."""
+def every_pair(n_rays, shapes):
+    """One batch of every (ray, shape) pair, ray by ray, shapes ascending: for a few rays, no packets."""
+    shapes = np.asarray(shapes)
+    yield np.repeat(np.arange(n_rays), len(shapes)), np.tile(shapes, n_rays)
+
+
+def nearest(tree, rays, method, dtype, skip, hit, dense=False):
+    """Fill hit.distance and hit.object_index with each ray's nearest shape (spheres.nearest_hit's rule).
+
+    dense: pair every ray with every shape instead of sorting the rays into packets.
+    """
     eps = float(np.finfo(dtype).eps)
     shapes = tree.shapes
-    for ray, k in Packets(rays).pair_batches(tree, eps):
+    batches = every_pair(len(rays), np.arange(len(shapes))) if dense else Packets(rays).pair_batches(tree, eps)
+    for ray, k in batches:
         if len(ray) == 0:
             continue
         t = pair_distances(shapes, rays, ray, k, method, dtype, skip)
@@ -246,12 +256,16 @@ def nearest(tree, rays, method, dtype, skip, hit):
     return hit
 
 
-def blocked(tree, rays, method, dtype, skip, allowed=None):
+def blocked(tree, rays, method, dtype, skip, allowed=None, dense=False):
     """True for each ray that meets a shape (an allowed one) in its range (spheres.any_hit's rule)."""
     eps = float(np.finfo(dtype).eps)
     shapes = tree.shapes
     result = np.zeros(len(rays), dtype=bool)
-    for ray, k in Packets(rays).pair_batches(tree, eps, allowed):
+    if dense:
+        batches = every_pair(len(rays), np.arange(len(shapes)) if allowed is None else np.flatnonzero(allowed))
+    else:
+        batches = Packets(rays).pair_batches(tree, eps, allowed)
+    for ray, k in batches:
         if len(ray):
             t = pair_distances(shapes, rays, ray, k, method, dtype, skip)
             result[ray[np.isfinite(t)]] = True
