@@ -91,22 +91,30 @@ def _attribute(mesh, name, count, width, dtype, field):
 
 
 def geometry_of(mesh):
-    """(positions float32 (n, 3), corner_vert int32): what tells one mesh's geometry from another's.
+    """(positions float32 (n, 3), corner_vert int32, face_material int32 or None): what tells one
+    mesh's geometry (and which faces wear which material) from another's.
 
-    Blender 4.x and 5.x keep both as attributes ('position', '.corner_vert'),
-    read in one copy each (2 us a mesh); 3.x reads them through vertices and loops.
+    Blender 4.x and 5.x keep all three as attributes ('position', '.corner_vert',
+    'material_index'), read in one copy each (2 us a mesh); 3.x reads them through
+    vertices, loops and polygons. Material indices only matter, and are only read,
+    when the mesh has more than one material.
     """
-    n, corners = len(mesh.vertices), len(mesh.loops)
+    n, corners, n_faces = len(mesh.vertices), len(mesh.loops), len(mesh.polygons)
     positions = _attribute(mesh, "position", n, 3, np.float32, "vector")
     if positions is None:
         positions = _read(mesh.vertices, "co", n, 3, np.float32)
     corner_vert = _attribute(mesh, ".corner_vert", corners, 1, np.int32, "value")
     if corner_vert is None:
         corner_vert = _read(mesh.loops, "vertex_index", corners, 1, np.int32)
-    return positions, corner_vert
+    face_material = None
+    if len(mesh.materials) > 1:
+        face_material = _attribute(mesh, "material_index", n_faces, 1, np.int32, "value")
+        if face_material is None:  # Blender 3.x, or 4.x with every index 0 (no attribute then)
+            face_material = _read(mesh.polygons, "material_index", n_faces, 1, np.int32)
+    return positions, corner_vert, face_material
 
 
-def mesh_arrays(mesh, positions, corner_vert):
+def mesh_arrays(mesh, positions, corner_vert, face_material):
     """fitting.MeshArrays of a mesh: only what the sphere rule needs beyond its geometry.
 
     Face sizes come from the triangles' faces where Blender 4.1+ has them as one
@@ -128,9 +136,6 @@ def mesh_arrays(mesh, positions, corner_vert):
         triangles = _read(mesh.loop_triangles, "vertices", len(mesh.loop_triangles), 3, np.int32)
         if triangle_faces is None:
             triangle_faces = _read(mesh.loop_triangles, "polygon_index", len(mesh.loop_triangles), 1, np.int32)
-    face_material = None
-    if len(mesh.materials) > 1:
-        face_material = _read(mesh.polygons, "material_index", n_faces, 1, np.int32)
     return MeshArrays(positions, corner_vert, face_sizes, triangles, triangle_faces, face_material)
 
 
@@ -140,8 +145,8 @@ class FitCache:
     An evaluated mesh is a new datablock in every depsgraph (a render makes its
     own, and a modifier's result has no lasting address), so its address cannot
     find its fit again: its geometry does. The key holds the vertex, corner and
-    face counts and two independent 64-bit hashes of the positions' and the
-    corners' bytes. Moving, turning or scaling an object changes no geometry and
+    face counts and independent 64-bit hashes of the positions', the corners' and
+    (with more than one material) the faces' material indices' bytes. Moving, turning or scaling an object changes no geometry and
     keeps its fit; editing the mesh (or a modifier's result) changes the key.
     Bounded: the least recently used entries go once more than MAX_VERTICES
     vertices are held.
@@ -155,8 +160,10 @@ class FitCache:
         self.hits = self.misses = 0  # how often get() found a fit, and did not
 
     @staticmethod
-    def key(positions, corner_vert, n_faces):
-        return (len(positions), len(corner_vert), n_faces, hash(positions.tobytes()), hash(corner_vert.tobytes()))
+    def key(positions, corner_vert, face_material, n_faces):
+        materials = None if face_material is None else hash(face_material.tobytes())
+        return (len(positions), len(corner_vert), n_faces, hash(positions.tobytes()), hash(corner_vert.tobytes()),
+                materials)
 
     def get(self, key):
         fits = self.entries.get(key)
@@ -555,17 +562,16 @@ def _fits_of(obj, original, mesh, index, pending):
         try:
             if not len(mesh.vertices):
                 return NotASphere("in edit mode, and its edit geometry has no vertices")
-            positions, corner_vert = geometry_of(mesh)
-            pending.append((index, None, mesh_arrays(mesh, positions, corner_vert)))  # edits change: not cached
+            pending.append((index, None, mesh_arrays(mesh, *geometry_of(mesh))))  # edits change: not cached
         finally:
             obj.to_mesh_clear()
         return None
-    positions, corner_vert = geometry_of(mesh)
-    key = FitCache.key(positions, corner_vert, len(mesh.polygons))
+    geometry = geometry_of(mesh)
+    key = FitCache.key(*geometry, len(mesh.polygons))
     fits = FITS.get(key)
     if fits is not None:
         return fits
-    pending.append((index, key, mesh_arrays(mesh, positions, corner_vert)))
+    pending.append((index, key, mesh_arrays(mesh, *geometry)))
     return None
 
 

@@ -733,14 +733,15 @@ def shadow_origins(model, k, p, n_out, l):
     """Where Blender's shadow ray starts: off the mesh, on the side the ray goes.
 
     A ray re-cast from a surface hits it again at t in [0, float32 slack], so a
-    ray leaving the sphere starts at c + (1 + 2 s_u)(p - c), outside the unit
-    ball by twice Blender's error (unit space); one going in starts at
+    ray leaving the sphere starts at c + outer (1 + 2 s_u)(p - c), outside the
+    ball the mesh lies in (its vertices' noise puts that a little beyond our
+    sphere) by twice Blender's error (unit space); one going in starts at
     c + rho (1 - 2 s_u)(p - c), inside the ball the mesh surely holds. The
     shift |q - p| joins the slack of the classification.
     """
     s_unit = slack(model, k, p) / model.sigma_min[k]
     leaving = np.einsum("ij,ij->i", l, n_out) > 0
-    scale = np.where(leaving, 1.0 + 2.0 * s_unit, model.rho[k] * (1.0 - 2.0 * s_unit))
+    scale = np.where(leaving, model.outer[k] * (1.0 + 2.0 * s_unit), model.rho[k] * (1.0 - 2.0 * s_unit))
     c = model.centre[k]
     q = c + scale[:, None] * (p - c)
     return q, np.linalg.norm(q - p, axis=1), leaving

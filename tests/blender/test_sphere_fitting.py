@@ -269,3 +269,28 @@ def test_fits_are_kept_when_objects_move_and_refitted_when_a_mesh_changes(empty_
     edited = reading(empty_scene)
     assert (FITS.hits - hits, FITS.misses - misses) == (4, 1)
     assert edited.data.shapes.radius[2] == pytest.approx(moved.data.shapes.radius[2] / 2, rel=1e-7)
+
+
+def coloured(name, rgba):
+    """A material of that colour whether it renders by nodes (5.0) or by its viewport colour (3.4's default)."""
+    material = bpy.data.materials.new(name)
+    material.diffuse_color = rgba
+    if material.node_tree is not None:
+        for node in material.node_tree.nodes:
+            if node.bl_idname == "ShaderNodeBsdfPrincipled":
+                node.inputs["Base Color"].default_value = rgba
+    return material
+
+
+def test_a_new_material_assignment_is_seen_though_no_vertex_moved(empty_scene):
+    """The cache key holds the faces' material indices when a mesh has more than one material."""
+    add_camera(empty_scene, (0.0, -30.0, 0.0), (math.pi / 2, 0.0, 0.0))
+    red, blue = coloured("Red", (1.0, 0.0, 0.0, 1.0)), coloured("Blue", (0.0, 0.0, 1.0, 1.0))
+    ball = add_uv_sphere(empty_scene, "Ball", segments=16, rings=8)
+    ball.data.materials.append(red)
+    ball.data.materials.append(blue)
+    before = reading(empty_scene).data.materials.kd[0]
+    for polygon in ball.data.polygons:
+        polygon.material_index = 1
+    after = reading(empty_scene).data.materials.kd[0]
+    assert before[0] > 0 and before[2] == 0 and after[0] == 0 and after[2] > 0
