@@ -321,7 +321,12 @@ def explain_pixel(camera, scene, i, j, settings=None, ray_length=1.0, notes=()):
         raise SettingError(f"pixel ({i}, {j}) is outside the {camera.nx} x {camera.ny} raster")
     u, v, origin, end, d = lecture_pixel_ray(camera, i, j, ray_length)
     rays, hit, rendered = renderer_pixel(camera, scene, settings, i, j)
-    explanation = _explain(scene, settings, rays, origin, end, d, list(notes), hit)
+    notes = list(notes)
+    lights = scene.lights
+    if int(settings.samples) > 1 and any(lights.is_soft(k) for k in range(len(lights))):
+        notes.append("the steps shade the centre ray by each light's centre; the pixel's samples each see "
+                     "one point of a light with an extent (soft shadows), so the pixel colour is their mean")
+    explanation = _explain(scene, settings, rays, origin, end, d, notes, hit)
     explanation.update({"query": {"kind": "pixel", "i": i, "j": j}, "camera": camera_summary(camera), "u": u, "v": v})
     explanation["ray_direction_unit"] = _vec(rays.direction[0])
     explanation["pixel_colour"] = _vec(rendered)

@@ -188,3 +188,17 @@ def test_a_lights_shadow_switch_and_an_objects_shadow_visibility(monkeypatch):
     # The ball casts no shadow, yet is seen; the ground still shadows (nothing here to shadow).
     hidden = SceneData(scene.shapes, scene.materials, scene.lights, casts_shadow=[False, True])
     np.testing.assert_array_equal(render(GROUND_CAMERA, hidden, Settings()).rgba, no_shadows)
+
+
+def test_explain_says_its_steps_use_the_lights_centres():
+    """At k x k > 1 samples, a soft light's pixel is the mean over sampled light points, the explained
+    steps use the centre: the explanation says so; at 1 sample it equals the pixel."""
+    from raytrace_addon.core.explain import explain_pixel
+
+    scene = soft_shadow_scene(LIGHTS["area"])
+    camera = Camera((0, 0, 8.0), (1, 0, 0), (0, 1, 0), (0, 0, 1), -0.3, 0.3, -0.3, 0.3, 9, 9, d=1.0)
+    one = explain_pixel(camera, scene, 2, 2, Settings(samples=1))
+    np.testing.assert_allclose(one["colour"], one["pixel_colour"], rtol=EPS32)
+    assert not any("centre" in note for note in one["notes"])
+    four = explain_pixel(camera, scene, 2, 2, Settings(samples=2))
+    assert any("each light's centre" in note for note in four["notes"])
