@@ -122,7 +122,9 @@ class NotesSection:
     def draw(self, context):
         if notes.recall(context.scene) is None:
             self.layout.label(text="Notes appear after a render")
-        notes.draw(self.layout, context.scene)
+        region = context.region
+        notes.draw(self.layout, context.scene, region.width if region is not None else None,
+                   context.preferences.system.ui_scale)
 
 
 # (section, parent section or None) in the order they show.
@@ -231,20 +233,16 @@ class DATA_PT_raytrace_light(EnginePropertiesPanel, bpy.types.Panel):
         if light.type == "SPOT":
             col.prop(light, "spot_size")
             col.prop(light, "spot_blend")
-        # The extent the tracer samples for soft shadows (with 2 x 2 samples or more), and its shadow switch.
-        if light.type == "AREA":
-            col.prop(light, "shape")
-            if light.shape in ("SQUARE", "DISK"):
-                col.prop(light, "size")
-            else:
-                col.prop(light, "size", text="Size X")
-                col.prop(light, "size_y", text="Y")
-        elif light.type == "SUN":
+        # The extent the tracer samples for soft shadows (with 2 x 2 samples or more; an area light's
+        # shape and size are in Blender's own Area Shape panel), and its shadow switch.
+        if light.type == "SUN":
             col.prop(light, "angle")
-        else:
+        elif light.type != "AREA":
             col.prop(light, "shadow_soft_size", text="Radius")
             if hasattr(light, "use_soft_falloff"):
                 col.prop(light, "use_soft_falloff")
+        if hasattr(light, "normalize"):  # 4.x+: off, the power is per unit of the light's size
+            col.prop(light, "normalize")
         cycles = getattr(light, "cycles", None)
         if cycles is not None and hasattr(cycles, "cast_shadow"):  # Cycles' switch before 4.0
             col.prop(cycles, "cast_shadow")
