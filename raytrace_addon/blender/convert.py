@@ -188,7 +188,11 @@ def surface_terms(base, metallic, roughness, f0):
     return kd, ks, p, km
 
 
-def glass_terms(base, metallic, roughness, f0, transmission, ior, tint_reflection=False):
+# Blender 4.0's Principled BSDF (v2) tints a ray through glass once by the base colour, not at each interface.
+PRINCIPLED_V2_FROM = (4, 0, 0)
+
+
+def glass_terms(base, metallic, roughness, f0, transmission, ior, tint_reflection=False, blender_version=None):
     """The core's material terms (a dict of Materials' fields) of a Principled BSDF with
     Transmission, or a Glass BSDF (transmission 1, tint_reflection: its Color tints the
     reflection too).
@@ -197,7 +201,10 @@ def glass_terms(base, metallic, roughness, f0, transmission, ior, tint_reflectio
     base mixes glass (weight transmission) with the diffuse-and-specular layer, so
     the opaque terms of surface_terms keep (1 - transmission) of the dielectric part and the
     glass gets w = (1 - metallic) transmission: a smooth interface of index `ior` whose
-    refracted light is tinted by the base colour (kt), its reflection white (kr), and its
+    refracted light is tinted (kt) so that a ray through a ball, two interfaces, is tinted by the
+    base colour in Blender 4.x+ (kt = sqrt(base)) and by its square in 3.x (kt = base: Cycles 3.x
+    tinted every interface, as the Glass BSDF still does: measured against Cycles 3.4 and 5.0,
+    tests/blender/test_glass_cycles.py), its reflection white (kr), and its
     highlight the Fresnel reflectance ((ior - 1)/(ior + 1))^2 of that interface. Roughness
     sets the highlight's exponent only: the glass itself stays sharp.
     """
@@ -208,11 +215,14 @@ def glass_terms(base, metallic, roughness, f0, transmission, ior, tint_reflectio
     kd, ks, p, km = surface_terms(base, metallic, roughness, f0)
     dielectric = (1.0 - metallic) * (p + 8.0) / 8.0  # ks of the dielectric per unit F0
     kr = base.copy() if tint_reflection else np.ones(3)
+    version = None if blender_version is None else tuple(blender_version)[:3]
+    per_interface = tint_reflection or (version is not None and version < PRINCIPLED_V2_FROM)
+    kt = base.copy() if per_interface else np.sqrt(base)
     ior = float(ior)
     glass_f0 = ((ior - 1.0) / (ior + 1.0)) ** 2
     return {
         "kd": kd * (1.0 - transmission), "ks": ks - dielectric * transmission * f0 + dielectric * transmission * glass_f0 * kr,
-        "p": p, "km": km, "transmission": w, "ior": ior, "kt": base, "kr": kr,
+        "p": p, "km": km, "transmission": w, "ior": ior, "kt": kt, "kr": kr,
     }
 
 

@@ -299,6 +299,7 @@ def material_terms(material):
             terms = glass_terms(
                 _value(principled, ("Base Color",), WHITE), metallic,
                 roughness, node_f0(principled), transmission, _value(principled, ("IOR",), 1.5),
+                blender_version=bpy.app.version,
             )
             return terms, notes + material_notes(name, values)
     return _opaque(surface_terms(

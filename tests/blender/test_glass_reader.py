@@ -58,7 +58,8 @@ def test_principled_transmission_and_ior_make_glass(empty_scene):
     m = read.data.materials
     np.testing.assert_allclose(m.transmission, [1.0, 0.5, 0.0], atol=EPS32)
     assert m.ior[0] == pytest.approx(1.45, rel=EPS32)
-    np.testing.assert_allclose(m.kt[0], (0.8, 0.9, 1.0), rtol=EPS32)
+    tint = np.array((0.8, 0.9, 1.0))  # through two interfaces: the base colour (4.x+), its square (3.x)
+    np.testing.assert_allclose(m.kt[0], tint if bpy.app.version < (4, 0, 0) else np.sqrt(tint), rtol=EPS32)
     np.testing.assert_allclose(m.kd[0], 0.0, atol=1e-12)
     np.testing.assert_allclose(m.kd[1], 0.5, rtol=4 * EPS32)  # half the white base stays diffuse
     # The metal: a mirror tinted by its base colour (roughness 0), no diffuse, no glass.

@@ -552,15 +552,18 @@ def test_light_hidden_in_viewport_is_reported(empty_scene):
     assert [name for name, _ in read.skipped] == ["Hidden"]
 
 
-def render_cycles_exr(scene, path, samples=1):
-    """A Cycles image of direct light only, at the pixel centre (filter 0.01 px): noise-free at one sample
-    for lights without an extent."""
+def render_cycles_exr(scene, path, samples=1, glossy_bounces=0, transmission_bounces=0):
+    """A Cycles image at the pixel centre (filter 0.01 px), direct light only unless bounces are given
+    (then at most that many glossy and transmission bounces): noise-free at one sample for lights
+    without an extent."""
     scene.render.engine = "CYCLES"
     cycles = scene.cycles
     cycles.device, cycles.samples, cycles.use_denoising, cycles.seed = "CPU", samples, False, 0
     if hasattr(cycles, "use_adaptive_sampling"):
         cycles.use_adaptive_sampling = False
-    cycles.max_bounces, cycles.filter_width, cycles.light_sampling_threshold = 0, 0.01, 0.0
+    cycles.max_bounces = glossy_bounces + transmission_bounces
+    cycles.glossy_bounces, cycles.transmission_bounces = glossy_bounces, transmission_bounces
+    cycles.filter_width, cycles.light_sampling_threshold = 0.01, 0.0
     scene.render.image_settings.file_format = "OPEN_EXR"
     scene.render.image_settings.color_depth = "32"
     scene.render.filepath = path

@@ -28,7 +28,9 @@ def test_principled_transmission_mixes_glass_and_the_opaque_terms(metallic, tran
     expected_ks = ((1 - metallic) * ((1 - transmission) * f0 + transmission * glass_f0) + metallic * base) * lobe
     np.testing.assert_allclose(terms["ks"], expected_ks, rtol=ALGEBRA)
     np.testing.assert_allclose(terms["km"], km, rtol=ALGEBRA)
-    np.testing.assert_allclose(terms["kt"], base)  # tinted glass: the refracted light times the base colour
+    np.testing.assert_allclose(terms["kt"], np.sqrt(base))  # tinted glass: through a ball (two interfaces), base
+    old = glass_terms(base, metallic, roughness, f0, transmission, ior, blender_version=(3, 4, 1))
+    np.testing.assert_allclose(old["kt"], base)  # Cycles 3.x tinted each interface by the base colour
     np.testing.assert_array_equal(terms["kr"], 1.0)  # its reflection white (Specular Tint's default)
     Materials(**{key: np.atleast_1d(np.asarray(value))[None] if np.ndim(value) else [value]
                  for key, value in terms.items()})  # the core takes them
