@@ -33,13 +33,13 @@ def principled_material(name, materials, k):
     """A node material whose Principled BSDF the scene reader reads as materials' terms of shape k.
 
     Glass (transmission > 0) sets Transmission (Weight) and IOR, its tint the base colour
-    (convert.glass_parameters); an opaque surface inverts kd, ks, p, km
+    (convert.glass_parameters, for the running Blender); an opaque surface inverts kd, ks, p, km
     (convert.principled_parameters).
     """
     m = materials
     if m.transmission[k] > 0.0:
         base, metallic, roughness, f0, transmission, ior = glass_parameters(
-            m.kd[k], m.ks[k], m.p[k], m.km[k], m.transmission[k], m.ior[k], m.kt[k], m.kr[k])
+            m.kd[k], m.ks[k], m.p[k], m.km[k], m.transmission[k], m.ior[k], m.kt[k], m.kr[k], bpy.app.version)
     else:
         base, metallic, roughness, f0 = principled_parameters(m.kd[k], m.ks[k], m.p[k], m.km[k])
         transmission, ior = 0.0, 1.5

@@ -298,11 +298,13 @@ def principled_parameters(kd, ks, p, km):
     raise ValueError(f"kd {kd}, ks {ks}, p {p}, km {km}: no Principled BSDF has these terms (docs/scene.md)")
 
 
-def glass_parameters(kd, ks, p, km, transmission, ior, kt, kr):
+def glass_parameters(kd, ks, p, km, transmission, ior, kt, kr, blender_version=None):
     """Base colour, metallic, roughness, F0, transmission and IOR of a Principled BSDF whose
-    glass_terms are these Materials fields (the inverse direction, for a dielectric glass).
+    glass_terms are these Materials fields (the inverse direction, for a dielectric glass), in
+    the Blender of blender_version (None: the newest).
 
-    The base colour is the refraction's tint kt, the roughness comes from p as for an opaque
+    The base colour is the refraction's tint through both interfaces of a ball, kt^2 (from 4.0;
+    the tint kt itself in 3.x, which tinted each interface), the roughness comes from p as for an opaque
     surface, and F0 (the specular layer under the glass's own Fresnel highlight) from what is
     left of ks, which transmission 1 leaves free: then the IOR's own reflectance is used.
     Raises ValueError for what no Principled BSDF gives: metal or tinted reflection on glass.
@@ -313,13 +315,15 @@ def glass_parameters(kd, ks, p, km, transmission, ior, kt, kr):
     glass_f0 = ((ior - 1.0) / (ior + 1.0)) ** 2
     lobe = ks * 8.0 / (p + 8.0)  # (1 - t) F0 + t glass_f0 for a white reflection
     f0 = float(np.mean(lobe - transmission * glass_f0) / (1.0 - transmission)) if transmission < 1.0 else glass_f0
-    back = glass_terms(kt, 0.0, roughness, f0, transmission, ior)
+    version = None if blender_version is None else tuple(blender_version)[:3]
+    base = kt if version is not None and version < PRINCIPLED_V2_FROM else kt * kt
+    back = glass_terms(base, 0.0, roughness, f0, transmission, ior, blender_version=blender_version)
     want = {"kd": kd, "ks": ks, "p": p, "km": km, "transmission": transmission, "ior": ior, "kt": kt, "kr": kr}
     same = all(np.allclose(back[name], value, rtol=INVERSION_TOLERANCE, atol=1e-12) for name, value in want.items())
     if not (same and 0.0 <= f0 <= MAX_F0 * (1.0 + INVERSION_TOLERANCE) and 0.0 <= kt.min() and kt.max() <= 1.0):
         raise ValueError(f"glass kd {kd}, ks {ks}, p {p}, km {km}, transmission {transmission}, kt {kt}, kr {kr}: "
                          "no Principled BSDF has these terms (docs/scene.md)")
-    return kt, 0.0, roughness, f0, transmission, ior
+    return base, 0.0, roughness, f0, transmission, ior
 
 
 # --- lights -----------------------------------------------------------------------

@@ -113,10 +113,13 @@ def test_principled_parameters_invert_surface_terms(base, metallic, roughness, f
 
 @pytest.mark.parametrize("base, roughness, f0, transmission, ior", (
     ((1.0, 1.0, 1.0), 0.0, 0.04, 1.0, 1.5), ((0.9, 0.6, 0.3), 0.3, 0.05, 0.5, 1.33), ((0.8, 0.8, 1.0), 0.0, 0.0, 0.25, 2.4)))
-def test_glass_parameters_invert_glass_terms(base, roughness, f0, transmission, ior):
-    terms = glass_terms(base, 0.0, roughness, f0, transmission, ior)
-    back = glass_parameters(*(terms[name] for name in ("kd", "ks", "p", "km", "transmission", "ior", "kt", "kr")))
-    again = glass_terms(*back)
+@pytest.mark.parametrize("version", (None, (3, 4, 1)))
+def test_glass_parameters_invert_glass_terms(base, roughness, f0, transmission, ior, version):
+    terms = glass_terms(base, 0.0, roughness, f0, transmission, ior, blender_version=version)
+    back = glass_parameters(*(terms[name] for name in ("kd", "ks", "p", "km", "transmission", "ior", "kt", "kr")),
+                            blender_version=version)
+    np.testing.assert_allclose(back[0], base, rtol=1e-9)
+    again = glass_terms(*back, blender_version=version)
     for name, want in terms.items():
         np.testing.assert_allclose(again[name], want, rtol=1e-9, atol=1e-12)  # the inversion's own tolerance
     with pytest.raises(ValueError, match="no Principled BSDF"):  # a tinted reflection is a Glass BSDF's, not a Principled's
