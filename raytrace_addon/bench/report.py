@@ -147,7 +147,12 @@ def machine_markdown(info):
         parts.append(f"Blender (bpy) {info['blender']}")
     if load:
         parts.append(f"load average at start {load}, at end {info.get('load_average_end')}")
-    return "; ".join(parts) + "."
+    text = "; ".join(parts) + "."
+    busiest = max(load + (info.get("load_average_end") or [])) if load else 0.0
+    if busiest > info["cores"]:
+        text += (f" The machine was busy (a load average of {busiest:.3g} on {info['cores']} cores): every time is "
+                 "longer than on a quiet machine and the ratios are less certain.")
+    return text
 
 
 def warnings_markdown(results):

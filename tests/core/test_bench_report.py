@@ -3,8 +3,8 @@
 import pytest
 
 from raytrace_addon.__main__ import main
-from raytrace_addon.bench.report import (README_BEGIN, README_END, SPREAD_WARNING, machine, replace_readme_section,
-                                         summarise)
+from raytrace_addon.bench.report import (README_BEGIN, README_END, SPREAD_WARNING, machine, machine_markdown,
+                                         replace_readme_section, summarise)
 
 
 def test_summarise_takes_the_median_and_flags_wide_spreads():
@@ -41,3 +41,11 @@ def test_bench_refuses_a_readme_it_cannot_write_before_measuring(tmp_path, capsy
     assert main(["bench", *make_args(tmp_path)]) == 1
     assert message in capsys.readouterr().err
     assert {p.name: p.read_text() for p in tmp_path.iterdir()} == before
+
+
+def test_a_busy_machine_is_said_beside_the_numbers():
+    info = {"cpu": "x", "cores": 2, "python": "3", "numpy": "1", "blas": "b", "platform": "p",
+            "load_average_start": [0.5, 0.4, 0.3], "load_average_end": [1.9, 1.0, 0.5]}
+    assert "busy" not in machine_markdown(info)
+    info["load_average_end"] = [8.2, 10.2, 11.6]
+    assert "The machine was busy (a load average of 11.6 on 2 cores)" in machine_markdown(info)
