@@ -201,8 +201,10 @@ def _input(node, *names):
 
 def _value(node, names, default):
     socket = _input(node, *names)
-    if socket is None:
-        return default
+    return default if socket is None else _socket_value(socket)
+
+
+def _socket_value(socket):
     value = socket.default_value
     return tuple(value)[:3] if hasattr(value, "__len__") else float(value)
 
@@ -249,12 +251,13 @@ _NOTED_INPUTS = ("Emission", "Emission Color", "Emission Strength", "Subsurface"
 
 
 def _noted_values(node):
+    inputs = node.inputs
     values = {}
     for name in _NOTED_INPUTS:
-        socket = node.inputs.get(name)
+        socket = inputs.get(name)
         if socket is not None:
-            values[name] = _value(node, (name,), 0.0)
-    values["linked"] = [name for name in _READ_INPUTS if (s := node.inputs.get(name)) is not None and s.is_linked]
+            values[name] = _socket_value(socket)
+    values["linked"] = [name for name in _READ_INPUTS if (s := inputs.get(name)) is not None and s.is_linked]
     return values
 
 
@@ -477,7 +480,8 @@ def read_scene(scene, depsgraph=None, camera=None):
         original = obj.original
         name = obj.name
         seen.add(original.name_full)
-        if obj.type not in GEOMETRY_TYPES and obj.type != "LIGHT":
+        kind = obj.type
+        if kind not in GEOMETRY_TYPES and kind != "LIGHT":
             continue
         if not instance.show_self:
             continue
@@ -487,7 +491,7 @@ def read_scene(scene, depsgraph=None, camera=None):
         if not np.isfinite(matrix).all():
             out.skip(name, "its transform is not finite (a NaN or infinite location, rotation or scale)")
             continue
-        if obj.type == "LIGHT":
+        if kind == "LIGHT":
             entry, notes = light_entry(obj.data, matrix)
             for note in notes:
                 out.note(f"light '{name}': {note}")
@@ -501,8 +505,8 @@ def read_scene(scene, depsgraph=None, camera=None):
         if not getattr(obj, "visible_camera", True):
             out.skip(name, "invisible to camera rays")
             continue
-        if obj.type != "MESH":
-            out.skip(name, f"a {_TYPE_WORDS.get(obj.type, obj.type.lower() + ' object')}, not a mesh: "
+        if kind != "MESH":
+            out.skip(name, f"a {_TYPE_WORDS.get(kind, kind.lower() + ' object')}, not a mesh: "
                            "the tracer finds spheres in meshes only")
             continue
         mesh = obj.data
@@ -512,9 +516,8 @@ def read_scene(scene, depsgraph=None, camera=None):
             mesh_fits.append(_fits_of(obj, original, mesh, len(mesh_fits), pending))
         if mesh_fits[meshes[address]] is _EMPTY:
             continue  # a geometry-nodes object whose output is only instances: nothing of its own to render
-        slots = [object_material(obj, k) for k in range(max(len(obj.material_slots), 1))]
         slot_terms = []
-        for material in slots:
+        for material in [slot.material for slot in obj.material_slots] or [object_material(obj, 0)]:
             pointer = 0 if material is None else material.as_pointer()
             if pointer not in terms:
                 terms[pointer], notes = material_terms(material)
