@@ -369,15 +369,40 @@ def class_of(exact, loose, claim_ok, blender_k):
 # --- Blender's side ------------------------------------------------------------
 
 
-def cast(scene, depsgraph, origins, directions, distances):
-    """scene.ray_cast for each ray; (hits, seconds spent in the calls)."""
+# Rays re-cast between two progress reports of a step-by-step verify (about 0.1 s of ray_cast).
+CAST_CHUNK = 50_000
+
+
+def finish(steps):
+    """Run a step generator (the *_steps functions below) to its end; its return value."""
+    while True:
+        try:
+            next(steps)
+        except StopIteration as done:
+            return done.value
+
+
+def cast_steps(scene, depsgraph, origins, directions, distances, stage="rays"):
+    """scene.ray_cast for each ray, CAST_CHUNK at a time: yields (stage, rays done, rays in all)
+    after each chunk; returns (hits, seconds spent in the calls)."""
     ray_cast = scene.ray_cast
     o_list = np.ascontiguousarray(origins, dtype=np.float64).tolist()
     d_list = np.ascontiguousarray(directions, dtype=np.float64).tolist()
     t_list = np.minimum(np.asarray(distances, dtype=np.float64), FLT_MAX).tolist()
-    start = time.perf_counter()
-    hits = [ray_cast(depsgraph, o, d, distance=t) for o, d, t in zip(o_list, d_list, t_list)]
-    return hits, time.perf_counter() - start
+    hits, seconds, total = [], 0.0, len(o_list)
+    for begin in range(0, total, CAST_CHUNK):
+        end = min(begin + CAST_CHUNK, total)
+        start = time.perf_counter()
+        hits += [ray_cast(depsgraph, o, d, distance=t)
+                 for o, d, t in zip(o_list[begin:end], d_list[begin:end], t_list[begin:end])]
+        seconds += time.perf_counter() - start
+        yield stage, end, total
+    return hits, seconds
+
+
+def cast(scene, depsgraph, origins, directions, distances):
+    """scene.ray_cast for each ray; (hits, seconds spent in the calls)."""
+    return finish(cast_steps(scene, depsgraph, origins, directions, distances))
 
 
 @dataclass
@@ -749,6 +774,11 @@ def shadow_origins(model, k, p, n_out, l):
 
 def check_shadows(scene, depsgraph, reading, settings, model, pixels, result, skipped_names):
     """Our shadow verdicts against Blender's for each hit pixel and light: class per ray."""
+    return finish(check_shadows_steps(scene, depsgraph, reading, settings, model, pixels, result, skipped_names))
+
+
+def check_shadows_steps(scene, depsgraph, reading, settings, model, pixels, result, skipped_names):
+    """check_shadows, yielding cast_steps' progress per light."""
     ny, nx = result.distance.shape
     k_flat = result.object_index.reshape(-1)[pixels]
     hit = k_flat >= 0
@@ -776,7 +806,7 @@ def check_shadows(scene, depsgraph, reading, settings, model, pixels, result, sk
         rays, skip = secondary_rays(p[lit], l_lit, n_out[lit], k[lit], distance[lit], dtype)
         ours = any_hit(data.shapes, rays, settings.method, dtype, skip, shadow_candidates(data, light, p[lit]))
         q, shift, leaving = shadow_origins(model, k[lit], p[lit], n_out[lit], l_lit)
-        hits, spent = cast(scene, depsgraph, q, l_lit, distance[lit])
+        hits, spent = yield from cast_steps(scene, depsgraph, q, l_lit, distance[lit], f"shadow rays, light {light}")
         seconds += spent
         bl = map_hits(hits, model, skipped_names)
         blender_blocked = bl.shape != BLENDER_MISS
@@ -813,6 +843,12 @@ def verify_result(result, scene, depsgraph, settings=None, max_rays=None, seed=0
     result.reading supplies the shapes, their meshes' inner radii and the
     lights; result.origin/direction/distance/normal/object_index are what is checked.
     """
+    return finish(verify_result_steps(result, scene, depsgraph, settings, max_rays, seed))
+
+
+def verify_result_steps(result, scene, depsgraph, settings=None, max_rays=None, seed=0):
+    """verify_result step by step: yields (stage, rays done, rays of the stage) as Blender's
+    ray casts go (so a modal operator shows progress and stops on Esc); returns the report."""
     start = time.perf_counter()
     settings = settings or Settings()
     reading = result.reading
@@ -824,14 +860,14 @@ def verify_result(result, scene, depsgraph, settings=None, max_rays=None, seed=0
     d = np.ascontiguousarray(result.direction.reshape(-1, 3)[pixels], dtype=np.float64)
     o_bl, d_bl, t_min, t_max, frame_width = blender_camera_rays(scene, depsgraph, pixels, nx, ny)
     camera_ok = camera_agrees(o, d, o_bl, d_bl, frame_width)
-    hits, seconds = cast(scene, depsgraph, o + t_min[:, None] * d, d, t_max - t_min)
+    hits, seconds = yield from cast_steps(scene, depsgraph, o + t_min[:, None] * d, d, t_max - t_min, "primary rays")
     bl = map_hits(hits, model, skipped_names)
     ours_k = result.object_index.reshape(-1)[pixels]
     ours_t = result.distance.reshape(-1)[pixels]
     ours_n = result.normal.reshape(-1, 3)[pixels]
     cls, fraction = check_primary(model, o, d, t_min, t_max, ours_k, ours_t, ours_n, bl)
     cls[~camera_ok] = GENUINE
-    shadow_pix, shadow_cls, shadow_seconds = check_shadows(
+    shadow_pix, shadow_cls, shadow_seconds = yield from check_shadows_steps(
         scene, depsgraph, reading, settings, model, pixels, result, skipped_names)
 
     primary_class = np.full(nx * ny, UNCHECKED, dtype=np.int8)
@@ -881,6 +917,11 @@ def verify_scene(scene=None, depsgraph=None, max_rays=None, image_name=IMAGE_NAM
     settings: core.Settings fields for our trace (as trace_scene). Writes the
     class picture into the image `image_name` (None: no image). Returns a VerifyReport.
     """
+    return finish(verify_scene_steps(scene, depsgraph, max_rays, image_name, **settings))
+
+
+def verify_scene_steps(scene=None, depsgraph=None, max_rays=None, image_name=IMAGE_NAME, **settings):
+    """verify_scene step by step (see verify_result_steps); the first step is our own trace."""
     from .api import scene_settings, trace_scene
 
     if scene is None or depsgraph is None:
@@ -890,10 +931,11 @@ def verify_scene(scene=None, depsgraph=None, max_rays=None, image_name=IMAGE_NAM
         if depsgraph is None:
             depsgraph = bpy.context.evaluated_depsgraph_get()
     start = time.perf_counter()
+    yield "our trace", 0, 1
     result = trace_scene(scene, depsgraph, **settings)  # validates the settings' names
     traced = time.perf_counter() - start
     chosen = scene_settings(scene, settings)
-    report = verify_result(result, scene, depsgraph, chosen, max_rays)
+    report = yield from verify_result_steps(result, scene, depsgraph, chosen, max_rays)
     report.time_ours = traced
     report.rays_ours = result.distance.size * chosen.samples ** 2
     if image_name:

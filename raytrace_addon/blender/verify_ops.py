@@ -2,9 +2,12 @@
 
 The panel's Verify button. The class picture goes into an image datablock
 (only that one is created or changed); the summary goes to the status bar and
-the Info editor.
+the Info editor. In the window it is modal: Blender's ray casts go in steps
+between redraws, with a progress bar and the stage in the status bar, and Esc
+stops it (nothing is written then). In background mode it runs to the end.
 """
 
+import time
 import traceback
 
 import bpy
@@ -13,7 +16,11 @@ from bpy.props import IntProperty, StringProperty
 from . import images
 from ..core.errors import UserError, internal_error_message
 from .operators import scene_poll
-from .verify import IMAGE_NAME, verify_scene
+from .verify import IMAGE_NAME, verify_scene_steps
+
+# How long one timer tick may verify before handing the window back (seconds).
+TICK_BUDGET = 0.1
+PROGRESS_STEPS = 1000
 
 
 class RAYTRACE_OT_verify(bpy.types.Operator):
@@ -33,19 +40,73 @@ class RAYTRACE_OT_verify(bpy.types.Operator):
     def poll(cls, context):
         return scene_poll(cls, context)
 
+    def steps(self, context):
+        return verify_scene_steps(context.scene, context.evaluated_depsgraph_get(),
+                                  max_rays=self.max_rays or None, image_name=self.image_name or IMAGE_NAME)
+
     def execute(self, context):
+        steps = self.steps(context)
+        while True:
+            try:
+                next(steps)
+            except StopIteration as done:
+                return self.finished(context, done.value)
+            except Exception as error:
+                return self.failed(error)
+
+    def invoke(self, context, event):
+        if bpy.app.background or context.window is None:
+            return self.execute(context)
+        self.verifying = self.steps(context)
+        wm = context.window_manager
+        self.timer = wm.event_timer_add(0.02, window=context.window)
+        wm.progress_begin(0, PROGRESS_STEPS)
+        wm.modal_handler_add(self)
+        context.workspace.status_text_set("Verify: starting (Esc to stop)")
+        return {"RUNNING_MODAL"}
+
+    def modal(self, context, event):
+        if event.type == "ESC" and event.value == "PRESS":
+            self.end_modal(context)
+            self.report({"WARNING"}, "Verify stopped: nothing was written")
+            return {"CANCELLED"}
+        if event.type != "TIMER":
+            return {"PASS_THROUGH"}
+        deadline = time.perf_counter() + TICK_BUDGET
         try:
-            report = verify_scene(
-                context.scene, context.evaluated_depsgraph_get(),
-                max_rays=self.max_rays or None, image_name=self.image_name or IMAGE_NAME,
-            )
-        except UserError as error:
+            while time.perf_counter() < deadline:
+                stage, done, total = next(self.verifying)
+        except StopIteration as finished:
+            self.end_modal(context)
+            return self.finished(context, finished.value)
+        except Exception as error:
+            self.end_modal(context)
+            return self.failed(error)
+        context.window_manager.progress_update(int(PROGRESS_STEPS * done / max(total, 1)))
+        context.workspace.status_text_set(f"Verify: {stage} {done:,} of {total:,} (Esc to stop)")
+        return {"RUNNING_MODAL"}
+
+    def cancel(self, context):
+        """Blender ends the modal run itself (a file is loaded, the window closes)."""
+        self.end_modal(context)
+
+    def end_modal(self, context):
+        self.verifying.close()
+        wm = context.window_manager
+        wm.event_timer_remove(self.timer)
+        wm.progress_end()
+        context.workspace.status_text_set(None)
+
+    def failed(self, error):
+        if isinstance(error, UserError):
             self.report({"ERROR"}, str(error))
-            return {"CANCELLED"}
-        except Exception as error:  # a bug: the console gets the traceback, the user one line
-            traceback.print_exc()
-            self.report({"ERROR"}, f"Verify failed: {internal_error_message(error)}; the traceback is in the system console")
-            return {"CANCELLED"}
+        else:  # a bug: the console gets the traceback, the user one line
+            traceback.print_exception(type(error), error, error.__traceback__)
+            self.report({"ERROR"}, f"Verify failed: {internal_error_message(error)}; "
+                        "the traceback is in the system console")
+        return {"CANCELLED"}
+
+    def finished(self, context, report):
         lines = report.summary()
         for line in lines[1:]:
             self.report({"INFO"}, line.strip())

@@ -45,3 +45,33 @@ def test_data_views_are_stored_as_non_color(mode, colorspace):
     assert bpy.ops.raytrace.render_image(view_mode=mode, image_name="Views") == {"FINISHED"}
     expected = linear_colorspace() if colorspace == "linear" else colorspace
     assert bpy.data.images["Views"].colorspace_settings.name == expected
+
+
+def test_verify_goes_step_by_step_and_a_stopped_run_writes_nothing():
+    from raytrace_addon.blender import verify
+
+    scene = new_scene(40, 30)
+    steps = verify.verify_scene_steps(scene, image_name="Stepped")
+    stages = [next(steps) for _ in range(2)]
+    assert stages[0] == ("our trace", 0, 1) and stages[1][0] == "primary rays"
+    steps.close()  # Esc
+    assert "Stepped" not in bpy.data.images
+    old_chunk, verify.CAST_CHUNK = verify.CAST_CHUNK, 300  # progress every 300 rays
+    try:
+        seen = []
+        steps = verify.verify_scene_steps(scene, image_name="Stepped")
+        while True:
+            try:
+                seen.append(next(steps))
+            except StopIteration as done:
+                report = done.value
+                break
+    finally:
+        verify.CAST_CHUNK = old_chunk
+    primary = [done for stage, done, total in seen if stage == "primary rays"]
+    assert primary == [300, 600, 900, 1200]  # 40 x 30 pixels, 300 at a time
+    assert any(stage.startswith("shadow rays") for stage, _, _ in seen)
+    # The same report as the one-call verify_scene.
+    whole = verify.verify_scene(scene, image_name=None)
+    assert report.primary_counts == whole.primary_counts and report.shadow_counts == whole.shadow_counts
+    assert "Stepped" in bpy.data.images

@@ -46,7 +46,9 @@ def window_run(tmp_path_factory):
     env = dict(os.environ, BLENDER_USER_RESOURCES=str(tmp / "user"))
     env.pop("RAYTRACE_INSIDE_BLENDER", None)
     run = subprocess.run(
-        [xvfb, "-a", "-s", "-screen 0 1600x1000x24", blender, "--factory-startup", str(start),
+        # --enable-event-simulate: the session presses Esc with Window.event_simulate.
+        [xvfb, "-a", "-s", "-screen 0 1600x1000x24", blender, "--factory-startup", "--enable-event-simulate",
+         str(start),
          "--python", os.path.join(HERE, "window_session.py"), "--", SCREENSHOTS],
         capture_output=True, text=True, timeout=600, env=env, cwd=str(tmp),
     )
@@ -127,3 +129,11 @@ def test_panels_pick_explain_and_render_to_image_as_a_user_sees_them(window_run)
     assert max((x1 - x0) / width, (y1 - y0) / height) > 0.95
     # Picking on the image: its middle is the raster's middle pixel (960 x 540 at 100 %).
     assert render["pick_middle"] == [480, 270]
+
+
+def test_verify_is_modal_and_esc_stops_it(window_run):
+    results, _ = window_run
+    verify = step(results, "verify modal")
+    assert verify["started"] == ["RUNNING_MODAL"]
+    assert verify["image_after_esc"] is False  # stopped: nothing written
+    assert verify["seconds"] is not None and verify["shown"]

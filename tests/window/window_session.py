@@ -241,6 +241,34 @@ def panels(scene):
         screenshot_window(render_window, "10_render_to_image_normals.png")
     record("render to image", seconds=took, new_windows=len(windows) - before,
            colorspace=image.colorspace_settings.name, **shown)
+    yield from verify_modal(scene)
+
+
+def verify_modal(scene):
+    """Verify in the window: modal with progress in the status bar; Esc stops it, writing nothing."""
+    from raytrace_addon.blender.verify import IMAGE_NAME
+
+    window, properties = window_area("PROPERTIES")
+    scene.raytrace.view_mode = "SHADED"
+    with bpy.context.temp_override(window=window, area=properties):
+        started = bpy.ops.raytrace.verify("INVOKE_DEFAULT")
+    yield 0.3
+    screenshot("11_verify_running.png")
+    window.event_simulate(type="ESC", value="PRESS")
+    window.event_simulate(type="ESC", value="RELEASE")
+    yield 0.3
+    stopped_image = bpy.data.images.get(IMAGE_NAME) is not None
+    with bpy.context.temp_override(window=window, area=properties):
+        bpy.ops.raytrace.verify("INVOKE_DEFAULT", max_rays=40_000)  # to its end, on a sample: CI stays short
+    took = yield from wait_until(lambda: bpy.data.images.get(IMAGE_NAME) is not None, 120.0)
+    yield 0.5
+    shown = [(w, a) for w in bpy.context.window_manager.windows for a in w.screen.areas
+             if a.type == "IMAGE_EDITOR" and a.spaces.active.image is not None
+             and a.spaces.active.image.name == IMAGE_NAME]
+    if shown:
+        screenshot_window(shown[0][0], "12_verify_image.png")
+    record("verify modal", started=sorted(started), image_after_esc=stopped_image, seconds=took,
+           shown=bool(shown))
 
 
 def screenshot_window(window, name):
