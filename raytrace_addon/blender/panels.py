@@ -170,7 +170,7 @@ class VIEW3D_PT_raytrace(bpy.types.Panel):
     bl_category = "Ray Tracer"
 
     def draw(self, context):
-        self.layout.label(text="The textbook ray tracer, checked against Blender")
+        self.layout.label(text="Checked against Blender's ray casts")
 
 
 def _panel_classes():

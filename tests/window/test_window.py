@@ -19,13 +19,15 @@ ROOT = os.path.dirname(os.path.dirname(HERE))
 SCREENSHOTS = os.environ.get("RAYTRACE_SCREENSHOTS", os.path.join(ROOT, "out", "screenshots"))
 # Lines Blender or Mesa print in any healthy windowed session under Xvfb.
 HARMLESS = ("ALSA", "AL lib", "Color management", "Saved session recovery", "Blender quit", "libdecor",
-            "Read blend", "Warning: Could not find a matching GPU", "Writing:")
+            "Read blend", "Warning: Could not find a matching GPU")
+# The reports the session provokes on purpose (F12 with a panoramic camera).
+EXPECTED = ("Error: camera 'Camera' is panoramic",)
 
 
 def console_errors(text):
     lines = text.splitlines()
     bad = [line for line in lines if any(word in line for word in ("Traceback", "Error", "ERROR", "error:"))]
-    return [line for line in bad if not any(line.startswith(ok) or ok in line for ok in HARMLESS)]
+    return [line for line in bad if not any(ok in line for ok in HARMLESS + EXPECTED)]
 
 
 @pytest.fixture(scope="module")
@@ -54,7 +56,7 @@ def window_run(tmp_path_factory):
     )
     console = run.stdout + run.stderr
     results_path = os.path.join(SCREENSHOTS, "results.json")
-    assert os.path.exists(results_path), console[-4000:]
+    assert os.path.exists(results_path), f"exit status {run.returncode}: {console[-4000:]}"
     with open(results_path) as results:
         return json.load(results), console
 
@@ -137,3 +139,9 @@ def test_verify_is_modal_and_esc_stops_it(window_run):
     assert verify["started"] == ["RUNNING_MODAL"]
     assert verify["image_after_esc"] is False  # stopped: nothing written
     assert verify["seconds"] is not None and verify["shown"]
+
+
+def test_f12_error_paths_leave_python_free_to_write(window_run):
+    results, _ = window_run
+    outcomes = step(results, "F12 error paths")["outcomes"]
+    assert [allowed for _, allowed in outcomes] == [True] * 4, outcomes

@@ -172,6 +172,16 @@ def panels(scene):
     redraw()
     yield 0.5
     screenshot("07_panels_render_properties.png")
+    # The sidebar's Ray Tracer tab (Blender 3.4 has no API to choose a tab: click it). The tabs
+    # run down the sidebar's right edge, Item, Tool, View, Ray Tracer; in the factory layout of a
+    # 1600 x 1000 window the last is at (1307, 744), measured on 07_panels_render_properties.png.
+    sidebar = next(r for r in window_area("VIEW_3D")[1].regions if r.type == "UI")
+    x, y = sidebar.x + sidebar.width - 10, 744
+    window.event_simulate(type="MOUSEMOVE", value="NOTHING", x=x, y=y)
+    window.event_simulate(type="LEFTMOUSE", value="PRESS", x=x, y=y)
+    window.event_simulate(type="LEFTMOUSE", value="RELEASE", x=x, y=y)
+    yield 0.5
+    screenshot("07c_sidebar_ray_tracer_tab.png")
     # The whole Render tab, the Properties editor maximised (Ctrl Space), then back.
     with bpy.context.temp_override(window=window, area=properties):
         bpy.ops.screen.screen_full_area()
@@ -269,6 +279,53 @@ def verify_modal(scene):
         screenshot_window(shown[0][0], "12_verify_image.png")
     record("verify modal", started=sorted(started), image_after_esc=stopped_image, seconds=took,
            shown=bool(shown))
+    yield from f12_error_paths(scene)
+
+
+def write_allowed():
+    """Whether Python may still change blend data and call operators (False once Blender's
+    'disallow writes' flag is stuck: "can't modify blend data in this state (drawing/rendering)")."""
+    try:
+        bpy.context.scene.frame_current = bpy.context.scene.frame_current
+        bpy.ops.object.select_all(action="DESELECT")
+        return True
+    except (RuntimeError, AttributeError) as error:
+        return str(error)
+
+
+def f12_error_paths(scene):
+    """F12 whose render fails in the engine (a panoramic camera), and F12 with no spheres at all,
+    with the rendered viewport and our panels drawing meanwhile: afterwards Python can still
+    write (issue 15 saw every later operator fail)."""
+    window, _ = window_area("VIEW_3D")
+    scene.render.resolution_percentage = 25
+    outcomes = []
+    for attempt, case in enumerate(("panoramic camera", "panoramic camera", "no spheres", "no spheres")):
+        if case == "panoramic camera":
+            scene.camera.data.type = "PANO"
+        else:
+            scene.camera.data.type = "PERSP"
+            for obj in [o for o in scene.objects if o.type == "MESH"]:
+                obj.hide_render = True
+        try:
+            with bpy.context.temp_override(window=window):
+                bpy.ops.render.render("INVOKE_DEFAULT")
+        except RuntimeError as error:  # the engine's error reached the call's reports before it returned
+            if "panoramic" not in str(error):
+                raise
+        yield from wait_until(lambda: not bpy.app.is_job_running("RENDER"), 30.0)
+        yield 0.3
+        outcomes.append([case, write_allowed()])
+    # Close the render windows F12 opened (an X server without compositing leaves what they
+    # covered of the main window undrawn in its screenshot), then look at the main window.
+    main = bpy.context.window_manager.windows[0]
+    for other in [w for w in bpy.context.window_manager.windows if w != main]:
+        with bpy.context.temp_override(window=other):
+            bpy.ops.wm.window_close()
+    redraw()
+    yield 1.0
+    screenshot("13_after_f12_errors.png")
+    record("F12 error paths", outcomes=outcomes)
 
 
 def screenshot_window(window, name):
