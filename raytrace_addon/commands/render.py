@@ -28,11 +28,11 @@ def render_demo(args):
     nx, ny = args.resolution or (640, 360)
     samples = DEMO_SAMPLES if args.samples is None else args.samples
     if importlib.util.find_spec("bpy") is None:
-        from ..core import Settings, render
+        from ..core import SRGB8, Settings, render
         from ..core.demo import demo_camera, demo_scene
 
         print("raytrace_addon render: no bpy module: the demo scene through the numpy core alone", file=sys.stderr)
-        return render(demo_camera(nx, ny), demo_scene(), Settings(samples=samples)).rgba
+        return render(demo_camera(nx, ny), demo_scene(), Settings(samples=samples), encoding=SRGB8).rgba8
     from ..blender.demo import build_demo_scene
 
     return trace_with_addon(build_demo_scene(nx, ny), {"samples": samples}, "demo scene")
@@ -45,22 +45,24 @@ def render_blend(args):
 
 
 def trace_with_addon(scene, settings, label):
-    """trace_scene's rgba, the add-on registered meanwhile; skipped objects named on stderr."""
+    """trace_scene's 8-bit sRGB colour (no passes: a PNG needs none), the add-on registered meanwhile;
+    skipped objects named on stderr."""
     from ..blender.api import trace_scene
+    from ..core import SRGB8
     from ..blender.engine import skipped_message
 
     try:
         with addon_registered():
-            result = trace_scene(scene, **settings)
+            result = trace_scene(scene, outputs=(), encoding=SRGB8, **settings)
     except UserError as error:
         raise CommandError(f"{label}: {error}") from None
     if result.skipped:
         print(f"raytrace_addon render: {skipped_message(result.skipped)}", file=sys.stderr)
-    return result.rgba
+    return result.rgba8
 
 
 def run(args):
-    from ..core.image import write_png
+    from ..core.image import png_bytes
 
     try:
         check_output(args.output)
@@ -68,9 +70,11 @@ def run(args):
             raise CommandError("--samples must be at least 1")
         if args.resolution and min(args.resolution) < 1:
             raise CommandError("--resolution needs two positive numbers")
-        rgba = render_demo(args) if args.blend is None else render_blend(args)
+        # 8-bit sRGB bytes, encoded tile by tile as the frame is traced: never the float frame.
+        rgba8 = render_demo(args) if args.blend is None else render_blend(args)
         try:
-            write_png(args.output, rgba)
+            with open(args.output, "wb") as handle:
+                handle.write(png_bytes(rgba8[::-1]))  # the film's row 0 is the bottom, a PNG's first row its top
         except OSError as error:
             raise CommandError(f"cannot write {args.output}: {error.strerror}") from None
     except CommandError as error:
