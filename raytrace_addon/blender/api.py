@@ -10,8 +10,9 @@ import bpy
 import numpy as np
 
 from ..core import AUX_OUTPUTS, LINEAR, Camera, render
+from ..core.errors import SettingTypeError
 from .convert import SETTING_NAMES, check_setting_names, resolve_settings, scene_setting_keys  # noqa: F401  (API)
-from .scene import SceneReading, read_scene
+from .scene import SceneError, SceneReading, read_scene
 
 
 @dataclass
@@ -50,6 +51,32 @@ def scene_settings(scene, overrides=None, film_transparent=None):
     return resolve_settings(getattr(scene, "raytrace", None), overrides, film_transparent)
 
 
+def skipped_message(skipped, limit=5):
+    """'Skipped 7 objects: Cube (not a sphere), ... and 2 more'."""
+    shown = ", ".join(f"{name} ({reason})" for name, reason in skipped[:limit])
+    more = f" and {len(skipped) - limit} more" if len(skipped) > limit else ""
+    return f"Skipped {len(skipped)} object{'s' if len(skipped) != 1 else ''}: {shown}{more}"
+
+
+def require_spheres(reading):
+    """Refuse a scene with no sphere to trace, naming what was skipped (Render to Image and the command line)."""
+    if len(reading.data.shapes) == 0:
+        found = f" ({skipped_message(reading.skipped)})" if reading.skipped else ""
+        raise SceneError(f"no spheres to trace{found}")
+
+
+def resolve_scene(scene, depsgraph=None):
+    """`scene`, or the context's when None; a TypeError naming the argument for anything but a Scene."""
+    if scene is None:
+        scene = bpy.context.scene
+    if not isinstance(scene, bpy.types.Scene):
+        raise SettingTypeError(f"scene must be a bpy.types.Scene such as bpy.data.scenes['Scene'], "
+                               f"not {type(scene).__name__} {scene!r}")
+    if depsgraph is not None and not isinstance(depsgraph, bpy.types.Depsgraph):
+        raise SettingTypeError(f"depsgraph must be a bpy.types.Depsgraph or None, not {type(depsgraph).__name__}")
+    return scene
+
+
 def trace_scene(scene=None, depsgraph=None, outputs=AUX_OUTPUTS, encoding=LINEAR, **settings):
     """Trace `scene` (default: the context's) through `depsgraph` (default: its evaluated one).
 
@@ -58,8 +85,7 @@ def trace_scene(scene=None, depsgraph=None, outputs=AUX_OUTPUTS, encoding=LINEAR
     rgba) or core.SRGB8 (8-bit rgba8). settings: core.Settings fields; they
     override the scene's own scene.raytrace.
     """
-    if scene is None:
-        scene = bpy.context.scene
+    scene = resolve_scene(scene, depsgraph)
     chosen = scene_settings(scene, settings)
     reading = read_scene(scene, depsgraph)
     result = render(reading.camera, reading.data, chosen, outputs=tuple(outputs), encoding=encoding)

@@ -13,7 +13,7 @@ import numpy as np
 from ..core import TileTracer
 from ..core.errors import UserError, internal_error_message
 from . import images, notes, viewport
-from .api import scene_settings
+from .api import scene_settings, skipped_message
 from .scene import read_scene, render_notes
 
 ENGINE_ID = "RAYTRACE_EUVW"
@@ -159,13 +159,6 @@ class RaytraceRenderEngine(bpy.types.RenderEngine):
             # Like Cycles: the object's pass index, 0 where the ray misses (index -1).
             images.set_pass(passes["IndexOB"], pass_index[out.object_index[region]])
         self.end_result(result)
-
-
-def skipped_message(skipped, limit=5):
-    """'Skipped 7 objects: Cube (not a sphere), ... and 2 more'."""
-    shown = ", ".join(f"{name} ({reason})" for name, reason in skipped[:limit])
-    more = f" and {len(skipped) - limit} more" if len(skipped) > limit else ""
-    return f"Skipped {len(skipped)} object{'s' if len(skipped) != 1 else ''}: {shown}{more}"
 
 
 def _compatible_panels():

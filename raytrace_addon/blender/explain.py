@@ -16,14 +16,10 @@ class ExplainError(UserError, ValueError):
 
 def reading_and_settings(scene, depsgraph, settings):
     """read_scene's reading and the core Settings trace_scene would use."""
-    from .api import scene_settings
+    from .api import resolve_scene, scene_settings
     from .scene import read_scene
 
-    if scene is None or depsgraph is None:
-        import bpy
-
-        scene = scene if scene is not None else bpy.context.scene
-        depsgraph = depsgraph if depsgraph is not None else bpy.context.evaluated_depsgraph_get()
+    scene = resolve_scene(scene, depsgraph)
     chosen = scene_settings(scene, settings)  # unknown names and bad values: SettingTypeError, SettingError
     reading = read_scene(scene, depsgraph)
     return reading, chosen

@@ -8,6 +8,7 @@ import bpy
 import numpy as np
 
 from ..core.errors import UserError
+from ..core.image import BAND_ROWS, FLOAT_FORMATS, bands_8bit
 
 # Names of the scene-linear Rec.709 colour space: Blender 4.0 renamed it.
 _LINEAR_NAMES = ("Linear Rec.709", "Linear")
@@ -34,11 +35,15 @@ def linear_colorspace():
 # (as Blender's own Normal and Depth passes).
 DATA_VIEWS = ("NORMALS", "DEPTH")
 NON_COLOR = "Non-Color"
+# The custom property that marks an image as made by this add-on: only such images are overwritten.
+OWN_IMAGE = "raytrace_addon"
 
 
 def ensure_image(name, nx, ny, data=False):
-    """The float image `name` at nx x ny: created if missing, resized if not.
+    """The float image `name` at nx x ny: created (and marked as ours) if missing, resized if ours.
 
+    An image of that name that this add-on did not make (one the user painted,
+    loaded or generated) is never changed: an ImageError asks for another name.
     data: store it as Non-Color data (the Normals and Depth views), else as linear colour.
     """
     if not name:
@@ -46,9 +51,11 @@ def ensure_image(name, nx, ny, data=False):
     image = bpy.data.images.get(name)
     if image is None:
         image = bpy.data.images.new(name, nx, ny, alpha=True, float_buffer=True)
-    elif image.source != "GENERATED":
-        # Its pixels would be lost on reload, and it is someone's file.
-        raise ImageError(f"image '{name}' is loaded from {image.source.lower()}, not generated; choose another name")
+        image[OWN_IMAGE] = True
+    elif not image.get(OWN_IMAGE) or image.source != "GENERATED":
+        origin = "generated" if image.source == "GENERATED" else f"loaded from {image.source.lower()}"
+        raise ImageError(f"image '{name}' is not one the Ray Tracer made ({origin}), so it is left as it is: "
+                         "choose another image name")
     else:
         if not image.use_generated_float:
             image.use_generated_float = True
@@ -68,6 +75,56 @@ def write_image(name, rgba, data=False):
     image.pixels.foreach_set(np.ascontiguousarray(rgba, dtype=np.float32).reshape(-1))
     image.update()
     return image
+
+
+def save_file(path, rgba, file_format, shown_name=None):
+    """Write linear RGBA (ny, nx, 4) float32, row 0 at the bottom, as an image file through Blender.
+
+    Float formats (EXR, HDR) keep the linear values; the others get 8-bit sRGB,
+    converted here a band at a time (as core.image.write_png does), in place in
+    `rgba`, which is therefore consumed. The image datablock made for it is removed.
+    shown_name: the file's name in error messages (default: path).
+    """
+    shown_name = shown_name or path
+    available = {item.identifier for item in bpy.types.Image.bl_rna.properties["file_format"].enum_items}
+    if file_format not in available:
+        raise ImageError(f"cannot write {shown_name}: this Blender has no {file_format} writer")
+    ny, nx = rgba.shape[:2]
+    float_buffer = file_format in FLOAT_FORMATS
+    if not float_buffer:
+        for top, band in zip(range(ny, 0, -BAND_ROWS), bands_8bit(rgba)):
+            rgba[max(0, top - BAND_ROWS):top] = band[::-1] / np.float32(255.0)  # Blender stores these bytes
+    image = bpy.data.images.new(".raytrace_addon output", nx, ny, alpha=True, float_buffer=float_buffer)
+    try:
+        image.pixels.foreach_set(np.ascontiguousarray(rgba, dtype=np.float32).reshape(-1))
+        image.filepath_raw = path
+        if float_buffer:
+            save_float(image, path, file_format)
+        else:
+            image.file_format = file_format
+            image.save()  # a byte image's bytes as they are
+    except RuntimeError as error:
+        message = str(error).strip().splitlines()[0] if str(error).strip() else "Blender could not save it"
+        raise ImageError(f"cannot write {shown_name}: {message.removeprefix('Error: ')}") from None
+    finally:
+        bpy.data.images.remove(image)
+
+
+def save_float(image, path, file_format):
+    """Save a float image's linear values as they are: 32-bit float, alpha premultiplied as the tracer
+    renders it (and as EXR stores it). Image.save() would write 3.4's EXR through a colour transform;
+    save_render with a scene of our own (removed after) keeps the values exactly, in 3.4 and 5.0."""
+    image.alpha_mode = "PREMUL"
+    scene = bpy.data.scenes.new(".raytrace_addon output")
+    try:
+        image_settings = scene.render.image_settings
+        image_settings.file_format = file_format
+        if file_format == "OPEN_EXR":
+            image_settings.color_depth = "32"
+            image_settings.color_mode = "RGBA"
+        image.save_render(path, scene=scene)
+    finally:
+        bpy.data.scenes.remove(scene)
 
 
 def show_in_image_editor(image, window_manager):

@@ -14,9 +14,10 @@ from bpy.props import EnumProperty, StringProperty
 from ..core import TileTracer
 from . import images, notes, verify
 from ..core.errors import UserError, internal_error_message
-from .engine import engine_settings, skipped_message
+from .api import require_spheres, skipped_message
+from .engine import engine_settings
 from .properties import VIEW_MODES
-from .scene import SceneError, read_scene, render_notes
+from .scene import read_scene, render_notes
 
 # Aux outputs each view mode needs from the core.
 _OUTPUTS = {
@@ -54,9 +55,7 @@ class RenderJob:
         if view_mode not in _OUTPUTS:
             raise ValueError(f"view mode {view_mode!r} is not traced tile by tile")
         reading = read_scene(scene, depsgraph)
-        if len(reading.data.shapes) == 0:
-            found = f" ({skipped_message(reading.skipped)})" if reading.skipped else ""
-            raise SceneError(f"no spheres to trace{found}")
+        require_spheres(reading)
         self.reading = reading
         self.view_mode = view_mode
         self.tracer = TileTracer(reading.camera, reading.data, engine_settings(scene, **settings), _OUTPUTS[view_mode])

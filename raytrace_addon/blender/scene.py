@@ -440,20 +440,28 @@ class _MeshInstance:
 
 
 def scene_depsgraph(scene, depsgraph=None):
-    """The evaluated depsgraph to read `scene` through: the one given, else the context's."""
+    """The evaluated depsgraph to read `scene` through: the one given, else the context's when it
+    is that scene's, else that scene's own, evaluated for its first rendered view layer."""
     if depsgraph is None:
         depsgraph = bpy.context.evaluated_depsgraph_get()
         if depsgraph.scene != scene:
-            layer_depsgraph = scene.view_layers[0].depsgraph if len(scene.view_layers) else None
-            if layer_depsgraph is None:
-                raise SceneError(
-                    f"scene '{scene.name}' is not the current scene and has no evaluated depsgraph: "
-                    "make it the current scene, or pass its depsgraph"
-                )
-            depsgraph = layer_depsgraph
+            depsgraph = own_depsgraph(scene)
     if depsgraph.scene != scene:
         raise SceneError(f"the depsgraph belongs to scene '{depsgraph.scene.name}', not to '{scene.name}'")
     return depsgraph
+
+
+def own_depsgraph(scene):
+    """The evaluated depsgraph of a scene that is not the window's: Blender evaluates it on request
+    for a context whose scene and view layer are that scene's (Context.temp_override, Blender 3.2+)."""
+    layers = [layer for layer in scene.view_layers if layer.use] or list(scene.view_layers)
+    if not layers or not hasattr(bpy.context, "temp_override"):
+        raise SceneError(
+            f"scene '{scene.name}' is not the current scene and this Blender cannot evaluate it: "
+            "make it the current scene, or pass its depsgraph"
+        )
+    with bpy.context.temp_override(scene=scene, view_layer=layers[0]):
+        return bpy.context.evaluated_depsgraph_get()
 
 
 def read_scene(scene, depsgraph=None, camera=None):
@@ -493,6 +501,8 @@ def read_scene(scene, depsgraph=None, camera=None):
             continue
         if kind == "LIGHT":
             entry, notes = light_entry(obj.data, matrix)
+            if entry is not None and not np.isfinite(entry["P"]).all():  # inf energy: NaN pixels
+                entry, notes = None, ["its power is not finite (energy inf): the light is left out"]
             for note in notes:
                 out.note(f"light '{name}': {note}")
             if entry is not None:

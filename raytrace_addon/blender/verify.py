@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..core.errors import UserError
+from ..core.errors import SettingTypeError, UserError, check_count
 from ..core.hit import MISS
 from ..core.integrator import secondary_rays, shadow_candidates
 from ..core.scene import Settings
@@ -922,14 +922,15 @@ def verify_scene(scene=None, depsgraph=None, max_rays=None, image_name=IMAGE_NAM
 
 def verify_scene_steps(scene=None, depsgraph=None, max_rays=None, image_name=IMAGE_NAME, **settings):
     """verify_scene step by step (see verify_result_steps); the first step is our own trace."""
-    from .api import scene_settings, trace_scene
+    from .api import resolve_scene, scene_settings, trace_scene
+    from .scene import scene_depsgraph
 
-    if scene is None or depsgraph is None:
-        import bpy
-
-        scene = scene if scene is not None else bpy.context.scene
-        if depsgraph is None:
-            depsgraph = bpy.context.evaluated_depsgraph_get()
+    scene = resolve_scene(scene, depsgraph)
+    depsgraph = scene_depsgraph(scene, depsgraph)  # a scene that is not the window's: its own
+    if max_rays is not None:
+        max_rays = check_count("max_rays", max_rays, 1)
+    if image_name is not None and not isinstance(image_name, str):
+        raise SettingTypeError(f"image_name must be a str or None, not {type(image_name).__name__}")
     start = time.perf_counter()
     yield "our trace", 0, 1
     result = trace_scene(scene, depsgraph, **settings)  # validates the settings' names

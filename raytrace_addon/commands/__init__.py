@@ -8,6 +8,7 @@ getting bpy, opening a .blend file and registering the add-on meanwhile.
 import contextlib
 import os
 import sys
+import tempfile
 
 from ..core.errors import UserError
 
@@ -17,14 +18,58 @@ class CommandError(UserError):
 
 
 def check_output(path):
-    """Refuse an output path that cannot be written, before any work is done."""
-    folder = os.path.dirname(os.path.abspath(path)) or "."
+    """Refuse an output path that cannot be written, before any work is done.
+
+    A symlink is checked where it points: the file is written through to its target.
+    """
+    target = os.path.realpath(path)
+    folder = os.path.dirname(target)
     if not os.path.isdir(folder):
         raise CommandError(f"cannot write {path}: folder {folder} does not exist")
     if not os.access(folder, os.W_OK):
         raise CommandError(f"cannot write {path}: folder {folder} is not writable")
-    if os.path.isdir(path):
+    if os.path.isdir(target):
         raise CommandError(f"cannot write {path}: it is a folder")
+
+
+def _new_file_mode():
+    umask = os.umask(0o022)
+    os.umask(umask)
+    return 0o666 & ~umask
+
+
+@contextlib.contextmanager
+def atomic_output(path):
+    """A temporary file to write `path` into, renamed onto it when the block ends without an error.
+
+    The temporary file is in the target's own folder (a rename never crosses file
+    systems), so the old file is replaced whole or not at all: on a full disk, an
+    error or Ctrl-C it is untouched, a new output is not created, and the temporary
+    file is removed. A symlinked output is written through to its target and stays
+    a link. The block writes into the yielded path and turns its own OSErrors into
+    CommandErrors (it knows what it was writing).
+    """
+    check_output(path)
+    target = os.path.realpath(path)
+    stem, extension = os.path.splitext(os.path.basename(target))
+    try:
+        handle, temp = tempfile.mkstemp(prefix=f".{stem}.", suffix=f".part{extension}", dir=os.path.dirname(target))
+        os.close(handle)
+    except OSError as error:
+        raise CommandError(f"cannot write {path}: {error.strerror}") from None
+    try:
+        yield temp
+        try:
+            mode = os.stat(target).st_mode & 0o7777 if os.path.exists(target) else _new_file_mode()
+            os.chmod(temp, mode)
+            with open(temp, "rb+") as written:
+                os.fsync(written.fileno())  # on the disk before the name points at it
+            os.replace(temp, target)
+        except OSError as error:
+            raise CommandError(f"cannot write {path}: {error.strerror}") from None
+    finally:
+        if os.path.lexists(temp):
+            os.unlink(temp)
 
 
 def require_bpy(purpose):

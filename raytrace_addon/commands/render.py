@@ -1,84 +1,127 @@
-"""python -m raytrace_addon render [FILE.blend] -o OUT.png
+"""python -m raytrace_addon render [FILE.blend] -o OUT.png|.jpg|.exr|.tif|...
 
-With a file, the file is opened by the bpy module and traced with trace_scene,
-using the scene.raytrace settings saved in it. Without one, the built-in demo
-scene is built as a Blender scene (blender/demo.py) and traced the same way;
-without bpy, core.demo's arrays go through the numpy core alone.
+With a file, the file is opened by the bpy module and traced as F12 would trace
+it (its scene.raytrace settings and film transparency). Without one, the built-in
+demo scene is built as a Blender scene (blender/demo.py) and traced the same way;
+without bpy, core.demo's arrays go through the numpy core alone (PNG only).
+
+The output's extension picks the format (core.image.FILE_FORMATS): PNG is written
+by our own writer, every other format by Blender; EXR and HDR keep the linear
+float colour, the rest get 8-bit sRGB. The file appears whole or not at all
+(commands.atomic_output). The request is checked against Blender's limits and
+the free memory before anything is traced.
 """
 
 import importlib.util
 import sys
 
-from ..core.errors import UserError
-from . import CommandError, addon_registered, check_output, open_blend
+from ..core.errors import SettingError, check_count
+from ..core.image import FLOAT_FORMATS, output_format, write_png
+from ..core.limits import MAX_RESOLUTION, MAX_SAMPLES, MIN_RESOLUTION, check_render_size
+from . import CommandError, addon_registered, atomic_output, check_output, open_blend, require_bpy
 
 DEMO_SAMPLES = 2
 
 
 def add_arguments(parser):
     parser.add_argument("blend", nargs="?", help="a .blend file; without one, the built-in demo scene")
-    parser.add_argument("-o", "--output", required=True, help="the image file to write (PNG, sRGB)")
+    parser.add_argument("-o", "--output", required=True,
+                        help="the image file to write; its extension picks the format: .png, .jpg, .tif, .bmp, "
+                             ".tga, .webp, .jp2 (8-bit sRGB), .exr, .hdr (linear float)")
     parser.add_argument("--samples", type=int,
-                        help=f"k for k x k samples per pixel (default: the file's setting; {DEMO_SAMPLES} for the demo)")
+                        help=f"k for k x k samples per pixel, 1 to {MAX_SAMPLES} "
+                             f"(default: the file's setting; {DEMO_SAMPLES} for the demo)")
     parser.add_argument("--resolution", type=int, nargs=2, metavar=("NX", "NY"),
-                        help="raster size (default: the file's render resolution; 640 360 for the demo)")
+                        help=f"raster size, {MIN_RESOLUTION} to {MAX_RESOLUTION} a side as in Blender "
+                             "(default: the file's render size; 640 360 for the demo)")
 
 
-def render_demo(args):
+def output_bytes_per_pixel(file_format):
+    """Memory the writer adds per pixel: none for our PNG (bands), Blender's image buffer for the others."""
+    if file_format == "PNG":
+        return 0
+    return 16 if file_format in FLOAT_FORMATS else 4
+
+
+def check_arguments(args):
+    """The output's format, once every argument is known to be usable."""
+    check_output(args.output)
+    file_format = output_format(args.output)
+    if args.samples is not None:
+        check_count("--samples", args.samples, 1, MAX_SAMPLES)
+    if args.resolution and not all(MIN_RESOLUTION <= n <= MAX_RESOLUTION for n in args.resolution):
+        nx, ny = args.resolution
+        raise SettingError(f"--resolution {nx} {ny}: Blender renders {MIN_RESOLUTION} to {MAX_RESOLUTION} pixels a side")
+    if file_format != "PNG":
+        require_bpy(f"writing {file_format} images")
+    return file_format
+
+
+def render_demo(args, extra_bytes):
     nx, ny = args.resolution or (640, 360)
     samples = DEMO_SAMPLES if args.samples is None else args.samples
     if importlib.util.find_spec("bpy") is None:
-        from ..core import SRGB8, Settings, render
+        from ..core import Settings, render
         from ..core.demo import demo_camera, demo_scene
 
         print("raytrace_addon render: no bpy module: the demo scene through the numpy core alone", file=sys.stderr)
-        return render(demo_camera(nx, ny), demo_scene(), Settings(samples=samples), encoding=SRGB8).rgba8
+        check_render_size(nx, ny, extra_bytes_per_pixel=extra_bytes)
+        return render(demo_camera(nx, ny), demo_scene(), Settings(samples=samples)).rgba
     from ..blender.demo import build_demo_scene
 
-    return trace_with_addon(build_demo_scene(nx, ny), {"samples": samples}, "demo scene")
+    return trace_frame(build_demo_scene(nx, ny), {"samples": samples}, "demo scene", extra_bytes)
 
 
-def render_blend(args):
+def render_blend(args, extra_bytes):
     scene = open_blend(args.blend, "rendering a .blend file", args.resolution)
     settings = {} if args.samples is None else {"samples": args.samples}
-    return trace_with_addon(scene, settings, args.blend)
+    return trace_frame(scene, settings, args.blend, extra_bytes)
 
 
-def trace_with_addon(scene, settings, label):
-    """trace_scene's 8-bit sRGB colour (no passes: a PNG needs none), the add-on registered meanwhile;
-    skipped objects named on stderr."""
-    from ..blender.api import trace_scene
-    from ..core import SRGB8
-    from ..blender.engine import skipped_message
+def trace_frame(scene, overrides, label, extra_bytes):
+    """The frame's linear RGBA as F12 renders it (colour only), the add-on registered meanwhile.
+
+    Refuses a scene without spheres (as Render to Image does) and a frame that
+    cannot fit in memory; names skipped objects and prints the reading's notes on stderr.
+    """
+    from ..blender.api import require_spheres, skipped_message
+    from ..blender.engine import engine_settings
+    from ..blender.scene import read_scene
+    from ..core import render
+    from ..core.errors import UserError
 
     try:
         with addon_registered():
-            result = trace_scene(scene, outputs=(), encoding=SRGB8, **settings)
+            reading = read_scene(scene)
+            settings = engine_settings(scene, **overrides)
+        require_spheres(reading)
+        check_render_size(reading.camera.nx, reading.camera.ny, extra_bytes_per_pixel=extra_bytes)
     except UserError as error:
         raise CommandError(f"{label}: {error}") from None
-    if result.skipped:
-        print(f"raytrace_addon render: {skipped_message(result.skipped)}", file=sys.stderr)
-    return result.rgba8
+    if reading.skipped:
+        print(f"raytrace_addon render: {skipped_message(reading.skipped)}", file=sys.stderr)
+    for note in reading.notes:  # approximations made, such as an area light traced as a point
+        print(f"raytrace_addon render: note: {note}", file=sys.stderr)
+    return render(reading.camera, reading.data, settings).rgba
+
+
+def write(path, rgba, file_format, shown_name):
+    if file_format != "PNG":
+        from ..blender.images import save_file
+
+        save_file(path, rgba, file_format, shown_name)
+        return
+    try:
+        write_png(path, rgba)
+    except OSError as error:
+        raise CommandError(f"cannot write {shown_name}: {error.strerror}") from None
 
 
 def run(args):
-    from ..core.image import png_bytes
-
-    try:
-        check_output(args.output)
-        if args.samples is not None and args.samples < 1:
-            raise CommandError("--samples must be at least 1")
-        if args.resolution and min(args.resolution) < 1:
-            raise CommandError("--resolution needs two positive numbers")
-        # 8-bit sRGB bytes, encoded tile by tile as the frame is traced: never the float frame.
-        rgba8 = render_demo(args) if args.blend is None else render_blend(args)
-        try:
-            with open(args.output, "wb") as handle:
-                handle.write(png_bytes(rgba8[::-1]))  # the film's row 0 is the bottom, a PNG's first row its top
-        except OSError as error:
-            raise CommandError(f"cannot write {args.output}: {error.strerror}") from None
-    except CommandError as error:
-        print(f"raytrace_addon render: {error}", file=sys.stderr)
-        return 1
+    file_format = check_arguments(args)
+    extra_bytes = output_bytes_per_pixel(file_format)
+    with atomic_output(args.output) as temp:
+        rgba = render_demo(args, extra_bytes) if args.blend is None else render_blend(args, extra_bytes)
+        write(temp, rgba, file_format, args.output)
     print(f"wrote {args.output}")
     return 0

@@ -21,6 +21,7 @@ import numpy as np
 from .errors import SettingError
 from .hit import MISS
 from .image import to_8bit
+from .limits import check_render_size
 
 # What a render can hand back besides colour; each is (ny, nx[, 3]) and
 # describes the ray through the pixel centre.
@@ -29,6 +30,7 @@ AUX_OUTPUTS = ("distance", "position", "normal", "object_index", "origin", "dire
 LINEAR = "linear"
 SRGB8 = "srgb8"
 ENCODINGS = (LINEAR, SRGB8)
+COLOUR_BYTES = {LINEAR: 16, SRGB8: 4}  # per pixel
 
 
 @dataclass
@@ -58,6 +60,8 @@ class Film:
         if encoding not in ENCODINGS:
             raise SettingError(f"unknown film encoding {encoding!r}; choose from {ENCODINGS}")
         ny, nx = camera.ny, camera.nx
+        # A SettingError now, not a MemoryError half-way through allocating.
+        check_render_size(nx, ny, outputs, colour_bytes=COLOUR_BYTES[encoding])
         self.encoding = encoding
         self.outputs = tuple(outputs)
         self.result = RenderResult(tiles_total=tiles_total)

@@ -1,9 +1,40 @@
-"""From linear radiance to a picture: sRGB encoding and a PNG writer (stdlib only)."""
+"""From linear radiance to a picture file: sRGB encoding, the output formats, a PNG writer (stdlib only).
 
+8-bit pictures are converted a band of rows at a time, so the whole frame is
+never held in float64 (a 7680 x 4320 frame is 0.5 GiB as the float32 the
+tracer renders; in float64 it would be 2 GiB more).
+"""
+
+import os
 import struct
 import zlib
 
 import numpy as np
+
+from .errors import SettingError
+
+# Output file formats by the name's extension -> Blender's ImageFormatSettings.file_format.
+# PNG is written here without bpy; the others by Blender (blender/images.save_file).
+FILE_FORMATS = {
+    ".png": "PNG", ".jpg": "JPEG", ".jpeg": "JPEG", ".exr": "OPEN_EXR", ".hdr": "HDR",
+    ".tif": "TIFF", ".tiff": "TIFF", ".bmp": "BMP", ".tga": "TARGA", ".webp": "WEBP", ".jp2": "JPEG2000",
+}
+# Formats that keep the linear float colour; the others get 8-bit sRGB.
+FLOAT_FORMATS = ("OPEN_EXR", "HDR")
+
+# Rows converted to 8 bits at once: about 12 MB of float64 at 7680 pixels a row.
+BAND_ROWS = 64
+
+
+def output_format(path):
+    """Blender's file_format for the output file `path`, from its extension; a SettingError if none fits."""
+    extension = os.path.splitext(path)[1].lower()
+    known = ", ".join(sorted(FILE_FORMATS))
+    if not extension:
+        raise SettingError(f"{path} has no extension to tell the image format: add one of {known}")
+    if extension not in FILE_FORMATS:
+        raise SettingError(f"{path}: cannot write {extension} images; choose one of {known}")
+    return FILE_FORMATS[extension]
 
 
 def linear_to_srgb(linear):
@@ -21,30 +52,27 @@ def to_8bit(rgba):
     return out[::-1]
 
 
-def png_bytes(pixels):
-    """An 8-bit RGBA PNG of (rows, columns, 4) uint8 pixels, first row at the top."""
-    pixels = np.ascontiguousarray(pixels, dtype=np.uint8)
-    height, width, channels = pixels.shape
-    if channels != 4:
-        raise ValueError("png_bytes needs RGBA pixels")
-    raw = np.zeros((height, 1 + width * 4), dtype=np.uint8)  # filter byte 0 per row
-    raw[:, 1:] = pixels.reshape(height, width * 4)
+def bands_8bit(rgba, rows=BAND_ROWS):
+    """to_8bit(rgba) as bands of at most `rows` rows, the top band first."""
+    for top in range(rgba.shape[0], 0, -rows):
+        yield to_8bit(rgba[max(0, top - rows):top])
 
-    def chunk(kind, data):
-        body = kind + data
-        return struct.pack(">I", len(data)) + body + struct.pack(">I", zlib.crc32(body) & 0xFFFFFFFF)
 
-    header = struct.pack(">IIBBBBB", width, height, 8, 6, 0, 0, 0)
-    return (
-        b"\x89PNG\r\n\x1a\n"
-        + chunk(b"IHDR", header)
-        + chunk(b"IDAT", zlib.compress(raw.tobytes(), 6))
-        + chunk(b"IEND", b"")
-    )
+def _chunk(kind, data):
+    body = kind + data
+    return struct.pack(">I", len(data)) + body + struct.pack(">I", zlib.crc32(body) & 0xFFFFFFFF)
 
 
 def write_png(path, rgba):
-    """Write linear RGBA (row 0 at the bottom) as an sRGB PNG."""
-    data = png_bytes(to_8bit(rgba))
+    """Write linear RGBA (row 0 at the bottom) as an 8-bit sRGB PNG, a band of rows at a time."""
+    ny, nx = rgba.shape[:2]
+    compressor = zlib.compressobj(6)
     with open(path, "wb") as handle:
-        handle.write(data)
+        handle.write(b"\x89PNG\r\n\x1a\n" + _chunk(b"IHDR", struct.pack(">IIBBBBB", nx, ny, 8, 6, 0, 0, 0)))
+        for band in bands_8bit(rgba):
+            raw = np.zeros((band.shape[0], 1 + nx * 4), dtype=np.uint8)  # filter byte 0 per row
+            raw[:, 1:] = band.reshape(band.shape[0], nx * 4)
+            data = compressor.compress(raw.tobytes())
+            if data:
+                handle.write(_chunk(b"IDAT", data))
+        handle.write(_chunk(b"IDAT", compressor.flush()) + _chunk(b"IEND", b""))

@@ -21,19 +21,20 @@ MAX_TRANSMISSION_DEPTH = 1024
 MIN_RESOLUTION = 4
 MAX_RESOLUTION = 65536
 
-# Bytes per pixel of each whole-frame buffer of a RenderResult (core.film.Film):
-# rgba float32 x 4, distance float64, object_index int32, the 3-vectors float64 x 3.
-FRAME_BYTES = {"rgba": 16, "distance": 8, "object_index": 4,
-               "position": 24, "normal": 24, "origin": 24, "direction": 24}
+# Bytes per pixel of each pass of a film (core.film.Film): distance float64, object_index int32,
+# the 3-vectors float64 x 3 (origin costs nothing for a perspective camera; counted anyway).
+PASS_BYTES = {"distance": 8, "object_index": 4, "position": 24, "normal": 24, "origin": 24, "direction": 24}
 
-# Working memory of the tiles in flight besides the frame (measured peak of a 1 x 1 sample
-# render of 1000 spheres at 2 threads stays below this).
+# An allowance besides the frame: the tiles in flight, Python, numpy and bpy themselves
+# (python -m raytrace_addon render at 7680 x 4320 peaked at 1.19 GiB of resident memory
+# with a 0.5 GiB float32 frame).
 WORKING_BYTES = 512 * 2**20
 
 
-def frame_bytes(nx, ny, outputs=()):
-    """Bytes of the frame buffers of an nx x ny render with these aux outputs."""
-    return nx * ny * (FRAME_BYTES["rgba"] + sum(FRAME_BYTES[name] for name in outputs))
+def frame_bytes(nx, ny, outputs=(), colour_bytes=16):
+    """Bytes of the frame buffers of an nx x ny render: its colour (16 a pixel in float32, 4 in
+    8-bit sRGB) and these passes (unknown names cost nothing here; the film refuses them)."""
+    return nx * ny * (colour_bytes + sum(PASS_BYTES.get(name, 0) for name in outputs))
 
 
 def available_memory():
@@ -62,7 +63,7 @@ def check_memory(needed, what, available=None):
         raise SettingError(f"{what} needs about {_gib(needed)} of memory, and {_gib(available)} is free")
 
 
-def check_render_size(nx, ny, outputs=(), extra_bytes_per_pixel=0):
+def check_render_size(nx, ny, outputs=(), colour_bytes=16, extra_bytes_per_pixel=0):
     """Refuse a raster whose buffers cannot fit in memory; say how much it needs."""
-    needed = frame_bytes(nx, ny, outputs) + nx * ny * extra_bytes_per_pixel + WORKING_BYTES
+    needed = frame_bytes(nx, ny, outputs, colour_bytes) + nx * ny * extra_bytes_per_pixel + WORKING_BYTES
     check_memory(needed, f"a {nx} x {ny} render")

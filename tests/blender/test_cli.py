@@ -1,10 +1,15 @@
 """python -m raytrace_addon render [FILE.blend] -o out.png, run as a user runs it."""
 
 import os
+import shutil
+import signal
 import struct
 import subprocess
 import sys
+import time
+import zlib
 
+import numpy as np
 import pytest
 
 bpy = pytest.importorskip("bpy")
@@ -92,3 +97,206 @@ def test_unwritable_output(blend, tmp_path, where):
     run = cli(blend, "-o", out)
     assert_clean_failure(run, "cannot write")
     assert not out.exists() or out.is_dir()
+
+
+# Issue 14: lose nothing, explain everything.
+
+def folder_listing(folder):
+    return sorted(os.listdir(folder))
+
+
+def blender_pixels(path):
+    """(ny, nx, 4) float32 as Blender's own reader gives them; the image is removed again."""
+    image = bpy.data.images.load(str(path))
+    try:
+        pixels = np.empty(len(image.pixels), dtype=np.float32)
+        image.pixels.foreach_get(pixels)
+        return pixels.reshape(image.size[1], image.size[0], 4)
+    finally:
+        bpy.data.images.remove(image)
+
+
+def png_pixels(path):
+    """Decode our own PNG (8-bit RGBA, filter 0, any number of IDAT chunks) with the stdlib."""
+    data = path.read_bytes()
+    width, height = struct.unpack(">II", data[16:24])
+    position, idat = 8, b""
+    while position < len(data):
+        (length,) = struct.unpack(">I", data[position:position + 4])
+        if data[position + 4:position + 8] == b"IDAT":
+            idat += data[position + 8:position + 8 + length]
+        position += 12 + length
+    raw = np.frombuffer(zlib.decompress(idat), dtype=np.uint8).reshape(height, 1 + width * 4)
+    assert not raw[:, 0].any()
+    return raw[:, 1:].reshape(height, width, 4)
+
+
+def traced_rgba(blend):
+    """What F12 renders of the file's scene (its saved settings), in this process."""
+    from raytrace_addon.blender.api import trace_scene
+
+    bpy.ops.wm.open_mainfile(filepath=str(blend))
+    return trace_scene(bpy.context.scene).rgba
+
+
+MAGIC = {".jpg": (b"\xff\xd8\xff",), ".tif": (b"II*\x00", b"MM\x00*"), ".exr": (b"v/1\x01",),
+         ".bmp": (b"BM",), ".png": (b"\x89PNG",)}
+
+
+@pytest.mark.parametrize("extension", sorted(MAGIC))
+def test_the_extension_picks_the_format(blend, tmp_path, extension):
+    out = tmp_path / f"out{extension}"
+    run = cli(blend, "-o", out)
+    assert run.returncode == 0, run.stderr
+    assert out.read_bytes().startswith(MAGIC[extension])  # not PNG bytes under another name
+    assert folder_listing(tmp_path) == sorted(["scene.blend", out.name])
+    if extension != ".exr":
+        ny, nx = blender_pixels(out).shape[:2]
+        assert (nx, ny) == (30, 20)
+
+
+def test_exr_keeps_the_linear_float_colour_and_png_is_its_srgb(blend, tmp_path):
+    from raytrace_addon.core.image import to_8bit
+
+    exr, png = tmp_path / "out.exr", tmp_path / "out.png"
+    assert cli(blend, "-o", exr).returncode == 0 and cli(blend, "-o", png).returncode == 0
+    rgba = traced_rgba(blend)
+    # Alpha is 1 everywhere (no film transparency), so premultiplied and straight agree: exact float32.
+    np.testing.assert_array_equal(blender_pixels(exr), rgba)
+    np.testing.assert_array_equal(png_pixels(png), to_8bit(rgba))
+
+
+@pytest.mark.parametrize("name, words", [("out", "has no extension to tell the image format"),
+                                         ("out.gif", "cannot write .gif images; choose one of")])
+def test_an_unknown_format_is_refused_in_one_line(blend, tmp_path, name, words):
+    before = folder_listing(tmp_path)
+    run = cli(blend, "-o", tmp_path / name)
+    assert_clean_failure(run, words)
+    assert len(run.stderr.strip().splitlines()) == 1
+    assert folder_listing(tmp_path) == before
+
+
+def test_a_symlinked_output_is_written_through_to_its_target(blend, tmp_path):
+    (tmp_path / "real").mkdir()
+    target = tmp_path / "real" / "target.png"
+    target.write_bytes(b"old picture")
+    link = tmp_path / "link.png"
+    link.symlink_to(target)
+    assert cli(blend, "-o", link).returncode == 0
+    assert link.is_symlink() and os.readlink(link) == str(target)
+    assert png_size(target) == (30, 20)
+    assert folder_listing(tmp_path / "real") == ["target.png"]
+
+
+def test_a_failed_render_leaves_the_old_output_alone(tmp_path):
+    new_scene(30, 20, camera=False)
+    path = tmp_path / "nocamera.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(path), copy=True)
+    out = tmp_path / "out.png"
+    out.write_bytes(b"old picture")
+    before = folder_listing(tmp_path)
+    assert_clean_failure(cli(path, "-o", out), "no active camera")
+    assert out.read_bytes() == b"old picture" and folder_listing(tmp_path) == before
+
+
+def test_ctrl_c_removes_the_temporary_file(tmp_path):
+    if os.environ.get("RAYTRACE_INSIDE_BLENDER"):
+        pytest.skip("python -m raytrace_addon needs the bpy module")
+    out = tmp_path / "out.png"
+    out.write_bytes(b"old picture")
+    process = subprocess.Popen([sys.executable, "-m", "raytrace_addon", "render", "-o", str(out),
+                                "--resolution", "1600", "1200", "--samples", "4"],
+                               cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 60
+        while len(os.listdir(tmp_path)) < 2:  # the temporary file exists from the start of the render
+            assert process.poll() is None and time.monotonic() < deadline, "no temporary file appeared"
+            time.sleep(0.01)
+        (temporary,) = set(os.listdir(tmp_path)) - {"out.png"}
+        assert temporary.startswith(".out.") and temporary.endswith(".png")
+        process.send_signal(signal.SIGINT)
+        _, stderr = process.communicate(timeout=60)
+    finally:
+        process.kill()
+    assert process.returncode == 130, stderr
+    assert stderr.strip() == "raytrace_addon render: interrupted"
+    assert out.read_bytes() == b"old picture" and folder_listing(tmp_path) == ["out.png"]
+
+
+@pytest.fixture
+def small_disk(tmp_path):
+    """A 1 MiB tmpfs with all but about 4 KiB taken, mounted for the test (needs root)."""
+    disk = tmp_path / "disk"
+    disk.mkdir()
+    if os.geteuid() != 0 or shutil.which("mount") is None:
+        pytest.skip("mounting a small tmpfs needs root")
+    mounted = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=1m", "tmpfs", str(disk)], capture_output=True)
+    if mounted.returncode != 0:
+        pytest.skip(f"cannot mount a tmpfs here: {mounted.stderr.decode().strip()}")
+    try:
+        (disk / "old.png").write_bytes(b"old picture")
+        free = shutil.disk_usage(disk).free
+        (disk / "filler").write_bytes(b"\0" * (free - 4096))
+        yield disk
+    finally:
+        subprocess.run(["umount", str(disk)], check=True)
+
+
+@pytest.mark.parametrize("extension", [".png", ".jpg"])
+def test_a_full_disk_loses_nothing(blend, small_disk, extension):
+    before = folder_listing(small_disk)
+    for name in (f"old{extension}", f"new{extension}"):
+        old = small_disk / name
+        if extension == ".jpg" and name.startswith("old"):
+            old.write_bytes(b"old jpeg")
+        expected = old.read_bytes() if old.exists() else None
+        run = cli(blend, "-o", old, "--resolution", 400, 300)
+        assert run.returncode == 1 and "Traceback" not in run.stderr
+        (line,) = run.stderr.strip().splitlines()[-1:]
+        assert line.startswith(f"raytrace_addon render: cannot write {old}"), run.stderr
+        assert (old.read_bytes() if old.exists() else None) == expected
+    assert folder_listing(small_disk) == sorted(before + ([] if extension == ".png" else ["old.jpg"]))
+
+
+@pytest.mark.parametrize("args, words", [
+    (["--samples", "100000"], "--samples must be at most 32, not 100000"),
+    (["--samples", "0"], "--samples must be at least 1, not 0"),
+    (["--resolution", "65536", "65536"], "a 65536 x 65536 render needs about"),
+    (["--resolution", "1", "1"], "--resolution 1 1: Blender renders 4 to 65536 pixels a side"),
+    (["--resolution", "100000", "2"], "--resolution 100000 2: Blender renders 4 to 65536 pixels a side"),
+])
+def test_limits_are_refused_in_one_line_before_any_work(blend, tmp_path, args, words):
+    out = tmp_path / "out.png"
+    run = cli(blend, "-o", out, *args)
+    assert_clean_failure(run, words)
+    assert len(run.stderr.strip().splitlines()) == 1 and not out.exists()
+
+
+def test_notes_and_skipped_objects_are_printed(tmp_path):
+    new_scene(30, 20, cube=True)
+    area = bpy.data.objects.new("Panel", bpy.data.lights.new("Panel", "AREA"))
+    bpy.context.scene.collection.objects.link(area)
+    path = tmp_path / "area.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(path), copy=True)
+    run = cli(path, "-o", tmp_path / "out.png")
+    assert run.returncode == 0, run.stderr
+    assert "raytrace_addon render: Skipped 1 object: Cube" in run.stderr
+    assert "raytrace_addon render: note: Panel: " in run.stderr, run.stderr
+
+
+def test_no_spheres_is_refused_as_the_operator_refuses_it(tmp_path):
+    bpy.ops.wm.read_homefile(use_empty=True)
+    scene = bpy.context.scene
+    camera = bpy.data.objects.new("Camera", bpy.data.cameras.new("Camera"))
+    scene.collection.objects.link(camera)
+    scene.camera = camera
+    bpy.ops.mesh.primitive_cube_add(location=(0.0, 0.0, -5.0))
+    scene.render.resolution_x, scene.render.resolution_y = 30, 20
+    path = tmp_path / "cube.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(path), copy=True)
+    run = cli(path, "-o", tmp_path / "out.png")
+    assert_clean_failure(run, "no spheres to trace (Skipped 1 object: Cube (")
+    bpy.ops.wm.open_mainfile(filepath=str(path))
+    with pytest.raises(RuntimeError, match="no spheres to trace"):
+        bpy.ops.raytrace.render_image()
+    assert not (tmp_path / "out.png").exists()

@@ -38,13 +38,35 @@ def test_creates_a_linear_float_image_of_the_traced_picture():
     np.testing.assert_array_equal(pixels(image), raytrace_addon.trace_scene(scene).rgba)
 
 
-def test_reuses_and_resizes_an_existing_image():
-    new_scene(NX, NY)
-    old = bpy.data.images.new("Mine", 7, 5, float_buffer=False)
+def test_reuses_and_resizes_only_an_image_it_made(tmp_path):
+    scene = new_scene(NX, NY)
+    scene.render.resolution_x, scene.render.resolution_y = 7, 5
+    assert bpy.ops.raytrace.render_image(image_name="Ours") == {"FINISHED"}
+    # The mark is saved with the file: after a reload the image is still known as ours.
+    bpy.data.images["Ours"].use_fake_user = True  # kept, as an image shown in an editor would be
+    path = tmp_path / "ours.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(path))
+    bpy.ops.wm.open_mainfile(filepath=str(path))
+    scene = bpy.context.scene
+    scene.render.resolution_x, scene.render.resolution_y = NX, NY
+    ours = bpy.data.images["Ours"]
     count = len(bpy.data.images)
-    assert bpy.ops.raytrace.render_image(image_name="Mine") == {"FINISHED"}
-    assert len(bpy.data.images) == count and bpy.data.images["Mine"] == old
-    assert tuple(old.size) == (NX, NY) and old.is_float
+    assert bpy.ops.raytrace.render_image(image_name="Ours") == {"FINISHED"}
+    assert len(bpy.data.images) == count and bpy.data.images["Ours"] == ours
+    assert tuple(ours.size) == (NX, NY) and ours.is_float
+
+
+def test_never_overwrites_a_generated_image_it_did_not_make():
+    new_scene(NX, NY)
+    painted = bpy.data.images.new("Mine", 7, 5, float_buffer=False)
+    painted.pixels.foreach_set(np.linspace(0.0, 1.0, 7 * 5 * 4, dtype=np.float32))
+    before = pixels(painted).copy()
+    colorspace = painted.colorspace_settings.name
+    with pytest.raises(RuntimeError, match="image 'Mine' is not one the Ray Tracer made .generated."):
+        bpy.ops.raytrace.render_image(image_name="Mine")
+    assert tuple(painted.size) == (7, 5) and not painted.is_float
+    assert painted.colorspace_settings.name == colorspace and "raytrace_addon" not in painted
+    np.testing.assert_array_equal(pixels(painted), before)
 
 
 def test_refuses_to_overwrite_an_image_loaded_from_a_file(tmp_path):
@@ -55,7 +77,7 @@ def test_refuses_to_overwrite_an_image_loaded_from_a_file(tmp_path):
     picture.save()
     loaded = bpy.data.images.load(picture.filepath_raw)
     before = pixels(loaded).copy()
-    with pytest.raises(RuntimeError, match="not generated; choose another name"):
+    with pytest.raises(RuntimeError, match="not one the Ray Tracer made .loaded from file.+choose another image name"):
         bpy.ops.raytrace.render_image(image_name=loaded.name)
     assert tuple(loaded.size) == (4, 4)
     np.testing.assert_array_equal(pixels(loaded), before)

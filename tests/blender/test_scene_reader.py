@@ -725,8 +725,9 @@ def test_scene_and_depsgraph_must_match(empty_scene):
     look_at_origin(empty_scene)
     other = bpy.data.scenes.new("Other")
     other.camera = empty_scene.camera
-    with pytest.raises(SceneError, match="not the current scene"):
-        trace_scene(other)
+    # A scene that is not the window's is read through its own depsgraph (issue 14).
+    other.render.resolution_x, other.render.resolution_y, other.render.resolution_percentage = 12, 10, 100
+    assert (trace_scene(other).camera.nx, trace_scene(other).camera.ny) == (12, 10)
     with pytest.raises(SceneError, match="belongs to scene"):
         read_scene(other, bpy.context.evaluated_depsgraph_get())
 

@@ -1,0 +1,65 @@
+"""The image files and limits of the core, without bpy: formats by name, a banded PNG writer, memory checks."""
+
+import struct
+import zlib
+
+import numpy as np
+import pytest
+
+from raytrace_addon.core import Camera, Settings, TileTracer, render
+from raytrace_addon.core.demo import demo_scene
+from raytrace_addon.core.errors import SettingError
+from raytrace_addon.core.image import BAND_ROWS, FILE_FORMATS, output_format, to_8bit, write_png
+from raytrace_addon.core.film import AUX_OUTPUTS, COLOUR_BYTES, LINEAR, SRGB8, Film
+from raytrace_addon.core.limits import PASS_BYTES, check_memory, frame_bytes
+
+
+def camera(nx, ny):
+    return Camera(e=np.zeros(3), u=np.array([1.0, 0, 0]), v=np.array([0, 1.0, 0]), w=np.array([0, 0, 1.0]),
+                  nx=nx, ny=ny, l=-1.0, r=1.0, b=-1.0, t=1.0, d=1.0)
+
+
+def test_formats_by_extension():
+    assert output_format("a/b.PNG") == "PNG" and output_format("x.jpeg") == "JPEG"
+    assert output_format("x.exr") == "OPEN_EXR" and set(FILE_FORMATS.values()) >= {"TIFF", "OPEN_EXR", "JPEG"}
+    with pytest.raises(SettingError, match="no extension"):
+        output_format("picture")
+    with pytest.raises(SettingError, match="cannot write .gif images"):
+        output_format("picture.gif")
+
+
+def test_png_in_bands_is_the_whole_frame_at_8_bits(tmp_path):
+    rgba = np.random.default_rng(3).random((2 * BAND_ROWS + 5, 9, 4)).astype(np.float32) * 1.2
+    path = tmp_path / "x.png"
+    write_png(path, rgba)
+    data = path.read_bytes()
+    assert struct.unpack(">II", data[16:24]) == (9, 2 * BAND_ROWS + 5)
+    chunks, position = [], 8
+    while position < len(data):
+        (length,) = struct.unpack(">I", data[position:position + 4])
+        kind, body = data[position + 4:position + 8], data[position + 8:position + 8 + length]
+        assert struct.unpack(">I", data[position + 8 + length:position + 12 + length])[0] == zlib.crc32(kind + body)
+        chunks.append((kind, body))
+        position += 12 + length
+    raw = zlib.decompress(b"".join(body for kind, body in chunks if kind == b"IDAT"))
+    rows = np.frombuffer(raw, dtype=np.uint8).reshape(2 * BAND_ROWS + 5, 1 + 9 * 4)
+    np.testing.assert_array_equal(rows[:, 1:].reshape(-1, 9, 4), to_8bit(rgba))
+    assert chunks[-1][0] == b"IEND"
+
+
+def test_frame_bytes_are_what_the_film_allocates():
+    orthographic = Camera(e=np.zeros(3), u=np.array([1.0, 0, 0]), v=np.array([0, 1.0, 0]), w=np.array([0, 0, 1.0]),
+                          nx=5, ny=3, l=-1.0, r=1.0, b=-1.0, t=1.0, projection="ORTHOGRAPHIC")
+    for encoding, colour in ((LINEAR, "rgba"), (SRGB8, "rgba8")):
+        result = Film(orthographic, AUX_OUTPUTS, encoding).result
+        allocated = sum(getattr(result, name).nbytes for name in (colour,) + AUX_OUTPUTS)
+        assert frame_bytes(5, 3, AUX_OUTPUTS, COLOUR_BYTES[encoding]) == allocated
+    assert set(PASS_BYTES) == set(AUX_OUTPUTS)
+
+
+def test_a_frame_too_big_is_refused_before_allocating():
+    with pytest.raises(SettingError, match=r"a 65536 x 65536 render needs about 6\d.\d GiB of memory"):
+        TileTracer(camera(65536, 65536), demo_scene(), Settings())
+    with pytest.raises(SettingError, match="needs about 2.0 GiB of memory, and 1.0 GiB is free"):
+        check_memory(2 * 2**30, "this", available=2**30)
+    assert render(camera(4, 4), demo_scene(), Settings()).rgba.shape == (4, 4, 4)
