@@ -5,6 +5,7 @@ block, so the Render Result fills in tile by tile and a cancelled render keeps
 exactly the tiles that were finished.
 """
 
+import threading
 import traceback
 
 import bpy
@@ -17,6 +18,12 @@ from .api import scene_settings, skipped_message
 from .scene import read_scene, render_notes
 
 ENGINE_ID = "RAYTRACE_EUVW"
+
+# Blender crashes when an engine type is freed under a running render, so the add-on's
+# unregister (registration.unregister_engine) stops running renders and leaves the engine
+# class registered until the last one has ended.
+_renders = {"running": 0, "stop": False, "unregister_pending": False}
+_renders_lock = threading.Lock()
 
 # Built-in panels whose settings the tracer honours (camera, lights, world and
 # material colour, output and colour management): they get our engine added to
@@ -100,6 +107,8 @@ class RaytraceRenderEngine(bpy.types.RenderEngine):
 
     def render(self, depsgraph):
         """A UserError becomes the render's error message; anything else is reported as a bug."""
+        with _renders_lock:
+            _renders["running"] += 1
         try:
             self.render_frame(depsgraph)
         except UserError as error:
@@ -107,6 +116,9 @@ class RaytraceRenderEngine(bpy.types.RenderEngine):
         except Exception as error:
             traceback.print_exc()
             self.fail(f"{internal_error_message(error)}; the traceback is in the system console")
+        finally:
+            with _renders_lock:
+                _renders["running"] -= 1
 
     def fail(self, message):
         self.error_set(message)
@@ -138,7 +150,7 @@ class RaytraceRenderEngine(bpy.types.RenderEngine):
                 self.write_tile(tracer, tile, view_layer, pass_index)
                 self.update_progress(done / total)
                 self.update_stats("", f"Ray Tracer | Tile {done}/{total}")
-                if self.test_break():
+                if _renders["stop"] or self.test_break():  # the add-on is being unregistered, or Esc
                     break
         finally:
             tiles.close()
@@ -171,6 +183,38 @@ def _compatible_panels():
             continue
         if "BLENDER_RENDER" in engines or panel.__name__ in _NODE_PANELS:
             yield panel
+
+
+def register_engine():
+    """Register the engine class, unless it is still registered, waiting for a render to end."""
+    _renders["stop"] = False
+    if _renders["unregister_pending"]:
+        _renders["unregister_pending"] = False
+        return
+    bpy.utils.register_class(RaytraceRenderEngine)
+
+
+def unregister_engine():
+    """Unregister the engine class now, or, while a render runs, stop it and unregister after it."""
+    with _renders_lock:
+        if _renders["running"]:
+            _renders["stop"] = _renders["unregister_pending"] = True
+    if _renders["unregister_pending"]:
+        bpy.app.timers.register(_unregister_when_idle, first_interval=0.1)
+    else:
+        bpy.utils.unregister_class(RaytraceRenderEngine)
+
+
+def _unregister_when_idle():
+    """A timer on the main thread: unregister the engine once no render job holds it (None: done)."""
+    if not _renders["unregister_pending"]:
+        return None  # registered again meanwhile
+    job_running = getattr(bpy.app, "is_job_running", None)
+    if _renders["running"] or (job_running is not None and job_running("RENDER")):
+        return 0.2
+    _renders["unregister_pending"] = False
+    bpy.utils.unregister_class(RaytraceRenderEngine)
+    return None
 
 
 def register():

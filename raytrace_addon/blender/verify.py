@@ -58,8 +58,11 @@ SLACK_ULPS = 3.0
 # A face normal computed from float32 vertices turns by about (coordinate
 # rounding) / (edge length); this many ulps of radius / shortest edge bound it.
 NORMAL_ULPS = 4.0
-# Our camera rays against Blender's view_frame and world matrix (float32).
-CAMERA_ULPS = 8.0
+# Our camera rays against Blender's camera matrices (float32): the projection's P00 and P02
+# carry about 3 roundings each (the view plane's corners, their difference and quotient),
+# the rotation about 3 more, normalising 2; measured at most 9.4 ulps over test_verify_random's
+# 400 scenes (the view_frame corners used before gave 4.2, but for the size before truncation).
+CAMERA_ULPS = 12.0
 # How far a mesh's vertices may lie off the sphere traced for it (unit space): the
 # scene reader's own rule (fitting.SPHERE_SPREAD_TOLERANCE). Blender's UV spheres
 # measure 1.7e-6 and its ico spheres 1.1e-5 at most.
@@ -659,39 +662,47 @@ def _hit_face_rho(model, k, face):
 def blender_camera_rays(scene, depsgraph, pixels, nx, ny):
     """Blender's own ray through each pixel centre: origin, unit direction, t_min, t_max.
 
-    From the camera's view_frame (which applies sensor fit, shift and pixel
-    aspect) and its world matrix with the scale divided out, as Blender renders;
-    the clip range from the camera's data. Independent of our scene reader.
+    From the projection matrix Blender computes for the rendered nx x ny raster
+    (Object.calc_matrix_camera: sensor fit, shift and pixel aspect of the integer
+    render size, as F12 uses; Camera.view_frame uses the size before the percentage
+    is applied and truncated, so its frame is off by up to a pixel's rounding) and
+    the world matrix with the scale divided out; the clip range from the camera's
+    data. Independent of our scene reader.
     """
     if scene.camera is None:
         raise VerifyError(f"scene '{scene.name}' has no active camera")
     camera = scene.camera.evaluated_get(depsgraph)
-    corners = np.array([corner[:] for corner in camera.data.view_frame(scene=scene)], dtype=np.float64)
+    render = scene.render
+    projection = np.array(camera.calc_matrix_camera(
+        depsgraph, x=nx, y=ny, scale_x=render.pixel_aspect_x, scale_y=render.pixel_aspect_y), dtype=np.float64)
     matrix = np.array(camera.matrix_world, dtype=np.float64)
     rotation = matrix[:3, :3] / np.linalg.norm(matrix[:3, :3], axis=0)
+    ortho = camera.data.type == "ORTHO"
+    # x_ndc = (P00 x + P02 z) / -z, which is P00 x - P02 at z = -1 (perspective), or P00 x + P03
+    # (orthographic); y likewise.
+    offset = projection[:2, 3] if ortho else -projection[:2, 2]
+    scale = np.array([projection[0, 0], projection[1, 1]])
     i, j = pixels % nx + 0.5, pixels // nx + 0.5
-    x_lo, x_hi = corners[:, 0].min(), corners[:, 0].max()
-    y_lo, y_hi = corners[:, 1].min(), corners[:, 1].max()
-    x = x_lo + (x_hi - x_lo) * i / nx
-    y = y_lo + (y_hi - y_lo) * j / ny
+    x = (2.0 * i / nx - 1.0 - offset[0]) / scale[0]
+    y = (2.0 * j / ny - 1.0 - offset[1]) / scale[1]
+    frame_width = 2.0 / scale[0]  # at unit distance (perspective), in world units (orthographic)
     w = rotation[:, 2]
-    if camera.data.type == "ORTHO":
+    if ortho:
         origin = matrix[:3, 3] + np.column_stack((x, y, np.zeros_like(x))) @ rotation.T
         direction = np.broadcast_to(-w, origin.shape)
     else:
-        local = np.column_stack((x, y, np.full_like(x, corners[0, 2])))
-        direction = local @ rotation.T
+        direction = np.column_stack((x, y, -np.ones_like(x))) @ rotation.T
         direction = direction / np.linalg.norm(direction, axis=1)[:, None]
         origin = np.broadcast_to(matrix[:3, 3], direction.shape)
     depth_per_distance = -(direction @ w)
     with np.errstate(divide="ignore"):
         t_min = camera.data.clip_start / depth_per_distance
         t_max = camera.data.clip_end / depth_per_distance
-    return origin, direction, t_min, t_max, x_hi - x_lo
+    return origin, direction, t_min, t_max, frame_width
 
 
 def camera_agrees(o, d, o_bl, d_bl, frame_width):
-    """Our viewing rays are Blender's to float32 precision (view_frame and matrices are float32).
+    """Our viewing rays are Blender's to float32 precision (its camera matrices are float32).
 
     Directions: 8 ulps (corner rounding, rotation rounding, normalising).
     Origins: 8 ulps of the coordinates and of the frame's width (orthographic offsets).

@@ -4,6 +4,7 @@ import contextlib
 import math
 
 import bpy
+import numpy as np
 
 import raytrace_addon
 
@@ -48,3 +49,26 @@ def add_sphere(scene, name, location, radius, pass_index=0):
     obj.name = name
     obj.pass_index = pass_index
     return obj
+
+
+def snapshot():
+    """The state of bpy.data that a reader could disturb: every ID with its key properties."""
+    state = {}
+    for collection_name in ("objects", "meshes", "materials", "lights", "cameras", "worlds", "images",
+                            "collections", "node_groups", "scenes"):
+        for block in getattr(bpy.data, collection_name):
+            entry = [block.name_full, block.users, block.is_evaluated]
+            if collection_name == "objects":
+                entry += [tuple(map(tuple, block.matrix_world)), block.hide_render, block.hide_get(),
+                          len(block.modifiers), tuple(s.material.name if s.material else "" for s in block.material_slots)]
+            elif collection_name == "meshes":
+                co = np.empty(len(block.vertices) * 3, dtype=np.float32)
+                block.vertices.foreach_get("co", co)
+                entry += [co.tobytes(), len(block.polygons)]
+            elif collection_name == "images":
+                entry += [tuple(block.size), block.is_dirty]
+            elif collection_name == "scenes":
+                entry += [block.frame_current, block.camera.name if block.camera else None,
+                          block.render.resolution_x, block.render.resolution_y]
+            state[(collection_name, block.name_full)] = entry
+    return state

@@ -12,6 +12,7 @@ from conftest import (
 )
 
 import bmesh  # noqa: E402
+from integration_scenes import snapshot  # noqa: E402
 from mathutils import Vector  # noqa: E402
 
 from raytrace_addon import trace_scene
@@ -730,29 +731,6 @@ def test_scene_and_depsgraph_must_match(empty_scene):
     assert (trace_scene(other).camera.nx, trace_scene(other).camera.ny) == (12, 10)
     with pytest.raises(SceneError, match="belongs to scene"):
         read_scene(other, bpy.context.evaluated_depsgraph_get())
-
-
-def snapshot():
-    """The state of bpy.data that a reader could disturb: every ID with its key properties."""
-    state = {}
-    for collection_name in ("objects", "meshes", "materials", "lights", "cameras", "worlds", "images",
-                            "collections", "node_groups", "scenes"):
-        for block in getattr(bpy.data, collection_name):
-            entry = [block.name_full, block.users, block.is_evaluated]
-            if collection_name == "objects":
-                entry += [tuple(map(tuple, block.matrix_world)), block.hide_render, block.hide_get(),
-                          len(block.modifiers), tuple(s.material.name if s.material else "" for s in block.material_slots)]
-            elif collection_name == "meshes":
-                co = np.empty(len(block.vertices) * 3, dtype=np.float32)
-                block.vertices.foreach_get("co", co)
-                entry += [co.tobytes(), len(block.polygons)]
-            elif collection_name == "images":
-                entry += [tuple(block.size), block.is_dirty]
-            elif collection_name == "scenes":
-                entry += [block.frame_current, block.camera.name if block.camera else None,
-                          block.render.resolution_x, block.render.resolution_y]
-            state[(collection_name, block.name_full)] = entry
-    return state
 
 
 def test_trace_scene_changes_nothing(empty_scene):
