@@ -15,6 +15,7 @@ the free memory before anything is traced.
 import importlib.util
 import sys
 
+from ..core import render
 from ..core.errors import SettingError, check_count
 from ..core.image import FLOAT_FORMATS, output_format, write_png
 from ..core.limits import MAX_RESOLUTION, MAX_SAMPLES, MIN_RESOLUTION, check_render_size
@@ -57,29 +58,29 @@ def check_arguments(args):
     return file_format
 
 
-def render_demo(args, extra_bytes):
+def read_demo(args, extra_bytes):
     nx, ny = args.resolution or (640, 360)
     samples = DEMO_SAMPLES if args.samples is None else args.samples
     if importlib.util.find_spec("bpy") is None:
-        from ..core import Settings, render
+        from ..core import Settings
         from ..core.demo import demo_camera, demo_scene
 
         print("raytrace_addon render: no bpy module: the demo scene through the numpy core alone", file=sys.stderr)
         check_render_size(nx, ny, extra_bytes_per_pixel=extra_bytes)
-        return render(demo_camera(nx, ny), demo_scene(), Settings(samples=samples)).rgba
+        return demo_camera(nx, ny), demo_scene(), Settings(samples=samples)
     from ..blender.demo import build_demo_scene
 
-    return trace_frame(build_demo_scene(nx, ny), {"samples": samples}, "demo scene", extra_bytes)
+    return read_frame(build_demo_scene(nx, ny), {"samples": samples}, "demo scene", extra_bytes)
 
 
-def render_blend(args, extra_bytes):
+def read_blend(args, extra_bytes):
     scene = open_blend(args.blend, "rendering a .blend file", args.resolution)
     settings = {} if args.samples is None else {"samples": args.samples}
-    return trace_frame(scene, settings, args.blend, extra_bytes)
+    return read_frame(scene, settings, args.blend, extra_bytes)
 
 
-def trace_frame(scene, overrides, label, extra_bytes):
-    """The frame's linear RGBA as F12 renders it (colour only), the add-on registered meanwhile.
+def read_frame(scene, overrides, label, extra_bytes):
+    """(camera, scene data, settings) to render as F12 would (colour only), the add-on registered meanwhile.
 
     Refuses a scene without spheres (as Render to Image does) and a frame that
     cannot fit in memory; names skipped objects and prints the reading's notes on stderr.
@@ -87,7 +88,6 @@ def trace_frame(scene, overrides, label, extra_bytes):
     from ..blender.api import require_spheres, skipped_message
     from ..blender.engine import engine_settings
     from ..blender.scene import read_scene
-    from ..core import render
     from ..core.errors import UserError
 
     try:
@@ -102,7 +102,7 @@ def trace_frame(scene, overrides, label, extra_bytes):
         print(f"raytrace_addon render: {skipped_message(reading.skipped)}", file=sys.stderr)
     for note in reading.notes:  # approximations made, such as an area light traced as a point
         print(f"raytrace_addon render: note: {note}", file=sys.stderr)
-    return render(reading.camera, reading.data, settings).rgba
+    return reading.camera, reading.data, settings
 
 
 def write(path, rgba, file_format, shown_name):
@@ -120,8 +120,9 @@ def write(path, rgba, file_format, shown_name):
 def run(args):
     file_format = check_arguments(args)
     extra_bytes = output_bytes_per_pixel(file_format)
+    camera, data, settings = read_demo(args, extra_bytes) if args.blend is None else read_blend(args, extra_bytes)
+    # Everything is read and checked: the temporary file exists while the frame is traced and written.
     with atomic_output(args.output) as temp:
-        rgba = render_demo(args, extra_bytes) if args.blend is None else render_blend(args, extra_bytes)
-        write(temp, rgba, file_format, args.output)
+        write(temp, render(camera, data, settings).rgba, file_format, args.output)
     print(f"wrote {args.output}")
     return 0
