@@ -6,7 +6,7 @@ import os
 import sys
 
 from ..core.errors import UserError
-from . import CommandError, blender_quiet, check_output, open_blend, require_bpy
+from . import CommandError, atomic_output, blender_quiet, check_output, open_blend, require_bpy
 
 DEMOS = ("practice1", "practice2", "practice3")
 
@@ -78,11 +78,12 @@ def save_practice(name, path):
     scene = bpy.context.scene
     scene.name = name
     build_practice(practice(name), scene)
-    try:
-        with blender_quiet():
-            bpy.ops.wm.save_as_mainfile(filepath=os.path.abspath(path))
-    except RuntimeError as error:
-        raise CommandError(f"cannot write {path}: {str(error).strip()}") from None
+    with atomic_output(path) as temp:
+        try:
+            with blender_quiet():
+                bpy.ops.wm.save_as_mainfile(filepath=temp, copy=True)
+        except RuntimeError as error:
+            raise CommandError(f"cannot write {path}: {str(error).strip()}") from None
 
 
 def demo_scene_explanations(args, settings):

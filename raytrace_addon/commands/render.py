@@ -87,7 +87,7 @@ def read_frame(scene, overrides, label, extra_bytes):
     """
     from ..blender.api import require_spheres, skipped_message
     from ..blender.engine import engine_settings
-    from ..blender.scene import read_scene
+    from ..blender.scene import read_scene, render_notes
     from ..core.errors import UserError
 
     try:
@@ -100,7 +100,7 @@ def read_frame(scene, overrides, label, extra_bytes):
         raise CommandError(f"{label}: {error}") from None
     if reading.skipped:
         print(f"raytrace_addon render: {skipped_message(reading.skipped)}", file=sys.stderr)
-    for note in reading.notes:  # approximations made, such as an area light traced as a point
+    for note in render_notes(reading, settings):  # what is ignored or approximated, as F12 reports it
         print(f"raytrace_addon render: note: {note}", file=sys.stderr)
     return reading.camera, reading.data, settings
 

@@ -9,7 +9,7 @@ status 0 when nothing disagrees beyond what the meshes and float32 explain,
 import sys
 
 from ..core.errors import UserError
-from . import CommandError, addon_registered, check_output, open_blend, require_bpy
+from . import CommandError, addon_registered, atomic_output, check_output, open_blend, require_bpy
 
 GENUINE_EXIT = 3
 
@@ -65,11 +65,12 @@ def run(args):
         report = verify(args)
         print("\n".join(report.summary()))
         if args.json:
-            try:
-                with open(args.json, "w", encoding="utf-8") as out:
-                    out.write(report.to_json(indent=1))
-            except OSError as error:
-                raise CommandError(f"cannot write {args.json}: {error.strerror}") from None
+            with atomic_output(args.json) as temp:
+                try:
+                    with open(temp, "w", encoding="utf-8") as out:
+                        out.write(report.to_json(indent=1))
+                except OSError as error:
+                    raise CommandError(f"cannot write {args.json}: {error.strerror}") from None
     except CommandError as error:
         print(f"raytrace_addon verify: {error}", file=sys.stderr)
         return 1

@@ -278,10 +278,10 @@ def test_notes_and_skipped_objects_are_printed(tmp_path):
     bpy.context.scene.collection.objects.link(area)
     path = tmp_path / "area.blend"
     bpy.ops.wm.save_as_mainfile(filepath=str(path), copy=True)
-    run = cli(path, "-o", tmp_path / "out.png")
+    run = cli(path, "-o", tmp_path / "out.png", "--samples", 1, "--resolution", 30, 20)
     assert run.returncode == 0, run.stderr
     assert "raytrace_addon render: Skipped 1 object: Cube" in run.stderr
-    assert "raytrace_addon render: note: Panel: " in run.stderr, run.stderr
+    assert "raytrace_addon render: note: light 'Panel': at 1 sample a pixel sees only" in run.stderr, run.stderr
 
 
 def test_no_spheres_is_refused_as_the_operator_refuses_it(tmp_path):
