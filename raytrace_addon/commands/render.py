@@ -17,6 +17,7 @@ import sys
 
 from ..core import render
 from ..core.errors import SettingError, check_count
+from ..core.film import COLOUR_BYTES, LINEAR, SRGB8
 from ..core.image import FLOAT_FORMATS, output_format, write_png
 from ..core.limits import MAX_RESOLUTION, MAX_SAMPLES, MIN_RESOLUTION, check_render_size
 from . import CommandError, addon_registered, atomic_output, check_output, open_blend, require_bpy
@@ -37,11 +38,17 @@ def add_arguments(parser):
                              "(default: the file's render size; 640 360 for the demo)")
 
 
-def output_bytes_per_pixel(file_format):
-    """Memory the writer adds per pixel: none for our PNG (bands), Blender's image buffer for the others."""
+def film_encoding(file_format):
+    """PNG: the film encodes 8 bits as tiles finish (core.film.SRGB8) and our writer takes them as they are;
+    Blender's writers take float32 (converted to 8 bits in place for 8-bit formats)."""
+    return SRGB8 if file_format == "PNG" else LINEAR
+
+
+def frame_memory(file_format):
+    """(colour bytes of the film, bytes Blender's image adds) per pixel for this output."""
     if file_format == "PNG":
-        return 0
-    return 16 if file_format in FLOAT_FORMATS else 4
+        return COLOUR_BYTES[SRGB8], 0
+    return COLOUR_BYTES[LINEAR], 16 if file_format in FLOAT_FORMATS else 4
 
 
 def check_arguments(args):
@@ -58,7 +65,7 @@ def check_arguments(args):
     return file_format
 
 
-def read_demo(args, extra_bytes):
+def read_demo(args, memory):
     nx, ny = args.resolution or (640, 360)
     samples = DEMO_SAMPLES if args.samples is None else args.samples
     if importlib.util.find_spec("bpy") is None:
@@ -66,20 +73,20 @@ def read_demo(args, extra_bytes):
         from ..core.demo import demo_camera, demo_scene
 
         print("raytrace_addon render: no bpy module: the demo scene through the numpy core alone", file=sys.stderr)
-        check_render_size(nx, ny, extra_bytes_per_pixel=extra_bytes)
+        check_render_size(nx, ny, colour_bytes=memory[0], extra_bytes_per_pixel=memory[1])
         return demo_camera(nx, ny), demo_scene(), Settings(samples=samples)
     from ..blender.demo import build_demo_scene
 
-    return read_frame(build_demo_scene(nx, ny), {"samples": samples}, "demo scene", extra_bytes)
+    return read_frame(build_demo_scene(nx, ny), {"samples": samples}, "demo scene", memory)
 
 
-def read_blend(args, extra_bytes):
+def read_blend(args, memory):
     scene = open_blend(args.blend, "rendering a .blend file", args.resolution)
     settings = {} if args.samples is None else {"samples": args.samples}
-    return read_frame(scene, settings, args.blend, extra_bytes)
+    return read_frame(scene, settings, args.blend, memory)
 
 
-def read_frame(scene, overrides, label, extra_bytes):
+def read_frame(scene, overrides, label, memory):
     """(camera, scene data, settings) to render as F12 would (colour only), the add-on registered meanwhile.
 
     Refuses a scene without spheres (as Render to Image does) and a frame that
@@ -95,7 +102,8 @@ def read_frame(scene, overrides, label, extra_bytes):
             reading = read_scene(scene)
             settings = engine_settings(scene, **overrides)
         require_spheres(reading)
-        check_render_size(reading.camera.nx, reading.camera.ny, extra_bytes_per_pixel=extra_bytes)
+        check_render_size(reading.camera.nx, reading.camera.ny, colour_bytes=memory[0],
+                          extra_bytes_per_pixel=memory[1])
     except UserError as error:
         raise CommandError(f"{label}: {error}") from None
     if reading.skipped:
@@ -105,24 +113,24 @@ def read_frame(scene, overrides, label, extra_bytes):
     return reading.camera, reading.data, settings
 
 
-def write(path, rgba, file_format, shown_name):
+def write(path, result, file_format, shown_name):
     if file_format != "PNG":
         from ..blender.images import save_file
 
-        save_file(path, rgba, file_format, shown_name)
+        save_file(path, result.rgba, file_format, shown_name)
         return
     try:
-        write_png(path, rgba)
+        write_png(path, result.rgba8)
     except OSError as error:
         raise CommandError(f"cannot write {shown_name}: {error.strerror}") from None
 
 
 def run(args):
     file_format = check_arguments(args)
-    extra_bytes = output_bytes_per_pixel(file_format)
-    camera, data, settings = read_demo(args, extra_bytes) if args.blend is None else read_blend(args, extra_bytes)
+    memory = frame_memory(file_format)
+    camera, data, settings = read_demo(args, memory) if args.blend is None else read_blend(args, memory)
     # Everything is read and checked: the temporary file exists while the frame is traced and written.
     with atomic_output(args.output) as temp:
-        write(temp, render(camera, data, settings).rgba, file_format, args.output)
+        write(temp, render(camera, data, settings, encoding=film_encoding(file_format)), file_format, args.output)
     print(f"wrote {args.output}")
     return 0

@@ -1,8 +1,10 @@
 """From linear radiance to a picture file: sRGB encoding, the output formats, a PNG writer (stdlib only).
 
-8-bit pictures are converted a band of rows at a time, so the whole frame is
-never held in float64 (a 7680 x 4320 frame is 0.5 GiB as the float32 the
-tracer renders; in float64 it would be 2 GiB more).
+8-bit pictures are never held in float64 as a whole frame: the film encodes its
+blocks to 8 bits as they finish (core.film.SRGB8), and the PNG writer compresses
+that 8-bit image a band of rows at a time; bands_8bit converts a float32 frame a
+band at a time for Blender's writers (a 7680 x 4320 frame is 0.5 GiB in float32,
+0.13 GiB in 8 bits; in float64 it was 2 GiB more).
 """
 
 import os
@@ -63,13 +65,15 @@ def _chunk(kind, data):
     return struct.pack(">I", len(data)) + body + struct.pack(">I", zlib.crc32(body) & 0xFFFFFFFF)
 
 
-def write_png(path, rgba):
-    """Write linear RGBA (row 0 at the bottom) as an 8-bit sRGB PNG, a band of rows at a time."""
-    ny, nx = rgba.shape[:2]
+def write_png(path, rgba8):
+    """Write 8-bit sRGB RGBA (ny, nx, 4) uint8, row 0 at the bottom (core.film's SRGB8 image), as a PNG."""
+    ny, nx = rgba8.shape[:2]
+    top_first = rgba8[::-1]
     compressor = zlib.compressobj(6)
     with open(path, "wb") as handle:
         handle.write(b"\x89PNG\r\n\x1a\n" + _chunk(b"IHDR", struct.pack(">IIBBBBB", nx, ny, 8, 6, 0, 0, 0)))
-        for band in bands_8bit(rgba):
+        for top in range(0, ny, BAND_ROWS):
+            band = top_first[top:top + BAND_ROWS]
             raw = np.zeros((band.shape[0], 1 + nx * 4), dtype=np.uint8)  # filter byte 0 per row
             raw[:, 1:] = band.reshape(band.shape[0], nx * 4)
             data = compressor.compress(raw.tobytes())

@@ -37,7 +37,31 @@ def frame_bytes(nx, ny, outputs=(), colour_bytes=16):
     return nx * ny * (colour_bytes + sum(PASS_BYTES.get(name, 0) for name in outputs))
 
 
+# A cap on the memory a render may take (bytes, or with a K, M or G suffix: "4G"), for shared
+# machines and farms; the smaller of it and what the system has free applies.
+MEMORY_LIMIT_VARIABLE = "RAYTRACE_MEMORY_LIMIT"
+
+
+def memory_limit():
+    """RAYTRACE_MEMORY_LIMIT in bytes, or None when unset; a SettingError when unreadable."""
+    text = os.environ.get(MEMORY_LIMIT_VARIABLE, "").strip()
+    if not text:
+        return None
+    factor = {"K": 2**10, "M": 2**20, "G": 2**30}.get(text[-1].upper(), 1)
+    try:
+        return int(float(text[:-1] if factor > 1 else text) * factor)
+    except ValueError:
+        raise SettingError(f"{MEMORY_LIMIT_VARIABLE}={text!r} is not a number of bytes (such as 4G)") from None
+
+
 def available_memory():
+    """Bytes a render may take: the smaller of RAYTRACE_MEMORY_LIMIT and what the system can give
+    without swapping (Linux: MemAvailable; elsewhere its physical memory); None if neither is known."""
+    known = [n for n in (memory_limit(), system_memory()) if n is not None]
+    return min(known) if known else None
+
+
+def system_memory():
     """Bytes the system can give without swapping (Linux: MemAvailable), else its physical memory, else None."""
     try:
         with open("/proc/meminfo") as meminfo:
@@ -60,7 +84,7 @@ def check_memory(needed, what, available=None):
     """Refuse `what` if it needs more bytes than are available."""
     available = available_memory() if available is None else available
     if available is not None and needed > available:
-        raise SettingError(f"{what} needs about {_gib(needed)} of memory, and {_gib(available)} is free")
+        raise SettingError(f"{what} needs about {_gib(needed)} of memory, and {_gib(available)} is available")
 
 
 def check_render_size(nx, ny, outputs=(), colour_bytes=16, extra_bytes_per_pixel=0):

@@ -261,11 +261,13 @@ def test_a_full_disk_loses_nothing(blend, small_disk, extension):
 @pytest.mark.parametrize("args, words", [
     (["--samples", "100000"], "--samples must be at most 32, not 100000"),
     (["--samples", "0"], "--samples must be at least 1, not 0"),
-    (["--resolution", "65536", "65536"], "a 65536 x 65536 render needs about"),
+    (["--resolution", "65536", "65536"], "a 65536 x 65536 render needs about 16.5 GiB of memory, and 2.0 GiB"),
     (["--resolution", "1", "1"], "--resolution 1 1: Blender renders 4 to 65536 pixels a side"),
     (["--resolution", "100000", "2"], "--resolution 100000 2: Blender renders 4 to 65536 pixels a side"),
 ])
-def test_limits_are_refused_in_one_line_before_any_work(blend, tmp_path, args, words):
+def test_limits_are_refused_in_one_line_before_any_work(blend, tmp_path, args, words, monkeypatch):
+    # The memory the render may take, capped (RAYTRACE_MEMORY_LIMIT) so the test means the same on any machine.
+    monkeypatch.setenv("RAYTRACE_MEMORY_LIMIT", "2G")
     out = tmp_path / "out.png"
     run = cli(blend, "-o", out, *args)
     assert_clean_failure(run, words)

@@ -11,7 +11,7 @@ from raytrace_addon.core.demo import demo_scene
 from raytrace_addon.core.errors import SettingError
 from raytrace_addon.core.image import BAND_ROWS, FILE_FORMATS, output_format, to_8bit, write_png
 from raytrace_addon.core.film import AUX_OUTPUTS, COLOUR_BYTES, LINEAR, SRGB8, Film
-from raytrace_addon.core.limits import PASS_BYTES, check_memory, frame_bytes
+from raytrace_addon.core.limits import PASS_BYTES, available_memory, check_memory, frame_bytes
 
 
 def camera(nx, ny):
@@ -28,10 +28,11 @@ def test_formats_by_extension():
         output_format("picture.gif")
 
 
-def test_png_in_bands_is_the_whole_frame_at_8_bits(tmp_path):
+def test_png_in_bands_is_the_films_8_bit_image(tmp_path):
     rgba = np.random.default_rng(3).random((2 * BAND_ROWS + 5, 9, 4)).astype(np.float32) * 1.2
+    top_first = to_8bit(rgba)
     path = tmp_path / "x.png"
-    write_png(path, rgba)
+    write_png(path, top_first[::-1])  # the film's SRGB8 image: row 0 at the bottom
     data = path.read_bytes()
     assert struct.unpack(">II", data[16:24]) == (9, 2 * BAND_ROWS + 5)
     chunks, position = [], 8
@@ -43,8 +44,14 @@ def test_png_in_bands_is_the_whole_frame_at_8_bits(tmp_path):
         position += 12 + length
     raw = zlib.decompress(b"".join(body for kind, body in chunks if kind == b"IDAT"))
     rows = np.frombuffer(raw, dtype=np.uint8).reshape(2 * BAND_ROWS + 5, 1 + 9 * 4)
-    np.testing.assert_array_equal(rows[:, 1:].reshape(-1, 9, 4), to_8bit(rgba))
+    np.testing.assert_array_equal(rows[:, 1:].reshape(-1, 9, 4), top_first)
     assert chunks[-1][0] == b"IEND"
+
+
+def test_the_films_8_bit_image_is_the_float_image_encoded():
+    linear = render(camera(37, 21), demo_scene(), Settings(samples=2, tile_size=8))
+    encoded = render(camera(37, 21), demo_scene(), Settings(samples=2, tile_size=8), encoding=SRGB8)
+    np.testing.assert_array_equal(encoded.rgba8, to_8bit(linear.rgba)[::-1])
 
 
 def test_frame_bytes_are_what_the_film_allocates():
@@ -57,9 +64,19 @@ def test_frame_bytes_are_what_the_film_allocates():
     assert set(PASS_BYTES) == set(AUX_OUTPUTS)
 
 
+def test_the_memory_limit_variable(monkeypatch):
+    monkeypatch.setenv("RAYTRACE_MEMORY_LIMIT", "1.5G")
+    assert available_memory() == int(1.5 * 2**30)
+    with pytest.raises(SettingError, match=r"a 9000 x 9000 render needs about 1.7 GiB of memory, and 1.5 GiB is available"):
+        TileTracer(camera(9000, 9000), demo_scene(), Settings())
+    monkeypatch.setenv("RAYTRACE_MEMORY_LIMIT", "lots")
+    with pytest.raises(SettingError, match="RAYTRACE_MEMORY_LIMIT='lots' is not a number of bytes"):
+        available_memory()
+
+
 def test_a_frame_too_big_is_refused_before_allocating():
     with pytest.raises(SettingError, match=r"a 65536 x 65536 render needs about 6\d.\d GiB of memory"):
         TileTracer(camera(65536, 65536), demo_scene(), Settings())
-    with pytest.raises(SettingError, match="needs about 2.0 GiB of memory, and 1.0 GiB is free"):
+    with pytest.raises(SettingError, match="needs about 2.0 GiB of memory, and 1.0 GiB is available"):
         check_memory(2 * 2**30, "this", available=2**30)
     assert render(camera(4, 4), demo_scene(), Settings()).rgba.shape == (4, 4, 4)
