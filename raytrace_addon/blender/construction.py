@@ -349,9 +349,12 @@ LAST_EXPLANATION = {}
 
 def _pixel(operator, scene):
     """The operator's (i, j), else the scene's explain_pixel_i / _j."""
+    from .properties import chosen_pixel
+
     props = getattr(scene, "raytrace", None)
-    i = operator.i if operator.properties.is_property_set("i") or props is None else props.explain_pixel_i
-    j = operator.j if operator.properties.is_property_set("j") or props is None else props.explain_pixel_j
+    scene_i, scene_j = chosen_pixel(scene) if props is not None else (0, 0)
+    i = operator.i if operator.properties.is_property_set("i") or props is None else scene_i
+    j = operator.j if operator.properties.is_property_set("j") or props is None else scene_j
     return int(i), int(j)
 
 
@@ -519,6 +522,10 @@ def draw_pixel_panel(layout, scene):
         col = layout.column(align=True)
         col.prop(props, "explain_pixel_i", text="Pixel i")
         col.prop(props, "explain_pixel_j", text="j")
+        if props.explain_pixel_i < 0 or props.explain_pixel_j < 0:
+            from .properties import chosen_pixel
+
+            col.label(text="-1: the middle, ({}, {})".format(*chosen_pixel(scene)))
     col = layout.column()
     col.operator("raytrace.pick_pixel", icon="EYEDROPPER")
     col.operator(RAYTRACE_OT_explain_pixel.bl_idname, icon="INFO")

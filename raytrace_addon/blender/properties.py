@@ -18,21 +18,17 @@ VIEW_MODES = (
 )
 
 
-# The chosen pixel is kept under these keys; a pixel never chosen is the middle of the raster
-# (the corner (0, 0) is usually background, and the middle follows the render size).
-_PIXEL_KEYS = ("explain_pixel_i_chosen", "explain_pixel_j_chosen")
+def chosen_pixel(scene):
+    """The pixel (i, j) to explain and draw: -1 (the default) is the middle of the raster.
 
-
-def _pixel_get(settings, axis):
-    chosen = settings.get(_PIXEL_KEYS[axis])
-    if chosen is not None:
-        return int(chosen)
-    render = settings.id_data.render
-    return render_size(render.resolution_x, render.resolution_y, render.resolution_percentage)[axis] // 2
-
-
-def _pixel_set(settings, axis, value):
-    settings[_PIXEL_KEYS[axis]] = max(int(value), 0)
+    The corner (0, 0) is usually background, and the middle follows the render size. (A
+    computed default through get/set functions crashed the bpy 4.2 module at exit.)
+    """
+    settings = scene.raytrace
+    render = scene.render
+    nx, ny = render_size(render.resolution_x, render.resolution_y, render.resolution_percentage)
+    i, j = settings.explain_pixel_i, settings.explain_pixel_j
+    return (nx // 2 if i < 0 else i), (ny // 2 if j < 0 else j)
 
 
 class RaytraceSettings(bpy.types.PropertyGroup):
@@ -72,14 +68,13 @@ class RaytraceSettings(bpy.types.PropertyGroup):
         name="Image", description="Image datablock that Render to Image writes into", default="Raytrace",
     )
     explain_pixel_i: IntProperty(
-        name="i", description="Column of the pixel to explain and draw (0 = left; until set, the middle column)",
-        min=0, get=lambda self: _pixel_get(self, 0), set=lambda self, value: _pixel_set(self, 0, value),
+        name="i", description="Column of the pixel to explain and draw (0 = left; -1: the middle column)",
+        default=-1, min=-1,
     )
     explain_pixel_j: IntProperty(
-        name="j", description="Row of the pixel to explain and draw (0 = bottom; until set, the middle row)",
-        min=0, get=lambda self: _pixel_get(self, 1), set=lambda self, value: _pixel_set(self, 1, value),
+        name="j", description="Row of the pixel to explain and draw (0 = bottom; -1: the middle row)",
+        default=-1, min=-1,
     )
-
 
 def register():
     bpy.types.Scene.raytrace = PointerProperty(type=RaytraceSettings, name="Ray Tracer")

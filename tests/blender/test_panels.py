@@ -15,15 +15,18 @@ def registered():
 
 
 def test_the_pixel_to_explain_is_the_middle_until_chosen():
+    from raytrace_addon.blender.properties import chosen_pixel
+
     scene = new_scene(48, 32)
     settings = scene.raytrace
-    assert (settings.explain_pixel_i, settings.explain_pixel_j) == (24, 16)
+    assert (settings.explain_pixel_i, settings.explain_pixel_j) == (-1, -1)
+    assert chosen_pixel(scene) == (24, 16)
     # It follows the render size (integer arithmetic, as Blender's: 48 * 50 // 100).
     scene.render.resolution_percentage = 50
-    assert (settings.explain_pixel_i, settings.explain_pixel_j) == (12, 8)
+    assert chosen_pixel(scene) == (12, 8)
     settings.explain_pixel_i = 3
     scene.render.resolution_percentage = 100
-    assert (settings.explain_pixel_i, settings.explain_pixel_j) == (3, 16)
+    assert chosen_pixel(scene) == (3, 16)
     assert bpy.ops.raytrace.explain_pixel() == {"FINISHED"}
 
 
