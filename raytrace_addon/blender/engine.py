@@ -91,7 +91,7 @@ class RaytraceRenderEngine(bpy.types.RenderEngine):
         return session
 
     def __del__(self):
-        # Blender frees the engine when the 3D View leaves Rendered shading: stop its worker.
+        # Blender frees the engine when the 3D View leaves Rendered shading: stop its trace.
         session = getattr(self, "_viewport_session", None)
         if session is not None:
             session.close()
@@ -190,6 +190,9 @@ def register_engine():
     _renders["stop"] = False
     if _renders["unregister_pending"]:
         _renders["unregister_pending"] = False
+        # A timer left pending to the end made the bpy 4.2 module crash at exit (SIGSEGV).
+        if bpy.app.timers.is_registered(_unregister_when_idle):
+            bpy.app.timers.unregister(_unregister_when_idle)
         return
     bpy.utils.register_class(RaytraceRenderEngine)
 

@@ -1,15 +1,17 @@
 """The rendered viewport: Viewport Shading "Rendered" in a 3D View traces the view live.
 
 RaytraceRenderEngine.view_update (the scene changed) and view_draw (the view
-is drawn) call a ViewportSession. It reads the scene and the view on the main
-thread, traces in a worker thread (viewport_trace.ProgressiveTrace: coarse pass
-first, refined while the view stands still, restarted on any change), and draws
-the pass being filled with Blender's gpu module through the scene's view
-transform, as Cycles' viewport does. A timer on the main thread redraws the 3D
-Views while the worker has new tiles (the worker never touches bpy).
+is drawn) call a ViewportSession. It reads the scene and the view, traces
+(viewport_trace.ProgressiveTrace: coarse pass first, refined while the view
+stands still, restarted on any change) from a timer a few tiles at a time, so
+the window answers between steps, and draws the pass being filled with
+Blender's gpu module through the scene's view transform, as Cycles' viewport
+does. Everything runs on the main thread (viewport_trace says why no worker
+thread).
 """
 
 import math
+import time
 import weakref
 
 import bpy
@@ -19,7 +21,8 @@ from ..core.errors import UserError, internal_error_message
 from .scene import read_camera, read_scene
 from .viewport_trace import ProgressiveTrace, camera_key, view_camera, with_raster
 
-REDRAW_INTERVAL = 0.1  # seconds between the timer's looks at the worker
+REDRAW_INTERVAL = 0.1  # seconds between two redraws while the trace fills in
+STEP_SECONDS = 0.04  # tracing per timer call: the window answers between two calls
 # The sessions of the 3D Views in Rendered shading (what the window test inspects).
 SESSIONS = weakref.WeakSet()
 
@@ -70,6 +73,7 @@ class ViewportSession:
         self.texture_version = None
         self.passes_drawn = []  # pass numbers of the current trace in the order they were drawn
         self.closed = False
+        self.redrawn_at, self.redrawn_pass = 0.0, None
         self._timer = self.poll  # one bound method, so the timer is found registered
         SESSIONS.add(self)
 
@@ -96,7 +100,7 @@ class ViewportSession:
             self.trace.cancel()
         self.key = camera_key(camera)
         self.passes_drawn = []
-        self.trace = ProgressiveTrace(camera, self.data, self.settings).start()
+        self.trace = ProgressiveTrace(camera, self.data, self.settings)
         self.ensure_timer()
 
     def stop(self, message):
@@ -174,24 +178,30 @@ class ViewportSession:
         engine.unbind_display_space_shader()
         gpu.state.blend_set("NONE")
 
-    # --- main thread: redraws while the worker runs ---------------------
+    # --- the timer: the trace's steps and the redraws --------------------
 
     def ensure_timer(self):
         if not bpy.app.timers.is_registered(self._timer):
-            bpy.app.timers.register(self._timer, first_interval=REDRAW_INTERVAL)
+            bpy.app.timers.register(self._timer, first_interval=0.0)
 
     def poll(self):
-        """Timer: redraw the 3D Views while the worker has tiles not drawn yet; stop when it is idle."""
+        """Timer: trace the next tiles, redraw the 3D Views when there are tiles not drawn yet; stop when idle."""
         trace = self.trace
         if self.closed or trace is None:
             return None
-        if (id(trace.image), trace.version) != self.texture_version:
+        tracing = trace.step(STEP_SECONDS)
+        drawn = (id(trace.image), trace.version) == self.texture_version
+        now = time.perf_counter()
+        new_pass = trace.pass_number != self.redrawn_pass
+        if not drawn and (not tracing or new_pass or now - self.redrawn_at >= REDRAW_INTERVAL):
+            self.redrawn_at, self.redrawn_pass = now, trace.pass_number
             for window in bpy.context.window_manager.windows:
                 for area in window.screen.areas:
                     if area.type == "VIEW_3D":
                         area.tag_redraw()
-        finished = trace.done or trace.error or trace.cancelled
-        return None if finished and (id(trace.image), trace.version) == self.texture_version else REDRAW_INTERVAL
+        if tracing:
+            return 0.0
+        return None if drawn else REDRAW_INTERVAL
 
 
 def draw_failure(engine, error):

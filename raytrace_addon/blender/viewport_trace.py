@@ -1,13 +1,16 @@
 """bpy-free half of the rendered viewport: a 3D View's matrices as the textbook's
-camera, and the progressive trace that runs in a worker thread.
+camera, and the progressive trace, stepped a tile at a time.
 
-The worker touches numpy and the core only (bpy is not thread-safe): the main
-thread reads the scene and the view, hands over plain arrays, and draws what
-the worker has finished so far.
+The trace runs on Blender's main thread, a few tiles per timer call, and no
+Python thread of ours runs beside Blender: Debian's Blender 3.4 (Python 3.11)
+looks up Python objects on its main thread without the GIL whenever another
+Python thread runs, and its window crashed (SIGSEGV in PyDict_GetItemString and
+PyErr_Format, seen with gdb in the window test) while a worker thread traced.
+The main thread reads the scene and the view, hands over plain arrays, and
+draws what the trace has finished so far.
 """
 
 import dataclasses
-import threading
 import time
 
 import numpy as np
@@ -21,7 +24,8 @@ from .convert import camera_frame
 # coarse so a change shows at once, the last is the full raster.
 PASS_DIVISORS = (8, 2, 1)
 # Tiles are small so a change cancels the running pass within one tile's time
-# (a 64 x 64 tile of 1000 spheres traces in a few tens of milliseconds).
+# (a 64 x 64 tile of 1000 spheres traces in a few tens of milliseconds), and the
+# window answers between two steps.
 VIEWPORT_TILE = 64
 
 
@@ -76,11 +80,12 @@ def upsampled(image, ny, nx):
 
 
 class ProgressiveTrace:
-    """Traces one view, coarse pass first, in a worker thread; cancel() stops it after the current tile.
+    """Traces one view, coarse pass first, a step (a few tiles) at a time; cancel() stops it at once.
 
-    The main thread reads `image` (the pass being filled, started from the
-    previous pass scaled up), `version` (bumped by every finished tile), `done`
-    and `error` (a message) whenever it draws; nothing here touches bpy.
+    The caller (a timer on the main thread) calls step() until it returns False,
+    and reads `image` (the pass being filled, started from the previous pass
+    scaled up), `version` (bumped by every finished tile), `done` and `error`
+    (a message) whenever it draws; nothing here touches bpy.
     """
 
     def __init__(self, camera, scene, settings, divisors=PASS_DIVISORS, tile_size=VIEWPORT_TILE):
@@ -94,26 +99,29 @@ class ProgressiveTrace:
         self.done = False
         self.error = None
         self.progress = 0.0
-        self.cancelled_at = self.stopped_at = None  # time.perf_counter() of cancel() and of the worker's end
-        self._cancel = threading.Event()
-        self._thread = threading.Thread(target=self._run, name="raytrace viewport", daemon=True)
+        self.cancelled = False
+        self.cancelled_at = self.stopped_at = None  # time.perf_counter() of cancel() and of the trace's end
+        self._tiles = self._trace()
 
-    def start(self):
-        self._thread.start()
-        return self
+    def step(self, seconds):
+        """Trace tiles for about `seconds` (at least one tile), or up to the start of the next pass,
+        so each pass is drawn once whole; False once the trace has ended."""
+        if self.stopped_at is not None:
+            return False
+        until = time.perf_counter() + seconds
+        number = self.pass_number
+        for _ in self._tiles:
+            if time.perf_counter() >= until or self.pass_number != number:
+                return True
+        return False
 
     def cancel(self):
         if self.cancelled_at is None:
             self.cancelled_at = time.perf_counter()
-        self._cancel.set()
-
-    @property
-    def cancelled(self):
-        return self._cancel.is_set()
-
-    def join(self, timeout=None):
-        self._thread.join(timeout)
-        return not self._thread.is_alive()
+        self.cancelled = True
+        self._tiles.close()  # ends the trace now: its tile generators close
+        if self.stopped_at is None:  # it had not begun
+            self.stopped_at = time.perf_counter()
 
     def passes(self):
         """(camera, settings) of each pass: the divisors at 1 sample, then the scene's k x k samples."""
@@ -128,7 +136,8 @@ class ProgressiveTrace:
     def pass_count(self):
         return len(self.divisors) + (self.settings.samples > 1)
 
-    def _run(self):
+    def _trace(self):
+        """Yields after each finished tile."""
         try:
             for number, (camera, settings) in enumerate(self.passes(), 1):
                 tracer = TileTracer(camera, self.scene, settings)
@@ -140,14 +149,13 @@ class ProgressiveTrace:
                     for done, _ in enumerate(tiles, 1):
                         self.version += 1
                         self.progress = done / len(tracer.tiles)
-                        if self._cancel.is_set():
-                            return
+                        yield
                 finally:
                     tiles.close()
             self.done = True
         except UserError as error:
             self.error = str(error)
-        except Exception as error:  # shown in the viewport, never a worker thread's silent death
+        except Exception as error:  # shown in the viewport as its status, never a traceback per redraw
             self.error = internal_error_message(error)
         finally:
             self.stopped_at = time.perf_counter()

@@ -129,7 +129,7 @@ def steps():
     view.view_rotation.rotate(Euler((0.0, 0.0, math.radians(10.0))))
     redraw()
     yield from wait_until(lambda: session().trace is not old, 10.0)
-    stopped = old.join(5.0)
+    stopped = old.stopped_at is not None
     record("cancelled on change", old_cancelled=old.cancelled, old_stopped=stopped, old_done=old.done,
            seconds_to_stop=old.stopped_at - old.cancelled_at, restarted=session().trace is not old)
     scene.raytrace.samples = 1
