@@ -109,7 +109,7 @@ class ProgressiveTrace:
         if self.stopped_at is not None:
             return False
         until = time.perf_counter() + seconds
-        number = self.pass_number
+        number = self.pass_number or 1  # the first pass begins with the first step
         for _ in self._tiles:
             if time.perf_counter() >= until or self.pass_number != number:
                 return True

@@ -1,8 +1,7 @@
 """The rendered viewport's bpy-free half: a 3D View's matrices as e, u, v, w and
-l, r, b, t, and the progressive trace in its worker thread (no bpy here; the
+l, r, b, t, and the progressive trace, stepped tile by tile (no bpy here; the
 window test in tests/window checks the same camera against Blender's projection)."""
 
-import time
 
 import numpy as np
 import pytest
@@ -112,40 +111,29 @@ def test_passes_go_coarse_to_fine_and_end_with_the_full_render():
     passes = list(trace.passes())
     assert [(c.nx, c.ny) for c, _ in passes] == [(96 // k, 54 // k) for k in PASS_DIVISORS] + [(96, 54)]
     assert [s.samples for _, s in passes] == [1] * len(PASS_DIVISORS) + [2]
-    trace.start()
-    assert trace.join(60.0) and trace.done and trace.error is None
+    while trace.step(0.05):
+        pass
+    assert trace.done and trace.error is None
     assert trace.pass_number == trace.pass_count == len(passes)
     # The last pass is the F12 render of the same camera and settings, bit for bit.
     np.testing.assert_array_equal(trace.image, render(camera, scene, settings).rgba)
 
 
-def test_cancel_stops_the_worker_within_one_tile():
-    camera, scene = demo_camera(1280, 720), demo_scene()
-    trace = ProgressiveTrace(camera, scene, Settings(), divisors=(1,), tile_size=32).start()
-    while trace.version < 3:
-        time.sleep(0.001)
-    tile_seconds = []
-    last, mark = trace.version, time.perf_counter()
-    while len(tile_seconds) < 5:  # how long a tile takes here, now (the machine is shared)
-        if trace.version != last:
-            now = time.perf_counter()
-            tile_seconds.append(now - mark)
-            last, mark = trace.version, now
-        time.sleep(0.0005)
+def test_a_step_ends_once_a_new_pass_begins_and_cancel_stops_at_once():
+    camera, scene = demo_camera(320, 180), demo_scene()
+    trace = ProgressiveTrace(camera, scene, Settings(), divisors=(4, 1), tile_size=32)
+    # However long a step may run, it returns once the 80 x 45 pass (3 x 2 tiles) is whole
+    # and the next pass has its first tile, so that each pass is drawn whole.
+    assert trace.step(60.0)
+    assert trace.pass_number == 2 and trace.version == 6 + 1
     trace.cancel()
-    version = trace.version
-    start = time.perf_counter()
-    assert trace.join(10.0)
-    stopped = time.perf_counter() - start
-    assert not trace.done and trace.error is None
-    # At most the tile in progress is finished after cancel(), and one more version bump on the way out.
-    assert trace.version - version <= 2
-    # Generous against a slow tile on a loaded machine, yet far below the 3600 tiles of the whole pass.
-    assert stopped < 10 * max(tile_seconds) + 0.5, (stopped, tile_seconds)
+    assert trace.stopped_at is not None and not trace.step(60.0)
+    # Nothing more is traced after cancel(): one version bump on the way out.
+    assert trace.cancelled and not trace.done and trace.error is None and trace.version == 6 + 1 + 1
 
 
-def test_a_scene_error_in_the_worker_becomes_its_message():
+def test_a_scene_error_in_the_trace_becomes_its_message():
     camera = demo_camera(8, 8)
-    trace = ProgressiveTrace(camera, "not a scene", Settings()).start()
-    assert trace.join(10.0)
+    trace = ProgressiveTrace(camera, "not a scene", Settings())
+    assert not trace.step(10.0)
     assert not trace.done and trace.error and "internal error" in trace.error.lower()
