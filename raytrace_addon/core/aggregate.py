@@ -14,6 +14,8 @@ flag, decides how it is traced:
 | CameraRays (orthographic)| each shape on its raster rectangle   | -                                |
 | ParallelRays (a sun)     | packets                              | plane cells (accel.light_cells)  |
 | RaysToPoint (a lamp)     | packets                              | cells seen from the point        |
+| SurfaceRays              | inside a shape: its neighbours       | packets                          |
+|                          | (accel.inside); the others: packets  |                                  |
 | Rays (general)           | packets (accel.packets)              | packets                          |
 
 skip: per ray, a shape index the ray ignores (the convex shape a secondary ray
@@ -34,10 +36,10 @@ import threading
 
 import numpy as np
 
-from .accel import camera_grid, light_cells, packets
+from .accel import camera_grid, inside, light_cells, packets
 from .camera import CameraRays, sphere_raster_bounds
 from .hit import MISS, HitRecord
-from .rays import ParallelRays, RaysToPoint
+from .rays import ParallelRays, RaysToPoint, SurfaceRays
 from .spheres import ROBUST, any_hit, candidates_in_sweep, complete_hits, nearest_hit, own_shape_distances, shape_distances
 
 # Up to this many shapes, testing every shape in turn costs less than sorting rays into packets
@@ -61,6 +63,7 @@ class Aggregate:
         self.all_cast = bool(casts.all())
         self._casts = casts
         self._tree = None
+        self._neighbourhoods = None
         self._views = {}
         self._lock = threading.Lock()
 
@@ -73,6 +76,13 @@ class Aggregate:
         if self._tree is None:
             self._tree = packets.BallTree(self.shapes)
         return self._tree
+
+    @property
+    def neighbourhoods(self):
+        """The shapes' overlapping neighbours (accel.inside), found as rays run inside shapes."""
+        if self._neighbourhoods is None:
+            self._neighbourhoods = inside.Neighbourhoods(self.shapes, self.dtype)
+        return self._neighbourhoods
 
     # --- nearest hit --------------------------------------------------------
 
@@ -91,9 +101,20 @@ class Aggregate:
             return hit
         if len(self.shapes) <= BRUTE_FORCE_SHAPES:
             return nearest_hit(self.shapes, rays, self.method, self.dtype, skip)
+        if isinstance(rays, SurfaceRays):
+            rest = inside.nearest(self.neighbourhoods, rays, self.method, self.dtype, skip, hit)
+            if len(rest) < len(rays):
+                part = HitRecord.empty(len(rest))
+                self._general_nearest(rays.subset(rest), None if skip is None else skip[rest], part)
+                hit.distance[rest], hit.object_index[rest] = part.distance, part.object_index
+                return complete_hits(self.shapes, np.asarray(rays.origin), np.asarray(rays.direction), hit)
+        self._general_nearest(rays, skip, hit)
+        return complete_hits(self.shapes, np.asarray(rays.origin), np.asarray(rays.direction), hit)
+
+    def _general_nearest(self, rays, skip, hit):
+        """Distance and shape of each ray's nearest hit into `hit`: packets, or every pair for a few rays."""
         packets.nearest(self.tree, rays, self.method, self.dtype, skip, hit,
                         dense=len(rays) * len(self.shapes) <= DENSE_PAIRS)
-        return complete_hits(self.shapes, np.asarray(rays.origin), np.asarray(rays.direction), hit)
 
     def hits_only(self, rays, skip=None):
         """(rows, rays, hits): the indices of the rays that hit something, their Rays and HitRecord.

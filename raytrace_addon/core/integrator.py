@@ -11,7 +11,7 @@ import numpy as np
 
 from . import vectors
 from .aggregate import Aggregate
-from .rays import ParallelRays, Rays, RaysToPoint
+from .rays import ParallelRays, RaysToPoint, SurfaceRays
 from .shading import (SUN, blinn_phong, lambert, light_directions, light_P, mirror_direction, refraction,
                       sample_light)
 from .spheres import candidates_in_sweep
@@ -28,8 +28,9 @@ def secondary_rays(points, directions, normal_out, object_index, t_max, dtype):
 
     A ray leaving a convex shape through its outside cannot meet that shape
     again, so it skips it and starts at t = 0: no offset, no acne, and no thin
-    gap between two shapes is jumped. A ray going into its shape keeps it and
-    starts just past the t ~ 0 root.
+    gap between two shapes is jumped. A ray going into its shape keeps it,
+    starts just past the t ~ 0 root, and is marked as running inside it
+    (SurfaceRays.inside).
     """
     leaving = dot(directions, normal_out) > 0
     t_min = np.zeros(len(points))
@@ -38,7 +39,9 @@ def secondary_rays(points, directions, normal_out, object_index, t_max, dtype):
         scale = vectors.norm(vectors.rows(points, entering)) + 1.0
         t_min[entering] = _INSIDE_START_ULPS * np.finfo(dtype).eps * scale
     skip = np.where(leaving, object_index, -1)
-    return Rays(points, directions, t_min, np.broadcast_to(t_max, len(points)).astype(np.float64)), skip
+    rays = SurfaceRays(points, directions, t_min, np.broadcast_to(t_max, len(points)).astype(np.float64),
+                       np.where(leaving, -1, object_index))
+    return rays, skip
 
 
 class Integrator:
@@ -56,6 +59,7 @@ class Integrator:
         self.recorder = recorder  # sees every term of the first shade() call (explain's read-out)
         self.aggregate = aggregate or Aggregate(scene.shapes, settings.method, settings.float_type,
                                                 shadow_casters=scene.casts_shadow)
+        self.shiny = (scene.materials.ks > 0).any(axis=1)  # shapes with a Blinn-Phong highlight
 
     def shadow_batch(self, light, sampled, points, towards, normal_out, k, distance):
         """The typed shadow rays from points towards a light, and the shape each skips."""
@@ -152,9 +156,17 @@ class Integrator:
                 L[lit] += diffuse
             specular = None
             if specular_rows:
-                specular = blinn_phong(vectors.rows(materials.ks, k[lit]), materials.p[k[lit]], P,
-                                       vectors.rows(n, lit), vectors.rows(l, lit), -vectors.rows(d, lit))
-                L[lit] += specular
+                # Only where ks > 0: elsewhere the term is exactly 0 (n . h is finite where n . l > 0).
+                shiny = np.flatnonzero(self.shiny[k[lit]])
+                glossy = lit[shiny]
+                highlight = blinn_phong(vectors.rows(materials.ks, k[glossy]), materials.p[k[glossy]],
+                                        np.broadcast_to(P[0], (len(glossy), 3)) if sun else P[shiny],
+                                        vectors.rows(n, glossy),
+                                        vectors.rows(l, glossy), -vectors.rows(d, glossy))
+                L[glossy] += highlight
+                if record is not None:
+                    specular = np.zeros((len(lit), 3))
+                    specular[shiny] = highlight
             if record is not None:
                 record.terms(light, lit=lit, diffuse=diffuse, specular=specular)
         if materials.has_mirror or materials.has_glass:
@@ -166,7 +178,12 @@ class Integrator:
                 bounce_hit = self.aggregate.nearest_hit(bounce, skip)
                 seen = self.shade(bounce, bounce_hit, bounce_depth, bounce_transmissions,
                                   None if uv is None else uv[to_row])
-                np.add.at(L, to_row, weight * seen)
+                # Each row has at most one reflected and one refracted ray, the reflected ones first:
+                # two scatters add in the order np.add.at would.
+                arriving = weight * seen
+                reflected = np.count_nonzero(bounce_depth > depth[to_row])
+                L[to_row[:reflected]] += arriving[:reflected]
+                L[to_row[reflected:]] += arriving[reflected:]
                 if record is not None:
                     record.bounces(rays=bounce, hit=bounce_hit, weight=weight, to_row=to_row, colour=seen,
                                    refracted=bounce_transmissions > transmissions[to_row])

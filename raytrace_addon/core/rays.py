@@ -1,6 +1,8 @@
 """Batches of rays, typed by what they share: the type decides how the aggregate traces them.
 
-- Rays: general rays, any origins and directions (reflected and refracted rays).
+- Rays: general rays, any origins and directions.
+- SurfaceRays: general rays leaving points on shapes (reflected and refracted
+  rays), each knowing the convex shape it travels inside, if any.
 - RaysToPoint: rays from points towards one point, t_max the distance to it
   (the shadow rays of a point or spot light).
 - ParallelRays: rays sharing one direction, unbounded (a sun's shadow rays).
@@ -30,6 +32,22 @@ class Rays:
     def subset(self, index):
         return Rays(np.broadcast_to(self.origin, self.direction.shape)[index], self.direction[index],
                     self.t_min[index], self.t_max[index])
+
+
+@dataclass
+class SurfaceRays(Rays):
+    """General rays leaving points on shapes.
+
+    inside: per ray, the convex shape it starts on heading into it (a refraction
+    into glass, a reflection inside it), so that it travels inside that shape up
+    to the shape's far side; -1 for a ray leaving its shape.
+    """
+
+    inside: np.ndarray = None
+
+    def subset(self, index):
+        rays = Rays.subset(self, index)
+        return SurfaceRays(rays.origin, rays.direction, rays.t_min, rays.t_max, self.inside[index])
 
 
 @dataclass

@@ -9,12 +9,12 @@ import numpy as np
 import pytest
 
 from raytrace_addon.core import aggregate as aggregate_module
-from raytrace_addon.core.accel import packets
+from raytrace_addon.core.accel import inside, packets
 from raytrace_addon.core.aggregate import Aggregate
 from raytrace_addon.core.camera import CameraRays
 from raytrace_addon.core.demo import demo_camera, demo_scene
 from raytrace_addon.core.hit import MISS
-from raytrace_addon.core.rays import ParallelRays, Rays, RaysToPoint
+from raytrace_addon.core.rays import ParallelRays, Rays, RaysToPoint, SurfaceRays
 from raytrace_addon.core.spheres import Shapes, any_hit, nearest_hit
 
 
@@ -76,6 +76,69 @@ def test_general_rays_nearest_hit_and_occluded_equal_the_definitions(monkeypatch
     np.testing.assert_array_equal(aggregate.nearest_hit(few, skip[:150]).object_index,
                                   nearest_hit(shapes, few, method, dtype, skip[:150]).object_index)
     np.testing.assert_array_equal(aggregate.occluded(few, skip[:150]), any_hit(shapes, few, method, dtype, skip[:150]))
+
+
+def rays_into_shapes(rng, shapes, n):
+    """Rays from points on the shapes' surfaces heading into them, as refractions into glass start:
+    the point is the hit of a ray from outside aimed at the shape (so on the surface to rounding)."""
+    k = rng.integers(1, len(shapes), n)
+    aim = shapes.centre[k] + 0.9 * shapes.radius[k, None] * unit(rng.normal(size=(n, 3))) * rng.random((n, 1))
+    start = aim + 3.0 * unit(rng.normal(size=(n, 3)))
+    towards = Rays(start, unit(aim - start), np.zeros(n), np.full(n, np.inf))
+    entry = nearest_hit(shapes, towards, skip_object=None, shape_subset=np.unique(k))
+    met = np.flatnonzero(entry.object_index == k)
+    k, point, normal = k[met], entry.position[met], entry.normal[met]
+    direction = unit(-normal + 0.9 * rng.normal(size=(len(k), 3)))
+    direction[dot_rows(direction, normal) > 0] *= -1.0
+    t_min = 1e3 * np.finfo(np.float64).eps * (np.linalg.norm(point, axis=1) + 1.0)
+    return SurfaceRays(point, direction, t_min, np.full(len(k), np.inf), k)
+
+
+def dot_rows(a, b):
+    return np.einsum("ij,ij->i", a, b)
+
+
+@pytest.mark.parametrize("method, dtype", [("robust", np.float64), ("robust", np.float32), ("textbook", np.float64)])
+def test_rays_inside_shapes_equal_the_definition(monkeypatch, method, dtype):
+    """Rays running inside their shape (accel.inside: the own shape's far side and its overlapping
+    neighbours only) hit what every shape against every ray hits: balls poking into others (and into
+    the ground), ellipsoids, and rays the check must leave to the packets (grazing their shape, or
+    starting well outside it)."""
+    rng = np.random.default_rng(14)
+    shapes = weekend_like(rng)
+    # Balls poking into their neighbours: every fourth small one moved halfway towards the next.
+    centre = shapes.centre.copy()
+    centre[1:-4:4] = 0.5 * (centre[1:-4:4] + centre[2:-3:4])
+    shapes = Shapes(centre, shapes.matrix)
+    rays = rays_into_shapes(rng, shapes, 5000)
+    n = len(rays)
+    # Some rays leave their shape (skip it, as the integrator marks them), some start outside it.
+    leaving = rng.random(n) < 0.2
+    rays.inside[leaving] = -1
+    skip = np.where(leaving, rays.inside, -1)
+    off = np.flatnonzero(~leaving & shapes.is_sphere[rays.inside])[:200]  # off a sphere is off its ball
+    outward = unit(rays.origin[off] - shapes.centre[rays.inside[off]])
+    rays.origin[off] += 0.05 * outward  # beyond the float32 slack (8e-3 here)
+    left_to_packets = []
+    original = inside.nearest
+
+    def counting(*args):
+        rest = original(*args)
+        left_to_packets.append(len(rest))
+        return rest
+
+    monkeypatch.setattr(inside, "nearest", counting)
+    got = Aggregate(shapes, method, dtype).nearest_hit(rays, skip)
+    want = nearest_hit(shapes, rays, method, dtype, skip)
+    np.testing.assert_array_equal(got.object_index, want.object_index)
+    np.testing.assert_array_equal(got.distance, want.distance)
+    np.testing.assert_array_equal(got.normal, want.normal)
+    ran_inside = ~leaving
+    ran_inside[off] = False
+    # Most inside rays meet their own far side, some a neighbour first; the rest went to the packets.
+    assert (want.object_index[ran_inside] == rays.inside[ran_inside]).mean() > 0.8
+    assert (want.hit[ran_inside] & (want.object_index[ran_inside] != rays.inside[ran_inside])).sum() > 20
+    assert np.count_nonzero(leaving) + len(off) <= left_to_packets[0] < np.count_nonzero(leaving) + len(off) + 0.05 * n
 
 
 def test_rays_from_one_point_and_parallel_rays_equal_the_definitions():

@@ -168,8 +168,7 @@ class Packets:
 
         tree: the shapes' BallTree. allowed: a bool per shape, the only shapes to consider, or None.
         """
-        # Rounding of the exact test in its float type: a few eps of the coordinates beyond R.
-        slack = 16.0 * eps * (tree.size + self.origin_size)
+        slack = culling_slack(eps, tree.size, self.origin_size)
         n_packets = len(self.start)
         found = []
         step = max(1, MAX_CULL // max(1, len(tree.top)))
@@ -204,6 +203,12 @@ class Packets:
             k = shape[first_candidate[self.packet_of[ray_pos]] + offset]
             yield self.order[ray_pos], k
             first = last
+
+
+def culling_slack(eps, size, origin_size):
+    """How far beyond a bounding ball the exact test in its float type may still report a hit:
+    its rounding, a few eps of the coordinates (size: the shapes', origin_size: the rays')."""
+    return 16.0 * eps * (size + origin_size)
 
 
 def pair_distances(shapes, rays, ray, k, method, dtype, skip):
@@ -242,18 +247,24 @@ def nearest(tree, rays, method, dtype, skip, hit, dense=False):
     for ray, k in batches:
         if len(ray) == 0:
             continue
-        t = pair_distances(shapes, rays, ray, k, method, dtype, skip)
-        # Pairs of one ray are consecutive: segment minima, then the first pair reaching it.
-        starts = np.flatnonzero(np.r_[True, ray[1:] != ray[:-1]])
-        best = np.minimum.reduceat(t, starts)
-        owner = ray[starts]
-        length = np.diff(np.r_[starts, len(ray)])
-        at_best = np.flatnonzero((t == np.repeat(best, length)) & np.isfinite(t))
-        first = at_best[np.r_[True, ray[at_best[1:]] != ray[at_best[:-1]]]] if len(at_best) else at_best
-        met = np.isfinite(best)
-        hit.distance[owner[met]] = best[met]
-        hit.object_index[ray[first]] = k[first]
+        owner, best, best_k = nearest_of_pairs(ray, k, pair_distances(shapes, rays, ray, k, method, dtype, skip))
+        hit.distance[owner] = best
+        hit.object_index[owner] = best_k
     return hit
+
+
+def nearest_of_pairs(ray, k, t):
+    """(ray, smallest t, the lowest shape at it) for each ray with a finite t among its pairs.
+
+    The pairs of one ray are consecutive, its shapes ascending (spheres.nearest_hit's tie rule).
+    """
+    starts = np.flatnonzero(np.r_[True, ray[1:] != ray[:-1]])
+    best = np.minimum.reduceat(t, starts)
+    length = np.diff(np.r_[starts, len(ray)])
+    at_best = np.flatnonzero((t == np.repeat(best, length)) & np.isfinite(t))
+    first = at_best[np.r_[True, ray[at_best[1:]] != ray[at_best[:-1]]]] if len(at_best) else at_best
+    met = np.isfinite(best)
+    return ray[starts][met], best[met], k[first]
 
 
 def blocked(tree, rays, method, dtype, skip, allowed=None, dense=False):
