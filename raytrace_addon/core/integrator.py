@@ -233,14 +233,17 @@ def secondary_bounces(scene, settings, p, d, n, n_out, k, sees_outside, depth, t
     if len(reflect_rows) == 0 and len(refract_rows) == 0:
         return None
     to_row = np.concatenate((reflect_rows, refract_rows))
-    directions = np.concatenate((mirror_direction(vectors.rows(d, reflect_rows), vectors.rows(n, reflect_rows)),
-                                 refracted if len(refract_rows) else np.zeros((0, 3))))
-    weight = np.concatenate((vectors.rows(reflect_weight, reflect_rows),
-                             refract_weight if len(refract_rows) else np.zeros((0, 3))))
+    reflected = len(reflect_rows)
+    directions, weight = vectors.empty(len(to_row)), vectors.empty(len(to_row))
+    directions[:reflected] = mirror_direction(vectors.rows(d, reflect_rows), vectors.rows(n, reflect_rows))
+    weight[:reflected] = vectors.rows(reflect_weight, reflect_rows)
+    if len(refract_rows):
+        directions[reflected:] = refracted
+        weight[reflected:] = refract_weight
     rays, skip = secondary_rays(vectors.rows(p, to_row), directions, vectors.rows(n_out, to_row), k[to_row],
                                 np.inf, settings.float_type)
-    reflected = np.arange(len(to_row)) < len(reflect_rows)
-    return (rays, skip, weight, to_row, depth[to_row] + reflected, transmissions[to_row] + ~reflected)
+    is_reflected = np.arange(len(to_row)) < reflected
+    return (rays, skip, weight, to_row, depth[to_row] + is_reflected, transmissions[to_row] + ~is_reflected)
 
 
 def shadow_candidates(scene, light, points, sampled=False):

@@ -16,6 +16,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import vectors
+
 
 @dataclass
 class Rays:
@@ -30,8 +32,10 @@ class Rays:
         return len(self.direction)
 
     def subset(self, index):
-        return Rays(np.broadcast_to(self.origin, self.direction.shape)[index], self.direction[index],
-                    self.t_min[index], self.t_max[index])
+        """The rays `index` (indices or a mask), their 3-vectors column by column (core.vectors)."""
+        index = np.flatnonzero(index) if np.asarray(index).dtype == bool else index
+        return Rays(vectors.rows(np.broadcast_to(self.origin, self.direction.shape), index),
+                    vectors.rows(self.direction, index), self.t_min[index], self.t_max[index])
 
 
 @dataclass

@@ -67,14 +67,18 @@ def robust_roots(o, d, c, R):
     Ray Tracing Gems chapter 7; nan where the ray misses. d need not be unit.
     """
     f = o - c
-    a = dot(d, d)
-    b_prime = dot(f, d)
+    return robust_roots_of_offset(f, d, dot(d, d), dot(f, d), dot(f, f), R)
+
+
+def robust_roots_of_offset(f, d, a, b_prime, f_dot_f, R):
+    """robust_roots from f = o - c and its dot products a = d.d, b' = f.d and f.f, for a caller
+    that has them already (a pair test that screened with them): the same numbers."""
     # f_perp: the part of f across the ray; |f_perp| is the ray's distance to c.
     f_perp = f - (b_prime / a)[..., None] * d
     dist_perp = np.sqrt(dot(f_perp, f_perp))
     # Products of sums and differences keep r^2 - x^2 accurate when x ~ r.
     discriminant = a * (R - dist_perp) * (R + dist_perp)
-    f_len = np.sqrt(dot(f, f))
+    f_len = np.sqrt(f_dot_f)
     c_coef = (f_len - R) * (f_len + R)
     with np.errstate(invalid="ignore", divide="ignore"):
         q = -(b_prime + np.copysign(np.sqrt(discriminant), b_prime))
@@ -224,10 +228,13 @@ def may_meet(o, d, centre, R, dtype):
     is one the exact test misses too.
     """
     f = o - centre
-    along = dot(f, d)
-    f2 = dot(f, f)
+    return may_meet_at_offset(dot(f, f), dot(f, d), R, dtype)
+
+
+def may_meet_at_offset(f_dot_f, f_dot_d, R, dtype):
+    """may_meet from f.f and f.d (f = o - c), for a caller that has them."""
     R2 = R * R
-    return f2 - along * along <= R2 + 16.0 * float(np.finfo(dtype).eps) * (f2 + R2)
+    return f_dot_f - f_dot_d * f_dot_d <= R2 + 16.0 * float(np.finfo(dtype).eps) * (f_dot_f + R2)
 
 
 def candidates_in_sweep(shapes, points, towards_point=None, direction=None, extent=0.0, spread=0.0):

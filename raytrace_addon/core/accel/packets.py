@@ -26,8 +26,9 @@ few candidates:
    by every packet directly, so no node around it spoils the others.
 4. Test. Every (ray, candidate) pair of a packet, in batches of at most
    MAX_PAIRS pairs (bounded memory), screened in float64 by the ray's distance
-   from the centre, then through spheres.own_shape_distances: the
-   arithmetic of spheres.shape_distances element by element, so the nearest
+   from the centre, then through spheres.own_shape_distances (in float64 with
+   robust roots, spheres.robust_roots_of_offset from the screen's own dot
+   products): the arithmetic of spheres.shape_distances element by element, so the nearest
    hit (smallest t, the lowest shape index on a tie) is exactly the one
    spheres.nearest_hit gives, and a shadow test exactly spheres.any_hit.
 """
@@ -35,7 +36,7 @@ few candidates:
 import numpy as np
 
 from .. import vectors
-from ..spheres import may_meet, own_shape_distances
+from ..spheres import ROBUST, first_root, may_meet_at_offset, own_shape_distances, robust_roots_of_offset
 from ..vectors import dot
 
 PACKET_RAYS = 32
@@ -116,11 +117,11 @@ class Packets:
         start = self.start
         o = vectors.rows(self.origin, self.order)
         d = vectors.rows(direction, self.order)
-        lo = np.column_stack([np.minimum.reduceat(o[:, i], start) for i in range(3)])
-        hi = np.column_stack([np.maximum.reduceat(o[:, i], start) for i in range(3)])
+        lo = np.stack([np.minimum.reduceat(o[:, i], start) for i in range(3)]).T
+        hi = np.stack([np.maximum.reduceat(o[:, i], start) for i in range(3)]).T
         self.centre = 0.5 * (lo + hi)
         self.radius = 0.5 * vectors.norm(hi - lo)
-        axis = np.column_stack([np.add.reduceat(d[:, i], start) for i in range(3)])
+        axis = np.stack([np.add.reduceat(d[:, i], start) for i in range(3)]).T
         length = vectors.norm(axis)
         ok = length > 0
         axis[ok] /= length[ok, None]
@@ -149,19 +150,24 @@ class Packets:
         return np.maximum.reduceat(exit_t, self.start) * (1.0 + 1e-9) + 1e-9 * (1.0 + self.origin_size)
 
     def meets(self, packet, centre, R, slack, t_far):
-        """Whether the rays of each packet can meet each ball (centre, R) before t_far: pairs, elementwise."""
+        """Whether the rays of each packet can meet each ball (centre, R) before t_far: pairs, elementwise.
+
+        With v = c - b, at angle phi from the axis a: the cone of half-angle theta
+        about a from b comes within |v| sin(phi - theta) of c while phi - theta is
+        at most 90 degrees (phi <= theta: c is inside it), and within |v| beyond.
+        |v| sin(phi - theta) = |v x a| cos(theta) - (v . a) sin(theta) is at most
+        that distance for every phi, so the test keeps every ball the cone comes
+        within R + r of. |v x a| is sqrt(|v|^2 - (v . a)^2): its rounding, at most
+        about 3e-8 |v| as it nears 0, is covered by a margin of 1e-7 |v|.
+        """
         v = centre - vectors.rows(self.centre, packet)
-        dist = np.sqrt(dot(v, v))
-        reach = (R + self.radius[packet]) * (1.0 + 1e-6) + slack
-        with np.errstate(invalid="ignore", divide="ignore"):
-            cos_va = dot(v, vectors.rows(self.axis, packet)) / dist
-            sin_beta = np.minimum(1.0, reach / dist)
-        cos_beta = np.sqrt(1.0 - sin_beta * sin_beta)
-        sin_t, cos_t = self.sin_theta[packet], self.cos_theta[packet]
-        # angle(a, v) <= theta + beta, written as cosines (theta + beta < pi when theta < pi/2).
-        within = cos_va >= cos_t * cos_beta - sin_t * sin_beta - 1e-12
-        within |= (cos_t <= 0.0) & (sin_beta >= sin_t)
-        return ((dist <= reach) | within) & (dist - reach <= t_far[packet])
+        v_dot_v = dot(v, v)
+        along = dot(v, vectors.rows(self.axis, packet))
+        dist = np.sqrt(v_dot_v)
+        across = np.sqrt(np.maximum(0.0, v_dot_v - along * along))
+        reach = (R + self.radius[packet]) * (1.0 + 1e-6) + slack + 1e-7 * dist
+        gap = across * self.cos_theta[packet] - along * self.sin_theta[packet]
+        return (gap <= reach) & (dist - reach <= t_far[packet])
 
     def candidates(self, tree, eps, allowed=None):
         """(packet, shape) pairs that can meet, packet by packet, shapes in ascending order.
@@ -215,15 +221,29 @@ def pair_distances(shapes, rays, ray, k, method, dtype, skip):
     """Distance along ray[i] to shape k[i] (inf on a miss or where the ray skips that shape).
 
     spheres.may_meet screens the pairs first (an ellipsoid's pairs all go on);
-    the rest go to the exact test.
+    the rest go to the exact test, spheres.own_shape_distances. In float64 with
+    robust roots the screen's f = o - c, f.d and f.f are the roots' own
+    (spheres.robust_roots_of_offset), so a sphere's pair computes them once.
     """
     o = vectors.rows(np.broadcast_to(np.asarray(rays.origin), (len(rays), 3)), ray)
     d = vectors.rows(np.asarray(rays.direction), ray)
-    near = may_meet(o, d, vectors.rows(shapes.centre, k), shapes.radius[k], dtype) | ~shapes.is_sphere[k]
+    f = o - vectors.rows(shapes.centre, k)
+    f_dot_d, f_dot_f = dot(f, d), dot(f, f)
+    R = shapes.radius[k]
+    sphere = shapes.is_sphere[k]
+    near = may_meet_at_offset(f_dot_f, f_dot_d, R, dtype) | ~sphere
     if skip is not None:
         near &= skip[ray] != k
     t = np.full(len(k), np.inf)
     rows = np.flatnonzero(near)
+    if len(rows) == 0:
+        return t
+    if method == ROBUST and np.dtype(dtype) == np.float64:
+        spheres, rows = rows[sphere[rows]], rows[~sphere[rows]]
+        d_s = vectors.rows(d, spheres)
+        t_near, t_far = robust_roots_of_offset(vectors.rows(f, spheres), d_s, dot(d_s, d_s), f_dot_d[spheres],
+                                               f_dot_f[spheres], R[spheres])
+        t[spheres] = first_root(t_near, t_far, rays.t_min[ray[spheres]], rays.t_max[ray[spheres]])
     if len(rows):
         t[rows] = own_shape_distances(shapes, k[rows], vectors.rows(o, rows), vectors.rows(d, rows),
                                       rays.t_min[ray[rows]], rays.t_max[ray[rows]], method, dtype)
@@ -318,8 +338,8 @@ class BallTree:
         while len(c) > self.BRANCHING:
             first = np.arange(0, len(c), self.BRANCHING)
             count = np.diff(np.r_[first, len(c)])
-            lo = np.column_stack([np.minimum.reduceat(c[:, i] - r, first) for i in range(3)])
-            hi = np.column_stack([np.maximum.reduceat(c[:, i] + r, first) for i in range(3)])
+            lo = np.stack([np.minimum.reduceat(c[:, i] - r, first) for i in range(3)]).T
+            hi = np.stack([np.maximum.reduceat(c[:, i] + r, first) for i in range(3)]).T
             node_c = 0.5 * (lo + hi)
             gap = vectors.norm(c - np.repeat(node_c, count, axis=0)) + r
             node_r = np.maximum.reduceat(gap, first) * (1.0 + 1e-9)
