@@ -139,7 +139,7 @@ class Integrator:
                     record.shadow(light, lit=lit, blocked=blocked, rays=shadow, skip=skip)
                 shadowed = lit[blocked]
                 lit = lit[~blocked]
-                P = np.broadcast_to(P[0], (len(lit), 3)) if sun else P[~blocked]
+                P = np.broadcast_to(P[0], (len(lit), 3)) if sun else vectors.rows(P, np.flatnonzero(~blocked))
             if len(lit) == 0:
                 continue
             if sun:
@@ -153,7 +153,7 @@ class Integrator:
                     diffuse = vectors.rows(diffuse, lit)
             else:
                 diffuse = lambert(vectors.rows(kd, lit), P, n_dot_l[lit])
-                L[lit] += diffuse
+                vectors.add_to_rows(L, lit, diffuse)
             specular = None
             if specular_rows:
                 # Only where ks > 0: elsewhere the term is exactly 0 (n . h is finite where n . l > 0).
@@ -163,7 +163,7 @@ class Integrator:
                                         np.broadcast_to(P[0], (len(glossy), 3)) if sun else P[shiny],
                                         vectors.rows(n, glossy),
                                         vectors.rows(l, glossy), -vectors.rows(d, glossy))
-                L[glossy] += highlight
+                vectors.add_to_rows(L, glossy, highlight)
                 if record is not None:
                     specular = np.zeros((len(lit), 3))
                     specular[shiny] = highlight

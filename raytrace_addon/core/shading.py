@@ -230,7 +230,7 @@ def light_P(lights, index, l, distance):
     elif lights.kind[index] == AREA:
         # An area light radiates W cos(theta) / pi per steradian, theta from its normal.
         falloff = falloff * np.maximum(0.0, -dot(l, lights.direction[index]))
-    return falloff[:, None] * P
+    return np.multiply(falloff[:, None], P, out=vectors.empty(len(falloff)))
 
 
 def concentric_disk(uv):
@@ -351,7 +351,9 @@ def sample_light(lights, index, points, uv):
 
 def lambert(kd, P, n_dot_l):
     """The lecture's L = kd * P * max(0, n . l)."""
-    return kd * P * np.maximum(0.0, n_dot_l)[:, None]
+    L = np.multiply(kd, P, out=vectors.empty(len(n_dot_l)))
+    L *= np.maximum(0.0, n_dot_l)[:, None]
+    return L
 
 
 def blinn_phong(ks, p, P, normal, l, view):

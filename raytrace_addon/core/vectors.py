@@ -25,6 +25,14 @@ def rows(vectors, index):
     return np.take(vectors.T, index, axis=1).T
 
 
+def add_to_rows(vectors, index, values):
+    """vectors[index] += values for unique indices, one column at a time (twice as fast as one
+    fancy-indexed update of the (n, 3) array)."""
+    for column in range(3):
+        target = vectors[:, column]
+        target[index] += values[:, column]
+
+
 def dot(a, b):
     """Dot products over the last axis (length 3) of two broadcasting arrays."""
     return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2]

@@ -136,3 +136,63 @@ def test_grazing_shadow_rays_are_found_by_the_cells(monkeypatch):
         np.testing.assert_array_equal(blocked, occluded(shapes, *case, skip))
     assert 0.3 < with_cells[0].mean() < 0.7  # the float64 robust sun test splits the grazing rays
     np.testing.assert_array_equal(with_cells[4], blocked_one_shape_at_a_time(shapes, towards, "robust", np.float64, skip))
+
+
+@pytest.mark.parametrize("with_depth", [False, True], ids=["flat", "with-depth"])
+def test_plane_cells_pair_each_point_with_every_disc_whose_square_holds_its_cell(with_depth, monkeypatch):
+    """pairs() against its definition, one disc at a time: a point pairs with a disc when its
+    cell lies in the disc's square of cells, it is no shallower than the disc's min_depth, and
+    the disc is not the one it ignores; each such pair once, over all batches (small batches
+    here, so a point's pairs are split between them)."""
+    monkeypatch.setattr(PlaneCells, "MAX_PAIRS", 500)
+    rng = np.random.default_rng(6)
+    n, m = 3000, 40
+    x, y = rng.uniform(-1, 1, n), rng.uniform(-0.5, 0.5, n)
+    depth = rng.uniform(1, 10, n) if with_depth else None
+    cx, cy, reach = rng.uniform(-1.2, 1.2, m), rng.uniform(-0.6, 0.6, m), rng.uniform(0.0, 0.2, m)
+    min_depth = rng.uniform(0, 10, m) if with_depth else None
+    # Half the points ignore a disc (as a shadow ray its own sphere), some of them one that reaches no one else.
+    ignored = np.where(rng.random(n) < 0.5, rng.integers(0, m, n), -1)
+    cells = PlaneCells(x, y, depth)
+    found = [(int(p), int(d)) for points, disc in cells.pairs(cx, cy, reach, min_depth, ignored)
+             for p, d in zip(points, disc)]
+    column, row = cells._cells(x, 0), cells._cells(y, 1)
+    expected = []
+    for d in range(m):
+        c0, c1 = cells._cell_range(cx[d:d + 1], reach[d:d + 1], 0)
+        r0, r1 = cells._cell_range(cy[d:d + 1], reach[d:d + 1], 1)
+        inside = (column >= c0) & (column <= c1) & (row >= r0) & (row <= r1) & (ignored != d)
+        if with_depth:
+            inside &= depth >= min_depth[d]
+        expected += [(int(p), d) for p in np.flatnonzero(inside)]
+    assert len(found) == len(set(found))
+    assert set(found) == set(expected)
+    assert 1000 < len(expected)
+
+
+def test_shadow_rays_leaving_their_own_spheres_block_as_shape_distances_does():
+    """Shadow rays as the renderer makes them: from points on the lit side of each sphere, each
+    skipping its own sphere, to a point light and to a sun, among overlapping shadows. Most
+    points' cells hold only their own sphere's disc, which the cells leave out before pairing."""
+    rng = np.random.default_rng(7)
+    m = 50
+    shapes = Shapes.spheres(rng.uniform(-4, 4, (m, 3)), rng.uniform(0.3, 1.0, m))
+    n = 6000
+    k = rng.integers(0, m, n)
+    normal = rng.normal(size=(n, 3))
+    normal /= np.linalg.norm(normal, axis=1)[:, None]
+    points = shapes.centre[k] + shapes.radius[k][:, None] * normal
+    light = np.array([2.0, 9.0, 7.0])
+    sun = np.array([0.2, 0.5, 0.84]) / np.linalg.norm([0.2, 0.5, 0.84])
+    for to_point in (True, False):
+        towards = light - points if to_point else np.tile(sun, (n, 1))
+        lit = np.flatnonzero(np.einsum("ij,ij->i", towards, normal) > 0)
+        p, skip = points[lit], k[lit]
+        if to_point:
+            distance = np.linalg.norm(towards[lit], axis=1)
+            rays = RaysToPoint(p, towards[lit] / distance[:, None], np.zeros(len(p)), distance, light)
+        else:
+            rays = ParallelRays(p, towards[lit], np.zeros(len(p)), np.full(len(p), np.inf))
+        blocked = occluded(shapes, rays, "robust", np.float64, skip)
+        assert 0.05 * len(rays) < blocked.sum() < 0.8 * len(rays)
+        np.testing.assert_array_equal(blocked, blocked_one_shape_at_a_time(shapes, rays, "robust", np.float64, skip))

@@ -18,14 +18,15 @@ from ..vectors import dot
 
 
 class PlaneCells:
-    """Points of a plane sorted into a grid of cells, to find the points near many discs at once.
+    """Points of a plane in a grid of cells, to find the points near many discs at once.
 
     pairs() gives, for discs (cx, cy, reach), every point in a cell that a
-    disc's square of side 2 reach touches, as (point, disc) pairs: the cells
-    of each disc's column are one run of the sorted points, found by a search.
-    With a depth per point, the points of a cell are sorted by depth too, and
-    pairs(..., min_depth) leaves out the points of each cell shallower than
-    the disc's min_depth (one run per disc and cell).
+    disc's square of side 2 reach touches, as (point, disc) pairs: the
+    squares' cells are listed by cell (a radix sort of uint16 keys), and each
+    point pairs with the discs listed for its own cell. Given a depth per
+    point and a min_depth per disc, a pair whose point is shallower than the
+    disc's min_depth is left out; given the disc each point ignores (a shadow
+    ray's own sphere), so is that pair.
     """
 
     # At most 255 x 255 cells: a cell's key fits uint16, which numpy sorts by radix sort.
@@ -37,14 +38,8 @@ class PlaneCells:
         self.low = (float(x.min()), float(y.min()))
         self.high = (float(x.max()), float(y.max()))
         self.scale = tuple(self.side / (hi - lo) if hi > lo else 0.0 for lo, hi in zip(self.low, self.high))
-        key = (self._cells(x, 0) * self.side + self._cells(y, 1)).astype(np.uint16)
-        self.depth_scale = None
-        if depth is not None:
-            # cell + depth / (a little more than the largest depth): a point's cell, then its depth, in [cell, cell + 1).
-            self.depth_scale = 1.0 / (float(depth.max()) * (1.0 + 1e-6) + 1e-300)
-            key = key + np.clip(depth * self.depth_scale, 0.0, 1.0 - 1e-6)
-        self.order = np.argsort(key, kind="stable")  # the point of each sorted entry
-        self.key = key[self.order]
+        self.cell = self._cells(x, 0).astype(np.uint16) * np.uint16(self.side) + self._cells(y, 1)
+        self.depth = depth
 
     @property
     def size(self):
@@ -54,46 +49,64 @@ class PlaneCells:
     def _cells(self, values, axis):
         """Cell column (axis 0) or row (axis 1) of coordinates: floor of the scaled offset, clipped."""
         position = (np.asarray(values, dtype=np.float64) - self.low[axis]) * self.scale[axis]
-        return np.clip(position, 0, self.side - 1).astype(np.int32)
+        return np.clip(position, 0, self.side - 1).astype(np.uint8)
 
     def _cell_range(self, centre, reach, axis):
         """First and last cell a disc's reach can touch, a cell wider each way for rounding."""
-        first = np.maximum(self._cells(centre - reach, axis) - 1, 0)
-        last = np.minimum(self._cells(centre + reach, axis) + 1, self.side - 1)
+        first = np.maximum(self._cells(centre - reach, axis).astype(np.intp) - 1, 0)
+        last = np.minimum(self._cells(centre + reach, axis).astype(np.intp) + 1, self.side - 1)
         return first, last
 
-    def pairs(self, cx, cy, reach, min_depth=None):
+    def pairs(self, cx, cy, reach, min_depth=None, ignored=None):
         """Batches of (point index, disc index) arrays covering every point near each disc
-        (and, given min_depth per disc, no shallower than it)."""
+        (and, given min_depth per disc, no shallower than it); ignored: per point, the disc
+        it pairs with in no batch, or -1 (None: none)."""
         column0, column1 = self._cell_range(cx, reach, 0)
         row0, row1 = self._cell_range(cy, reach, 1)
-        # Segments: one per disc and cell column, a run of keys in the sorted points.
+        # Every cell of every disc's square, listed by cell; the discs of a cell keep their order.
         disc, column = _runs(column0, column1 - column0 + 1)
-        if min_depth is None:
-            lo = (column * self.side + row0[disc]).astype(self.key.dtype)
-            hi = (column * self.side + row1[disc] + 1).astype(self.key.dtype)
+        segment, row = _runs(row0[disc], row1[disc] - row0[disc] + 1)
+        cell = (column[segment] * self.side + row).astype(np.uint16)
+        listed = disc[segment][np.argsort(cell, kind="stable")]
+        count = np.bincount(cell, minlength=self.side * self.side)
+        discs_here = count[self.cell]  # per point: the discs listed for its cell, from first_here on
+        first_here = (np.cumsum(count) - count)[self.cell]
+        if ignored is None:
+            points = np.flatnonzero(discs_here)
         else:
-            # One segment per disc and cell: from the disc's depth on.
-            segment, row = _runs(row0[disc], row1[disc] - row0[disc] + 1)
-            disc, cell = disc[segment], column[segment] * self.side + row
-            lo = cell + np.clip(min_depth[disc] * self.depth_scale, 0.0, 1.0 - 1e-6)
-            hi = cell + 1.0
-        start, stop = np.searchsorted(self.key, lo), np.searchsorted(self.key, hi)
-        length = stop - start
-        end = np.cumsum(length)
+            # A point whose cell lists only the disc it ignores has no pair: left out before any pairing.
+            alone = (discs_here == 1) & (np.take(listed, first_here, mode="clip") == ignored)
+            points = np.flatnonzero(discs_here > alone)
+        per_point = discs_here[points]
+        end = np.cumsum(per_point)
         first = 0
-        while first < len(length):
-            last = max(first + 1, int(np.searchsorted(end, end[first] - length[first] + self.MAX_PAIRS, "right")))
-            segment, position = _runs(start[first:last], length[first:last])
-            yield self.order[position], disc[first:last][segment]
+        while first < len(points):
+            last = max(first + 1, int(np.searchsorted(end, end[first] - per_point[first] + self.MAX_PAIRS, "right")))
+            batch, per_batch = points[first:last], per_point[first:last]
+            point = np.repeat(batch, per_batch)
+            disc = listed[_run_values(first_here[batch], per_batch)]  # the discs listed for each point's cell
+            keep = None
+            if min_depth is not None:
+                keep = self.depth[point] >= min_depth[disc]
+            if ignored is not None:
+                other = ignored[point] != disc
+                keep = other if keep is None else keep & other
+            if keep is not None:
+                point, disc = point[keep], disc[keep]
+            yield point, disc
             first = last
+
+
+def _run_values(first, count):
+    """The runs of consecutive integers first[i] .. first[i] + count[i] - 1, one after another."""
+    values = np.repeat(first - (np.cumsum(count) - count), count)
+    values += np.arange(len(values))
+    return values
 
 
 def _runs(first, count):
     """For runs of consecutive integers first[i] .. first[i] + count[i] - 1: (run of each, value of each)."""
-    run = np.repeat(np.arange(len(count)), count)
-    offset = np.arange(len(run)) - np.repeat(np.cumsum(count) - count, count)
-    return run, first[run] + offset
+    return np.repeat(np.arange(len(count)), count), _run_values(first, count)
 
 
 class ParallelBundle:
@@ -148,7 +161,7 @@ class ParallelBundle:
             kept = self._pair_test(points, cx[disc], cy[disc], cz[disc], R[disc], method)
             blocked[points[kept]] = True
 
-        for points, disc in self.cells.pairs(cx, cy, reach):
+        for points, disc in self.cells.pairs(cx, cy, reach, ignored=_skipped_discs(spheres, skip, len(shapes))):
             meet(points, disc)
 
     def _pair_test(self, points, cx, cy, cz, R, method):
@@ -231,8 +244,17 @@ class ConvergingBundle:
 
         # The nearest any ray can meet a sphere, from L: D - R, less the exact test's rounding.
         min_depth = (D[largest_first] - reach[largest_first]) * (1.0 - 1e-9) - 4.0 * (reach[largest_first] - R[largest_first])
-        for points, disc in self.cells.pairs(sx, sy, chord, min_depth):
+        for points, disc in self.cells.pairs(sx, sy, chord, min_depth, _skipped_discs(spheres, skip, len(shapes))):
             meet(points, disc)
+
+
+def _skipped_discs(spheres, skip, n_shapes):
+    """Per ray, the disc (position in `spheres`) of the shape it skips, or -1; None without skips."""
+    if skip is None:
+        return None
+    disc_of = np.full(n_shapes + 1, -1, dtype=np.intp)  # the last entry answers skip = -1
+    disc_of[spheres] = np.arange(len(spheres))
+    return disc_of[skip]
 
 
 def _open_pairs(points, disc, spheres, skip, blocked):
