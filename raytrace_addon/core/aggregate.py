@@ -36,11 +36,12 @@ import threading
 
 import numpy as np
 
+from . import vectors
 from .accel import camera_grid, inside, light_cells, packets
 from .camera import CameraRays, sphere_raster_bounds
 from .hit import MISS, HitRecord
 from .rays import ParallelRays, RaysToPoint, SurfaceRays
-from .spheres import ROBUST, any_hit, candidates_in_sweep, complete_hits, nearest_hit, own_shape_distances, shape_distances
+from .spheres import ROBUST, any_hit, candidates_in_sweep, complete_hits, nearest_hit, shape_distances
 
 # Up to this many shapes, testing every shape in turn costs less than sorting rays into packets
 # (measured on 100,000 incoherent rays: packets 0.11 s against 0.07 s at 8 spheres, 0.24 s against
@@ -203,13 +204,13 @@ class Aggregate:
             rows = np.flatnonzero(index.ravel() != MISS)
             rays = batch.rays(rows)
             k = index.ravel()[rows]
-            t = own_shape_distances(shapes, k, camera.e[None, :], rays.direction, rays.t_min, rays.t_max,
-                                    self.method, self.dtype)
+            t = camera_grid.hit_distances(frames, shapes, k, rays)
             # A silhouette ray the grid counted as a hit and the per-ray formula not: a miss.
             met = np.isfinite(t)
             if not met.all():
                 rows, k, t = rows[met], k[met], t[met]
                 rays = rays.subset(met)
+            offsets = vectors.rows(frames.offset, k)  # e - c of each ray's sphere, as complete_hits takes it
         else:
             rays = batch.rays()
             grid = batch.shape
@@ -227,6 +228,7 @@ class Aggregate:
             rows = np.flatnonzero(index.ravel() != MISS)
             rays = rays.subset(rows)
             t, k = best.ravel()[rows], index.ravel()[rows]
+            offsets = None
         hit = HitRecord.found(t, k)
-        complete_hits(shapes, np.asarray(rays.origin), rays.direction, hit)
+        complete_hits(shapes, np.asarray(rays.origin), rays.direction, hit, offsets)
         return rows, rays, hit

@@ -118,49 +118,46 @@ class Integrator:
             if len(lit) == 0:
                 continue
             sun = lights.kind[light] == SUN and not sampled
-            # A sun's l is one vector: kept broadcast, not gathered (any_hit sees the shared direction at once).
-            towards = np.broadcast_to(l[0], (len(lit), 3)) if sun else vectors.rows(l, lit)
-            P = vectors.rows(sampled_P, lit) if sampled else light_P(lights, light, towards, distance[lit])
+            # P on every row (a sun's is one vector, broadcast), so the Lambert term below needs no gathers.
+            P = sampled_P if sampled else light_P(lights, light, l, distance)
             if record is not None:
-                record.arrives(light, lit=lit, P=P)
+                record.arrives(light, lit=lit, P=vectors.rows(P, lit))
+            # The rows the light reaches: facing it, with P > 0 (outside a spot's cone it brings nothing).
+            reaches = n_dot_l > 0
             if sun:
                 if not P[0].max() > 0:  # a sun brings the same P to every point
                     continue
             else:
-                carries = P.max(axis=1) > 0
-                if not carries.all():
-                    lit, P, towards = lit[carries], P[carries], towards[carries]
-            shadowed = None
+                P_max = P.max(axis=1)
+                reaches &= P_max > 0
+                lit = np.flatnonzero(reaches)
             if settings.shadows and lights.casts_shadow[light] and len(lit):
+                # A sun's l is one vector: kept broadcast, not gathered (any_hit sees the shared direction at once).
+                towards = np.broadcast_to(l[0], (len(lit), 3)) if sun else vectors.rows(l, lit)
                 shadow, skip = self.shadow_batch(light, sampled, vectors.rows(p, lit), towards,
                                                  vectors.rows(n_out, lit), k[lit], distance[lit])
                 blocked = self.aggregate.occluded(shadow, skip)
                 if record is not None:
                     record.shadow(light, lit=lit, blocked=blocked, rays=shadow, skip=skip)
-                shadowed = lit[blocked]
+                reaches[lit[blocked]] = False
                 lit = lit[~blocked]
-                P = np.broadcast_to(P[0], (len(lit), 3)) if sun else vectors.rows(P, np.flatnonzero(~blocked))
             if len(lit) == 0:
                 continue
-            if sun:
-                # One P for every row: Lambert over all rows, weight 0 where unlit or shadowed, no gathers.
-                weight = np.maximum(0.0, n_dot_l)
-                if shadowed is not None:
-                    weight[shadowed] = 0.0
-                diffuse = lambert(kd, P[0], weight)
-                L += diffuse
-                if record is not None:
-                    diffuse = vectors.rows(diffuse, lit)
-            else:
-                diffuse = lambert(vectors.rows(kd, lit), P, n_dot_l[lit])
-                vectors.add_to_rows(L, lit, diffuse)
+            # Lambert over every row, weight 0 where the light does not reach: no gathers, no scatters.
+            with np.errstate(invalid="ignore"):
+                diffuse = lambert(kd, P, np.where(reaches, n_dot_l, 0.0))
+            if not sun and not np.isfinite(P_max).all():
+                diffuse[~reaches] = 0.0  # P is inf at a point on the light, and inf * 0 is nan
+            L += diffuse
+            if record is not None:
+                diffuse = vectors.rows(diffuse, lit)
             specular = None
             if specular_rows:
                 # Only where ks > 0: elsewhere the term is exactly 0 (n . h is finite where n . l > 0).
                 shiny = np.flatnonzero(self.shiny[k[lit]])
                 glossy = lit[shiny]
                 highlight = blinn_phong(vectors.rows(materials.ks, k[glossy]), materials.p[k[glossy]],
-                                        np.broadcast_to(P[0], (len(glossy), 3)) if sun else P[shiny],
+                                        np.broadcast_to(P[0], (len(glossy), 3)) if sun else vectors.rows(P, glossy),
                                         vectors.rows(n, glossy),
                                         vectors.rows(l, glossy), -vectors.rows(d, glossy))
                 vectors.add_to_rows(L, glossy, highlight)

@@ -230,7 +230,8 @@ def light_P(lights, index, l, distance):
     elif lights.kind[index] == AREA:
         # An area light radiates W cos(theta) / pi per steradian, theta from its normal.
         falloff = falloff * np.maximum(0.0, -dot(l, lights.direction[index]))
-    return np.multiply(falloff[:, None], P, out=vectors.empty(len(falloff)))
+    with np.errstate(invalid="ignore"):  # inf * 0 at a point on the light: nan, where it is not lit
+        return np.multiply(falloff[:, None], P, out=vectors.empty(len(falloff)))
 
 
 def concentric_disk(uv):

@@ -70,16 +70,25 @@ def robust_roots(o, d, c, R):
     return robust_roots_of_offset(f, d, dot(d, d), dot(f, d), dot(f, f), R)
 
 
-def robust_roots_of_offset(f, d, a, b_prime, f_dot_f, R):
+def robust_c(f_dot_f, R):
+    """The robust roots' c = |f|^2 - R^2 (f = o - c) from f.f: a product of sum and difference
+    keeps it accurate when |f| ~ R."""
+    f_len = np.sqrt(f_dot_f)
+    return (f_len - R) * (f_len + R)
+
+
+def robust_roots_of_offset(f, d, a, b_prime, f_dot_f, R, c_coef=None):
     """robust_roots from f = o - c and its dot products a = d.d, b' = f.d and f.f, for a caller
-    that has them already (a pair test that screened with them): the same numbers."""
+    that has them already (a pair test that screened with them): the same numbers. c_coef:
+    robust_c(f.f, R), for a caller that has that too (rays from one point, f and c per shape;
+    f_dot_f is then not used)."""
     # f_perp: the part of f across the ray; |f_perp| is the ray's distance to c.
     f_perp = f - (b_prime / a)[..., None] * d
     dist_perp = np.sqrt(dot(f_perp, f_perp))
     # Products of sums and differences keep r^2 - x^2 accurate when x ~ r.
     discriminant = a * (R - dist_perp) * (R + dist_perp)
-    f_len = np.sqrt(f_dot_f)
-    c_coef = (f_len - R) * (f_len + R)
+    if c_coef is None:
+        c_coef = robust_c(f_dot_f, R)
     with np.errstate(invalid="ignore", divide="ignore"):
         q = -(b_prime + np.copysign(np.sqrt(discriminant), b_prime))
         t_a = c_coef / q
@@ -274,8 +283,12 @@ def candidates_in_sweep(shapes, points, towards_point=None, direction=None, exte
     return np.flatnonzero(gap <= reach)
 
 
-def complete_hits(shapes, origin, direction, hit):
-    """Fill position and normal of the hit rays (compacted, in place)."""
+def complete_hits(shapes, origin, direction, hit, offsets=None):
+    """Fill position and normal of the hit rays (compacted, in place).
+
+    offsets: origin - centre of each hit ray's shape, for a caller that has it per shape
+    (rays from one point); it is the subtraction done here otherwise.
+    """
     rows = np.flatnonzero(hit.object_index != MISS)
     n = len(rows)
     if n == 0:
@@ -290,14 +303,19 @@ def complete_hits(shapes, origin, direction, hit):
         o = origin if whole else vectors.rows(origin, rows)
     d = direction if whole else vectors.rows(direction, rows)
     t = hit.distance[rows]
-    offset = (o - vectors.rows(shapes.centre, k)) + t[:, None] * d
+    along = np.multiply(t[:, None], d, out=vectors.empty(n))
+    if offsets is None:
+        offsets = o - vectors.rows(shapes.centre, k)
+    elif not whole:
+        offsets = vectors.rows(offsets, rows)
+    offset = offsets + along
     # A sphere's normal is along the offset itself; only ellipsoids need M^-T M^-1.
     normal = offset
     skewed = np.flatnonzero(~shapes.is_sphere[k])
     if len(skewed):
         normal[skewed] = np.einsum("nij,nj->ni", shapes.normal_matrix[k[skewed]], offset[skewed])
     normal /= np.sqrt(dot(normal, normal))[:, None]
-    hit.position[rows] = o + t[:, None] * d
+    hit.position[rows] = o + along
     hit.normal[rows] = normal
     return hit
 

@@ -420,6 +420,27 @@ def test_light_arrival_falloff_and_spot_cone():
     np.testing.assert_allclose(light_P(lights, 1, l, distance), [[0.5, 0.5, 0.5]], rtol=4 * np.finfo(float).eps)
 
 
+def test_a_point_on_a_point_light_gets_the_ambient_term_only():
+    """A hit exactly at a point light's position: l is 0 / 0 there, so the light does not reach
+    it, and its P = inf * (8, 0, 8) must not leak into the colour as nan (Lambert runs over
+    every row, weight 0 where the light does not reach), while another point is lit."""
+    from raytrace_addon.core.hit import HitRecord
+
+    shapes = Shapes.spheres([[10.0, 10.0, 10.0]], [0.1])  # far from both: no shadow
+    lights = Lights.from_list([{"kind": "POINT", "P": (8, 0, 8), "position": (0, 0, 1)}])
+    scene = SceneData(shapes, Materials.uniform(1, kd=(0.5, 0.5, 0.5)), lights, ambient=(0.1, 0.1, 0.1))
+    rays = Rays(np.array([[0.0, 0.0, 3.0], [0.0, 0.0, 1.0]]), np.array([[0.0, 0.0, -1.0], [0.0, 0.0, -1.0]]),
+                np.zeros(2), np.full(2, np.inf))
+    hit = HitRecord.found(np.array([2.0, 2.0]), np.array([0, 0]))
+    hit.position[:] = [[0.0, 0.0, 1.0], [0.0, 0.0, -1.0]]  # on the light; 2 below it
+    hit.normal[:] = [[0.0, 0.0, 1.0], [0.0, 0.0, 1.0]]
+    with np.errstate(all="raise"):
+        colour = shade(scene, Settings(), rays, hit)
+    np.testing.assert_array_equal(colour[0], [0.05, 0.05, 0.05])
+    # kd Ia + kd P / 2^2 (n.l = 1): every step exact but the last sum, 0.05 + 1.
+    np.testing.assert_allclose(colour[1], [1.05, 0.05, 1.05], rtol=np.finfo(float).eps)
+
+
 def test_inside_view_lit_from_inside_has_no_acne():
     """A camera and a point light inside a sphere of radius 10 (seen from
     within: the normal is flipped to face the ray). Shadow rays go into the

@@ -26,32 +26,34 @@ nearest_hit would give that ray, in every float type.
 import numpy as np
 
 from ..camera import perspective_directions
-from ..spheres import TEXTBOOK, shape_distances
+from .. import vectors
+from ..spheres import ROBUST, TEXTBOOK, first_root, own_shape_distances, robust_c, robust_roots_of_offset, shape_distances
 from ..vectors import dot
 
 
 class SphereFrames:
     """Per-shape constants of the grid formulas for one camera, in one float type.
 
-    fu, fv, fw: f = e - c in the camera frame. C: |f|^2 - R^2 as the chosen
-    method computes it. clear: the sphere lies wholly between the clipping
-    depths, so a ray meeting it meets it first at the near root, in range.
+    f: f = e - c in this float type, and offset: in float64 (what
+    spheres.complete_hits subtracts), both (n, 3) column by column.
+    fu, fv, fw: f in the camera frame. C: |f|^2 - R^2 as the chosen method
+    computes it. clear: the sphere lies wholly between the clipping depths, so
+    a ray meeting it meets it first at the near root, in range.
     """
 
     def __init__(self, camera, shapes, method, dtype):
         self.dtype = dtype
         self.method = method
+        self.offset = vectors.empty(len(shapes))
+        self.offset[:] = camera.e - shapes.centre
         e = camera.e.astype(dtype)
-        f = e - shapes.centre.astype(dtype)
+        self.f = f = vectors.empty(len(shapes), dtype)
+        f[:] = e - shapes.centre.astype(dtype)
         basis = np.stack((camera.u, camera.v, camera.w)).astype(dtype)
         self.fu, self.fv, self.fw = (f @ basis.T).T
         R = shapes.radius.astype(dtype)
         self.R = R
-        if method == TEXTBOOK:
-            self.C = dot(f, f) - R * R
-        else:
-            f_len = np.sqrt(dot(f, f))
-            self.C = (f_len - R) * (f_len + R)
+        self.C = dot(f, f) - R * R if method == TEXTBOOK else robust_c(dot(f, f), R)
         depth = self.fw.astype(np.float64)
         # Margin: the rounding of depth in this float type, and a little of R.
         margin = 4.0 * np.finfo(dtype).eps * (np.abs(depth) + shapes.radius) + 1e-6 * shapes.radius
@@ -171,3 +173,20 @@ def grid_hits(camera, shapes, frames, U, V, rectangles):
             np.copyto(best_view, tau, where=closer)
             np.copyto(index_view, k, where=closer)
     return best, index
+
+
+def hit_distances(frames, shapes, k, rays):
+    """The distance from each camera ray to its grid-chosen shape k[row] by the per-ray formula.
+
+    spheres.own_shape_distances' arithmetic, element by element; for robust
+    roots on spheres f = e - c and c are gathered from the frames, where the
+    same subtractions and products were done once per sphere.
+    """
+    if frames.method != ROBUST or not shapes.is_sphere[k].all():
+        return own_shape_distances(shapes, k, rays.origin, rays.direction, rays.t_min, rays.t_max,
+                                   frames.method, frames.dtype)
+    d = np.asarray(rays.direction, dtype=frames.dtype)
+    f = vectors.rows(frames.f, k)
+    t_near, t_far = robust_roots_of_offset(f, d, dot(d, d), dot(f, d), None, frames.R[k], frames.C[k])
+    return first_root(t_near.astype(np.float64, copy=False), t_far.astype(np.float64, copy=False),
+                      rays.t_min, rays.t_max)

@@ -208,7 +208,7 @@ class ConvergingBundle:
         length = np.sqrt(mean @ mean)
         self.frame = frame_along(mean / length if length > 0 else np.array([0.0, 0.0, 1.0]))
         # Depth: each ray's length, the distance from its point to L; a sphere
-        # nearer L than a ray's point by more than its radius cannot block it.
+        # whose nearest point lies farther from L than a ray's point cannot block it.
         self.cells = PlaneCells(dot(u, self.frame[0]), dot(u, self.frame[1]), np.asarray(rays.t_max, dtype=np.float64))
         origin = np.asarray(rays.origin)
         self.point_size = max(float(np.abs(origin[:, i]).max()) for i in range(3))
