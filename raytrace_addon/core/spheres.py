@@ -308,15 +308,19 @@ def complete_hits(shapes, origin, direction, hit, offsets=None):
         offsets = o - vectors.rows(shapes.centre, k)
     elif not whole:
         offsets = vectors.rows(offsets, rows)
-    offset = offsets + along
+    # Every ray hit (a compacted record): straight into the record's arrays, no copies.
+    position = hit.position if whole else vectors.empty(n)
+    offset = np.add(offsets, along, out=hit.normal if whole else vectors.empty(n))
     # A sphere's normal is along the offset itself; only ellipsoids need M^-T M^-1.
     normal = offset
     skewed = np.flatnonzero(~shapes.is_sphere[k])
     if len(skewed):
         normal[skewed] = np.einsum("nij,nj->ni", shapes.normal_matrix[k[skewed]], offset[skewed])
     normal /= np.sqrt(dot(normal, normal))[:, None]
-    hit.position[rows] = o + along
-    hit.normal[rows] = normal
+    np.add(o, along, out=position)
+    if not whole:
+        hit.position[rows] = position
+        hit.normal[rows] = normal
     return hit
 
 

@@ -203,15 +203,17 @@ class ConvergingBundle:
     def __init__(self, rays, towards_point, dtype):
         self.rays, self.dtype = rays, dtype
         self.light = np.asarray(towards_point, dtype=np.float64)
-        u = -np.asarray(rays.direction, dtype=np.float64)
-        mean = np.array([u[:, i].sum() for i in range(3)])
+        # u = -d, the direction from L to each ray's point: its sum and its coordinates
+        # u . a = d . (-a) are the negated ones of d, exactly.
+        d = np.asarray(rays.direction, dtype=np.float64)
+        mean = -np.array([d[:, i].sum() for i in range(3)])
         length = np.sqrt(mean @ mean)
         self.frame = frame_along(mean / length if length > 0 else np.array([0.0, 0.0, 1.0]))
         # Depth: each ray's length, the distance from its point to L; a sphere
         # whose nearest point lies farther from L than a ray's point cannot block it.
-        self.cells = PlaneCells(dot(u, self.frame[0]), dot(u, self.frame[1]), np.asarray(rays.t_max, dtype=np.float64))
+        self.cells = PlaneCells(dot(d, -self.frame[0]), dot(d, -self.frame[1]), np.asarray(rays.t_max, dtype=np.float64))
         origin = np.asarray(rays.origin)
-        self.point_size = max(float(np.abs(origin[:, i]).max()) for i in range(3))
+        self.point_size = max(max(-float(origin[:, i].min()), float(origin[:, i].max())) for i in range(3))
 
     def block(self, shapes, spheres, method, skip, blocked):
         """Mark in `blocked` every ray that meets one of these spheres (skipping its own)."""
