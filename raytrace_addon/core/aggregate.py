@@ -41,7 +41,7 @@ from .accel import camera_grid, inside, light_cells, packets
 from .camera import CameraRays, sphere_raster_bounds
 from .hit import MISS, HitRecord
 from .rays import ParallelRays, RaysToPoint, SurfaceRays
-from .spheres import ROBUST, any_hit, candidates_in_sweep, complete_hits, nearest_hit, shape_distances
+from .spheres import ROBUST, any_hit, candidates_in_sweep, complete_hits, nearest_shapes, shape_distances
 
 # Up to this many shapes, testing every shape in turn costs less than sorting rays into packets
 # (measured on 100,000 incoherent rays: packets 0.11 s against 0.07 s at 8 spheres, 0.24 s against
@@ -89,46 +89,47 @@ class Aggregate:
 
     def nearest_hit(self, rays, skip=None):
         """The nearest hit of every ray of the batch (a HitRecord in the batch's ray order)."""
-        if isinstance(rays, CameraRays):
-            rows, _, hits = self.hits_only(rays, skip)
-            hit = HitRecord.empty(len(rays))
-            hit.distance[rows] = hits.distance
-            hit.object_index[rows] = hits.object_index
-            hit.position[rows] = hits.position
-            hit.normal[rows] = hits.normal
-            return hit
-        hit = HitRecord.empty(len(rays))
-        if len(rays) == 0 or len(self.shapes) == 0:
-            return hit
-        if len(self.shapes) <= BRUTE_FORCE_SHAPES:
-            return nearest_hit(self.shapes, rays, self.method, self.dtype, skip)
-        if isinstance(rays, SurfaceRays):
-            rest = inside.nearest(self.neighbourhoods, rays, self.method, self.dtype, skip, hit)
-            if len(rest) < len(rays):
-                part = HitRecord.empty(len(rest))
-                self._general_nearest(rays.subset(rest), None if skip is None else skip[rest], part)
-                hit.distance[rest], hit.object_index[rest] = part.distance, part.object_index
-                return complete_hits(self.shapes, np.asarray(rays.origin), np.asarray(rays.direction), hit)
-        self._general_nearest(rays, skip, hit)
-        return complete_hits(self.shapes, np.asarray(rays.origin), np.asarray(rays.direction), hit)
-
-    def _general_nearest(self, rays, skip, hit):
-        """Distance and shape of each ray's nearest hit into `hit`: packets, or every pair for a few rays."""
-        packets.nearest(self.tree, rays, self.method, self.dtype, skip, hit,
-                        dense=len(rays) * len(self.shapes) <= DENSE_PAIRS)
+        rows, _, hits = self.hits_only(rays, skip)
+        return HitRecord.of_rows(len(rays), rows, hits)
 
     def hits_only(self, rays, skip=None):
         """(rows, rays, hits): the indices of the rays that hit something, their Rays and HitRecord.
 
-        For camera rays only the rays that hit are ever built.
+        For camera rays only the rays that hit are ever built; for the others only
+        the hits get a position and a normal.
         """
         if isinstance(rays, CameraRays):
             if skip is not None:
                 raise ValueError("camera rays skip no shape")
             return self._camera_hits(rays)
-        hit = self.nearest_hit(rays, skip)
-        rows = np.flatnonzero(hit.hit)
-        return rows, rays.subset(rows), hit.take(rows)
+        found = HitRecord.found(np.full(len(rays), np.inf), np.full(len(rays), MISS, dtype=np.int32))
+        self._nearest_shapes(rays, skip, found)
+        rows = np.flatnonzero(found.hit)
+        hit_rays = rays.subset(rows)
+        hits = HitRecord.found(found.distance[rows], found.object_index[rows])
+        return rows, hit_rays, complete_hits(self.shapes, np.asarray(hit_rays.origin), hit_rays.direction, hits)
+
+    def _nearest_shapes(self, rays, skip, hit):
+        """Each ray's nearest distance and shape into hit.distance and hit.object_index."""
+        if len(rays) == 0 or len(self.shapes) == 0:
+            return
+        if len(self.shapes) <= BRUTE_FORCE_SHAPES:
+            nearest_shapes(self.shapes, rays, self.method, self.dtype, skip, hit)
+            return
+        rest = None
+        if isinstance(rays, SurfaceRays):
+            rest = inside.nearest(self.neighbourhoods, rays, self.method, self.dtype, skip, hit)
+        if rest is None or len(rest) == len(rays):
+            self._general_nearest(rays, skip, hit)
+        elif len(rest):
+            part = HitRecord.found(np.full(len(rest), np.inf), np.full(len(rest), MISS, dtype=np.int32))
+            self._general_nearest(rays.subset(rest), None if skip is None else skip[rest], part)
+            hit.distance[rest], hit.object_index[rest] = part.distance, part.object_index
+
+    def _general_nearest(self, rays, skip, hit):
+        """Distance and shape of each ray's nearest hit into `hit`: packets, or every pair for a few rays."""
+        packets.nearest(self.tree, rays, self.method, self.dtype, skip, hit,
+                        dense=len(rays) * len(self.shapes) <= DENSE_PAIRS)
 
     # --- shadows ------------------------------------------------------------
 

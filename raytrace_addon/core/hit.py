@@ -42,6 +42,16 @@ class HitRecord:
         hit.normal[:] = np.nan
         return hit
 
+    @classmethod
+    def of_rows(cls, n, rows, hits):
+        """The record of n rays of which the rays `rows` hit, with their record `hits`."""
+        hit = cls.empty(n)
+        hit.distance[rows] = hits.distance
+        hit.object_index[rows] = hits.object_index
+        hit.position[rows] = hits.position
+        hit.normal[rows] = hits.normal
+        return hit
+
     @property
     def hit(self):
         return self.object_index != MISS

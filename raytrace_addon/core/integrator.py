@@ -11,6 +11,7 @@ import numpy as np
 
 from . import vectors
 from .aggregate import Aggregate
+from .hit import HitRecord
 from .rays import ParallelRays, RaysToPoint, SurfaceRays
 from .shading import (SUN, blinn_phong, lambert, light_directions, light_P, mirror_direction, refraction,
                       sample_light)
@@ -172,9 +173,13 @@ class Integrator:
             bounces = secondary_bounces(scene, settings, p, d, n, n_out, k, sees_outside, depth, transmissions)
             if bounces is not None:
                 bounce, skip, weight, to_row, bounce_depth, bounce_transmissions = bounces
-                bounce_hit = self.aggregate.nearest_hit(bounce, skip)
-                seen = self.shade(bounce, bounce_hit, bounce_depth, bounce_transmissions,
-                                  None if uv is None else uv[to_row])
+                # Only the rays that hit are shaded, their records compacted: no scatter and gather back.
+                met, met_rays, met_hits = self.aggregate.hits_only(bounce, skip)
+                seen = vectors.empty(len(bounce))
+                seen[:] = scene.background
+                if len(met):
+                    seen[met] = self.shade(met_rays, met_hits, bounce_depth[met], bounce_transmissions[met],
+                                           None if uv is None else uv[to_row[met]])
                 # Each row has at most one reflected and one refracted ray, the reflected ones first:
                 # two scatters add in the order np.add.at would.
                 arriving = weight * seen
@@ -182,7 +187,8 @@ class Integrator:
                 L[to_row[:reflected]] += arriving[:reflected]
                 L[to_row[reflected:]] += arriving[reflected:]
                 if record is not None:
-                    record.bounces(rays=bounce, hit=bounce_hit, weight=weight, to_row=to_row, colour=seen,
+                    record.bounces(rays=bounce, hit=HitRecord.of_rows(len(bounce), met, met_hits), weight=weight,
+                                   to_row=to_row, colour=seen,
                                    refracted=bounce_transmissions > transmissions[to_row])
         if record is not None:
             record.total(L=L)
@@ -212,28 +218,35 @@ def secondary_bounces(scene, settings, p, d, n, n_out, k, sees_outside, depth, t
     row of each ray, its depth, its transmissions), or None when no ray goes on.
     """
     materials = scene.materials
-    reflect_weight = vectors.rows(materials.km, k) if materials.has_mirror else np.zeros((len(k), 3))
+    # Only rows on a mirror or on glass send rays on (the One Weekend ground, most hits, does not).
+    bounces_off = (materials.km > 0).any(axis=1) | (materials.transmission > 0)
+    on = np.flatnonzero(bounces_off[k])
+    k_on = k[on]
+    reflect_weight = vectors.rows(materials.km, k_on)
     refract_rows = np.zeros(0, dtype=np.intp)
-    glass = np.flatnonzero(materials.transmission[k] > 0) if materials.has_glass else refract_rows
+    glass = np.flatnonzero(materials.transmission[k_on] > 0) if materials.has_glass else refract_rows
     if len(glass):
-        kg = k[glass]
+        kg = k_on[glass]
         w = materials.transmission[kg]
         ior = materials.ior[kg]
-        eta = np.where(sees_outside[glass], ior, 1.0 / ior)
-        refracted, F = refraction(vectors.rows(d, glass), vectors.rows(n, glass), eta)
+        glass_rows = on[glass]
+        eta = np.where(sees_outside[glass_rows], ior, 1.0 / ior)
+        refracted, F = refraction(vectors.rows(d, glass_rows), vectors.rows(n, glass_rows), eta)
         reflect_weight[glass] += (w * F)[:, None] * vectors.rows(materials.kr, kg)
         refract_weight = (w * (1.0 - F))[:, None] * vectors.rows(materials.kt, kg)
-        goes_on = (refract_weight.max(axis=1) > 0) & (transmissions[glass] < settings.transmission_depth)
-        refract_rows = glass[goes_on]
-        refracted, refract_weight = refracted[goes_on], refract_weight[goes_on]
-    reflect_rows = np.flatnonzero((reflect_weight.max(axis=1) > 0) & (depth < settings.reflection_depth))
+        goes_on = np.flatnonzero((vectors.largest(refract_weight) > 0)
+                                 & (transmissions[glass_rows] < settings.transmission_depth))
+        refract_rows = glass_rows[goes_on]
+        refracted, refract_weight = vectors.rows(refracted, goes_on), vectors.rows(refract_weight, goes_on)
+    reflecting = np.flatnonzero((vectors.largest(reflect_weight) > 0) & (depth[on] < settings.reflection_depth))
+    reflect_rows = on[reflecting]
     if len(reflect_rows) == 0 and len(refract_rows) == 0:
         return None
     to_row = np.concatenate((reflect_rows, refract_rows))
     reflected = len(reflect_rows)
     directions, weight = vectors.empty(len(to_row)), vectors.empty(len(to_row))
     directions[:reflected] = mirror_direction(vectors.rows(d, reflect_rows), vectors.rows(n, reflect_rows))
-    weight[:reflected] = vectors.rows(reflect_weight, reflect_rows)
+    weight[:reflected] = vectors.rows(reflect_weight, reflecting)
     if len(refract_rows):
         directions[reflected:] = refracted
         weight[reflected:] = refract_weight

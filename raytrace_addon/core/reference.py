@@ -32,6 +32,11 @@ class EveryShape:
     def nearest_hit(self, rays, skip=None):
         return nearest_hit(self.shapes, rays, self.method, self.dtype, skip)
 
+    def hits_only(self, rays, skip=None):
+        hit = self.nearest_hit(rays, skip)
+        rows = np.flatnonzero(hit.hit)
+        return rows, rays.subset(rows), hit.take(rows)
+
     def occluded(self, rays, skip=None):
         return any_hit(self.shapes, rays, self.method, self.dtype, skip, self.casters)
 

@@ -330,8 +330,13 @@ def nearest_hit(shapes, rays, method=ROBUST, dtype=np.float64, skip_object=None,
     skip_object: (n,) per-ray object index to ignore (a convex shape a ray is
     leaving cannot be met again), or None.
     """
-    n = len(rays)
-    hit = HitRecord.empty(n)
+    hit = nearest_shapes(shapes, rays, method, dtype, skip_object, HitRecord.empty(len(rays)), shape_subset)
+    return complete_hits(shapes, np.asarray(rays.origin), np.asarray(rays.direction), hit)
+
+
+def nearest_shapes(shapes, rays, method, dtype, skip_object, hit, shape_subset=None):
+    """nearest_hit's loop: each ray's nearest distance and shape into hit.distance and hit.object_index
+    (a record of misses to begin with); position and normal left to complete_hits."""
     candidates = np.arange(len(shapes)) if shape_subset is None else shape_subset
     for k in candidates:
         t = shape_distances(shapes, k, rays.origin, rays.direction, rays.t_min, rays.t_max, method, dtype)
@@ -340,7 +345,7 @@ def nearest_hit(shapes, rays, method=ROBUST, dtype=np.float64, skip_object=None,
         closer = t < hit.distance
         hit.distance[closer] = t[closer]
         hit.object_index[closer] = k
-    return complete_hits(shapes, np.asarray(rays.origin), np.asarray(rays.direction), hit)
+    return hit
 
 
 def any_hit(shapes, rays, method=ROBUST, dtype=np.float64, skip_object=None, shape_subset=None):

@@ -40,3 +40,8 @@ def dot(a, b):
 
 def norm(a):
     return np.sqrt(dot(a, a))
+
+
+def largest(a):
+    """The largest of the 3 components of each vector (a.max(axis=1), column by column)."""
+    return np.maximum(np.maximum(a[:, 0], a[:, 1]), a[:, 2])

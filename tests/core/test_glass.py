@@ -15,7 +15,7 @@ from test_images import counting
 
 from raytrace_addon.core import integrator
 from raytrace_addon.core.aggregate import Aggregate
-from raytrace_addon.core.camera import ORTHOGRAPHIC, Camera, Rays
+from raytrace_addon.core.camera import ORTHOGRAPHIC, Camera, CameraRays, Rays
 from raytrace_addon.core.integrator import secondary_bounces, shade
 from raytrace_addon.core.render import render
 from raytrace_addon.core.scene import SceneData, Settings
@@ -289,13 +289,14 @@ def test_no_glass_costs_nothing(monkeypatch):
 def test_each_depth_is_one_batch(monkeypatch):
     """Reflected and refracted rays of one depth are intersected together: one nearest_hit call per depth."""
     calls = []
-    original = Aggregate.nearest_hit
+    original = Aggregate.hits_only
 
     def counting_nearest(self, rays, *args, **kwargs):
-        calls.append(len(rays))
+        if not isinstance(rays, CameraRays):
+            calls.append(len(rays))
         return original(self, rays, *args, **kwargs)
 
-    monkeypatch.setattr(Aggregate, "nearest_hit", counting_nearest)
+    monkeypatch.setattr(Aggregate, "hits_only", counting_nearest)
     scene = glass_scene([(0, 0, 0)], [1.0], background=(1, 1, 1))
     centre_pixel(scene, Settings(reflection_depth=1, transmission_depth=2))
     # Depth 1: reflection + refraction (2 rays); depth 2: the inner ray's reflection and refraction;

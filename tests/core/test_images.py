@@ -14,7 +14,7 @@ import pytest
 
 from raytrace_addon.core import integrator
 from raytrace_addon.core.aggregate import Aggregate
-from raytrace_addon.core.camera import ORTHOGRAPHIC, Camera, Rays, look_at
+from raytrace_addon.core.camera import ORTHOGRAPHIC, Camera, CameraRays, Rays, look_at
 from raytrace_addon.core.integrator import secondary_rays, shade
 from raytrace_addon.core.render import render
 from raytrace_addon.core.scene import SceneData, Settings
@@ -323,15 +323,18 @@ def test_mirror_reflection_of_a_known_sphere():
 
 @pytest.mark.parametrize("depth", [0, 1, 3])
 def test_reflection_depth_limit(monkeypatch, depth):
-    """Two mirrors facing each other: the recursion goes exactly `depth` deep."""
+    """Two mirrors facing each other: the recursion goes exactly `depth` deep (the deepest reflected
+    rays traced have taken `depth` reflections)."""
     depths = []
-    original = integrator.Integrator.shade
+    original = integrator.secondary_bounces
 
-    def counting_shade(self, rays, hit, depth=0, *more):
-        depths.append(int(np.max(depth)))  # per ray, in a batch of one depth here
-        return original(self, rays, hit, depth, *more)
+    def counting_bounces(*args):
+        bounces = original(*args)
+        if bounces is not None:
+            depths.append(int(np.max(bounces[4])))  # the reflections each new ray has taken
+        return bounces
 
-    monkeypatch.setattr(integrator.Integrator, "shade", counting_shade)
+    monkeypatch.setattr(integrator, "secondary_bounces", counting_bounces)
     shapes = Shapes.spheres([(0.0, 0.0, 0.0), (0.0, 0.0, 3.0)], [1.0, 1.0])
     scene = SceneData(shapes, Materials(kd=[(0.1,) * 3] * 2, km=[(0.5,) * 3] * 2), ambient=(1, 1, 1))
     camera = Camera((0.0, 0.0, 1.5), (1, 0, 0), (0, 1, 0), (0, 0, 1), -0.1, 0.1, -0.1, 0.1, 4, 4, d=1.0)
@@ -380,7 +383,15 @@ def test_highlight_pass_only_when_needed(monkeypatch, ks, specular, expect):
 
 @pytest.mark.parametrize("km, depth, expect", [(0.0, 2, False), (0.5, 0, False), (0.5, 2, True)])
 def test_reflected_rays_only_when_needed(monkeypatch, km, depth, expect):
-    calls = counting(monkeypatch, Aggregate, "nearest_hit")
+    calls = []
+    original = Aggregate.hits_only
+
+    def counting_secondary(self, rays, *args):
+        if not isinstance(rays, CameraRays):
+            calls.append(len(rays))
+        return original(self, rays, *args)
+
+    monkeypatch.setattr(Aggregate, "hits_only", counting_secondary)
     render(CAMERA, demo_like_scene(km=km), Settings(reflection_depth=depth, threads=1))
     assert bool(calls) == expect
 
