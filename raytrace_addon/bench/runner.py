@@ -137,31 +137,50 @@ def verify_errors(scene, depsgraph, plan, dtype, method):
 
 
 def measure_memory():
-    """Peak memory of a fresh process rendering MEMORY_SCENE with the default settings (core only).
+    """Peak memory of a fresh process tracing MEMORY_SCENE (the field built in Blender) with
+    trace_scene's default outputs and settings, then reading every pass it hands back.
 
     VmHWM from /proc: the peak resident set of this process image (getrusage's
-    ru_maxrss would carry over the parent's peak through fork).
+    ru_maxrss would carry over the parent's peak through fork). Run by the same
+    Python (bpy as a module) or the same Blender binary as the benchmark.
     """
+    import bpy
+
     n, nx, ny = MEMORY_SCENE
     code = (
-        "import json, time\n"
+        "import json, sys, time\n"
+        f"sys.path.insert(0, {root_folder()!r})\n"
         "def peak_kib():\n"
         "    for line in open('/proc/self/status'):\n"
         "        if line.startswith('VmHWM:'):\n"
         "            return int(line.split()[1])\n"
-        "from raytrace_addon.bench.scenes import core_camera, core_scene\n"
-        "from raytrace_addon.core import Settings, render\n"
-        f"camera, scene = core_camera({nx}, {ny}), core_scene({n})\n"
+        "import raytrace_addon\n"
+        "from raytrace_addon.bench.scenes import bench_scene\n"
+        "from raytrace_addon.blender import bench_scenes\n"
+        f"bench = bench_scene('field', {n}, {nx}, {ny})\n"
+        "scene = bench_scenes.build_scene(bench.camera, bench.data, bench.segments, bench.rings)\n"
+        "depsgraph = bench_scenes.evaluated_depsgraph()\n"
         "before = peak_kib()\n"
         "start = time.perf_counter()\n"
-        "render(camera, scene, Settings(specular=False, reflection_depth=0))\n"
+        "result = raytrace_addon.trace_scene(scene, depsgraph)\n"
         "seconds = time.perf_counter() - start\n"
-        "print(json.dumps({'rss_before_kib': before, 'peak_rss_kib': peak_kib(), 'seconds': seconds}))\n"
+        "peak = peak_kib()\n"
+        "passes = [getattr(result, name) for name in raytrace_addon.core.AUX_OUTPUTS]\n"
+        "print('MEMORY ' + json.dumps({'rss_before_kib': before, 'peak_rss_kib': peak, 'seconds': seconds,\n"
+        "                              'every_pass_peak_rss_kib': peak_kib()}))\n"
     )
-    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-    env = {**os.environ, "PYTHONPATH": root + os.pathsep + os.environ.get("PYTHONPATH", "")}
-    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True)
-    return json.loads(done.stdout.strip().splitlines()[-1])
+    if bpy.app.binary_path:
+        command = [bpy.app.binary_path, "-b", "--factory-startup", "--python-exit-code", "1", "--python-expr", code]
+    else:
+        command = [sys.executable, "-c", code]
+    done = subprocess.run(command, capture_output=True, text=True, check=True)
+    line = next(line for line in done.stdout.splitlines()[::-1] if line.startswith("MEMORY "))
+    return json.loads(line[len("MEMORY "):])
+
+
+def root_folder():
+    """The checkout the benchmark runs from (the folder holding raytrace_addon)."""
+    return os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 
 ENGINES = (("Cycles CPU 1 spp (default bounces)", "CYCLES", None),
@@ -393,9 +412,12 @@ def targets(rows, memory, interleaved=None):
         out.append({"target": text, "measured": "-", "met": None})
     if memory:
         peak = memory["peak_rss_kib"] * 1024
-        out.append({"target": "3840x2160 with 1000 spheres within 1 GiB of process memory",
-                    "measured": f"peak RSS {peak / 2**20:.0f} MiB ({memory['rss_before_kib'] / 1024:.0f} MiB before "
-                    f"rendering), {memory['seconds']:.3g} s", "met": peak <= MEMORY_LIMIT})
+        every = memory.get("every_pass_peak_rss_kib")
+        then = f"; {every / 1024:.0f} MiB once every pass is read" if every else ""
+        out.append({"target": "trace_scene at 3840x2160 with 1000 spheres, default outputs, within 1 GiB "
+                              "of process memory",
+                    "measured": f"peak RSS {peak / 2**20:.0f} MiB ({memory['rss_before_kib'] / 1024:.0f} MiB bpy and "
+                    f"the scene before tracing), {memory['seconds']:.3g} s{then}", "met": peak <= MEMORY_LIMIT})
     return out
 
 

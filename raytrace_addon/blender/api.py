@@ -4,15 +4,21 @@ Reads the scene (scene.read_scene), traces it with the core and hands back
 plain numpy arrays; it never writes to bpy.data.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import bpy
 import numpy as np
 
 from ..core import AUX_OUTPUTS, LINEAR, Camera, render
 from ..core.errors import SettingTypeError
+from ..core.film import FramePasses, record_outputs
 from .convert import SETTING_NAMES, check_setting_names, resolve_settings, scene_setting_keys  # noqa: F401  (API)
 from .scene import SceneError, SceneReading, read_scene
+
+
+def _frame_pass(name, meaning):
+    """A TraceResult field made on first access (core.film.FramePasses)."""
+    return property(lambda self: self.passes.get(name), doc=meaning)
 
 
 @dataclass
@@ -23,22 +29,26 @@ class TraceResult:
     position, normal, origin, direction (ny, nx, 3) float64 world space (unit
     directions; position and normal nan on a miss); object_index (ny, nx) int32,
     -1 on a miss, indexing objects (names). skipped: [(name, reason)].
-    Passes not asked for (outputs) are None; with encoding="srgb8", rgba is
-    None and rgba8 (ny, nx, 4) uint8 sRGB (core.film).
+    Passes not asked for (outputs) are None. The render keeps only its hit record
+    (distance, object_index); position, normal, origin and direction are made from
+    it on first access, the same values as the render's own (core.film.FramePasses).
+    With encoding="srgb8", rgba is None and rgba8 (ny, nx, 4) uint8 sRGB (core.film).
     """
 
     rgba: np.ndarray
-    distance: np.ndarray
-    position: np.ndarray
-    normal: np.ndarray
-    object_index: np.ndarray
-    origin: np.ndarray
-    direction: np.ndarray
     objects: tuple
     skipped: list
     camera: Camera
     reading: SceneReading
+    passes: FramePasses = field(repr=False)
     rgba8: np.ndarray = None
+
+    distance = _frame_pass("distance", "(ny, nx) float64: t along the unit direction, inf on a miss")
+    position = _frame_pass("position", "(ny, nx, 3) float64: the world-space hit point, nan on a miss")
+    normal = _frame_pass("normal", "(ny, nx, 3) float64: the unit outward normal, nan on a miss")
+    object_index = _frame_pass("object_index", "(ny, nx) int32: index into objects, -1 on a miss")
+    origin = _frame_pass("origin", "(ny, nx, 3) float64: where the pixel-centre ray starts")
+    direction = _frame_pass("direction", "(ny, nx, 3) float64: the pixel-centre ray's unit direction")
 
 
 def settings_from_scene(scene):
@@ -80,18 +90,21 @@ def resolve_scene(scene, depsgraph=None):
 def trace_scene(scene=None, depsgraph=None, outputs=AUX_OUTPUTS, encoding=LINEAR, **settings):
     """Trace `scene` (default: the context's) through `depsgraph` (default: its evaluated one).
 
-    outputs: the passes to compute (core.AUX_OUTPUTS, all by default; each costs
-    memory per pixel, core.film says how much); encoding: core.LINEAR (float32
-    rgba) or core.SRGB8 (8-bit rgba8). settings: core.Settings fields; they
-    override the scene's own scene.raytrace.
+    outputs: the passes to hand back (core.AUX_OUTPUTS, all by default): the
+    render keeps its hit record (distance and object_index, 12 bytes a pixel) if
+    any of them needs it, and each other pass costs its memory only once read
+    (core.film says how much); encoding: core.LINEAR (float32 rgba) or core.SRGB8
+    (8-bit rgba8). settings: core.Settings fields; they override the scene's own
+    scene.raytrace.
     """
     scene = resolve_scene(scene, depsgraph)
     chosen = scene_settings(scene, settings)
+    outputs = tuple(outputs)
+    recorded = record_outputs(outputs)
     reading = read_scene(scene, depsgraph)
-    result = render(reading.camera, reading.data, chosen, outputs=tuple(outputs), encoding=encoding)
+    result = render(reading.camera, reading.data, chosen, outputs=recorded, encoding=encoding)
     return TraceResult(
-        rgba=result.rgba, distance=result.distance, position=result.position, normal=result.normal,
-        object_index=result.object_index, origin=result.origin, direction=result.direction,
-        objects=reading.data.names, skipped=list(reading.skipped), camera=reading.camera, reading=reading,
+        rgba=result.rgba, objects=reading.data.names, skipped=list(reading.skipped), camera=reading.camera,
+        reading=reading, passes=FramePasses(reading.camera, reading.data.shapes, outputs, result),
         rgba8=result.rgba8,
     )

@@ -12,16 +12,22 @@ per pixel: distance 8 bytes, position 24, normal 24, object_index 4,
 direction 24, origin 24 (none for a perspective camera: every ray starts at e,
 and the pass is that one point broadcast, a read-only view).
 Row 0 is the bottom row (Blender's pixel order).
+
+FramePasses hands the same passes out after a render from its per-pixel hit record
+alone (distance and object_index, 12 bytes a pixel): position, normal, direction
+and origin are computed on first access, by the formulas the render itself uses.
 """
 
 from dataclasses import dataclass
 
 import numpy as np
 
+from .camera import CameraRays
 from .errors import SettingError
-from .hit import MISS
+from .hit import MISS, HitRecord
 from .image import to_8bit
-from .limits import check_render_size
+from .limits import PASS_BYTES, check_memory, check_render_size
+from .spheres import complete_hits
 
 # What a render can hand back besides colour; each is (ny, nx[, 3]) and
 # describes the ray through the pixel centre.
@@ -31,6 +37,10 @@ LINEAR = "linear"
 SRGB8 = "srgb8"
 ENCODINGS = (LINEAR, SRGB8)
 COLOUR_BYTES = {LINEAR: 16, SRGB8: 4}  # per pixel
+# The per-pixel hit record of a render: with the camera and the shapes it determines every other pass.
+RECORD_OUTPUTS = ("distance", "object_index")
+# Pixels a FramePasses computes at a time: its temporaries stay a few MiB whatever the raster.
+DERIVE_PIXELS = 1 << 17
 
 
 @dataclass
@@ -104,3 +114,66 @@ class Film:
             if name == "origin" and not self.result.origin.flags.writeable:
                 continue  # one point for every pixel, already there
             getattr(self.result, name)[region] = values[name].reshape(shape + values[name].shape[1:])
+
+
+def record_outputs(outputs):
+    """The film outputs a FramePasses of `outputs` needs: the hit record, if any pass depends on it."""
+    unknown = [name for name in outputs if name not in AUX_OUTPUTS]
+    if unknown:
+        raise SettingError(f"unknown render output {unknown[0]!r}; choose from {AUX_OUTPUTS}")
+    return RECORD_OUTPUTS if set(outputs) & {"distance", "object_index", "position", "normal"} else ()
+
+
+class FramePasses:
+    """The pixel-centre passes `outputs` of a finished render, each made on first access, then kept.
+
+    Built from the render's hit record (result: a RenderResult of record_outputs(outputs)),
+    its camera and its shapes: position and normal by spheres.complete_hits and
+    direction and origin by CameraRays, as the render computes them (bit for bit), a
+    band of rows at a time. A pass not in `outputs` is None. Each array handed out is
+    the caller's to change: while position or normal are still to be made from the
+    record, distance and object_index are handed out as copies of it, and the record
+    is let go once nothing more is to be made from it.
+    """
+
+    def __init__(self, camera, shapes, outputs, result):
+        self.camera, self.shapes = camera, shapes
+        self.outputs = tuple(outputs)
+        record_outputs(self.outputs)  # unknown names refused now, not on first access
+        self.record = (result.distance, result.object_index)
+        self.made = {}
+
+    def get(self, name):
+        """The pass `name` (film.AUX_OUTPUTS) as the film would have kept it, or None if not asked for."""
+        if name not in self.outputs:
+            return None
+        if name not in self.made:
+            self.made[name] = self._make(name)
+            if all(n in self.made for n in self.outputs if n in ("distance", "object_index", "position", "normal")):
+                self.record = None
+        return self.made[name]
+
+    def _make(self, name):
+        ny, nx = self.camera.ny, self.camera.nx
+        if name == "origin" and self.camera.is_perspective:
+            return np.broadcast_to(self.camera.e, (ny, nx, 3))
+        if name in RECORD_OUTPUTS:
+            kept = self.record[RECORD_OUTPUTS.index(name)]
+            pending = {"position", "normal"} & (set(self.outputs) - set(self.made))
+            return kept.copy() if pending else kept
+        check_memory(nx * ny * PASS_BYTES[name], f"the {name} pass of a {nx} x {ny} render")
+        out = np.full((ny, nx, 3), np.nan)
+        band = max(1, DERIVE_PIXELS // nx)
+        for j0 in range(0, ny, band):
+            j1 = min(j0 + band, ny)
+            rays = CameraRays(self.camera, 0, nx, j0, j1, 1).rays()
+            if name in ("origin", "direction"):
+                out[j0:j1] = np.broadcast_to(getattr(rays, name), (len(rays), 3)).reshape(j1 - j0, nx, 3)
+                continue
+            distance, object_index = (a[j0:j1].ravel() for a in self.record)
+            rows = np.flatnonzero(object_index != MISS)
+            hits = rays.subset(rows)
+            hit = complete_hits(self.shapes, np.asarray(hits.origin), hits.direction,
+                                HitRecord.found(distance[rows], object_index[rows]))
+            out[j0:j1].reshape(-1, 3)[rows] = getattr(hit, name)
+        return out

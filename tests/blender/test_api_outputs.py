@@ -5,7 +5,8 @@ import numpy as np
 from conftest import add_camera, add_light, add_uv_sphere
 
 from raytrace_addon import trace_scene
-from raytrace_addon.core import AUX_OUTPUTS, SRGB8
+from raytrace_addon.blender.api import scene_settings
+from raytrace_addon.core import AUX_OUTPUTS, SRGB8, render
 from raytrace_addon.core.image import to_8bit
 
 
@@ -35,3 +36,16 @@ def test_8bit_colour(empty_scene):
     encoded = trace_scene(scene, outputs=(), encoding=SRGB8)
     assert encoded.rgba is None and encoded.distance is None
     np.testing.assert_array_equal(encoded.rgba8, to_8bit(linear.rgba)[::-1])
+
+
+def test_the_default_passes_are_the_films_own(empty_scene):
+    # trace_scene renders only the hit record and makes the rest when read (core.film.FramePasses):
+    # equal bit for bit to a film that keeps every pass, on a real Blender scene.
+    scene = sphere_scene(empty_scene)
+    traced = trace_scene(scene, samples=3)
+    assert traced.passes.made == {}  # nothing made before it is read
+    reading = traced.reading
+    film = render(reading.camera, reading.data, scene_settings(scene, {"samples": 3}), outputs=AUX_OUTPUTS)
+    for name in AUX_OUTPUTS:
+        np.testing.assert_array_equal(getattr(traced, name), getattr(film, name), err_msg=name)
+    np.testing.assert_array_equal(traced.rgba, film.rgba)

@@ -10,7 +10,8 @@ from raytrace_addon.core import Camera, Settings, TileTracer, render
 from raytrace_addon.core.demo import demo_scene
 from raytrace_addon.core.errors import SettingError
 from raytrace_addon.core.image import BAND_ROWS, FILE_FORMATS, output_format, to_8bit, write_png
-from raytrace_addon.core.film import AUX_OUTPUTS, COLOUR_BYTES, LINEAR, SRGB8, Film
+from raytrace_addon.core.demo import demo_camera
+from raytrace_addon.core.film import AUX_OUTPUTS, COLOUR_BYTES, LINEAR, SRGB8, Film, FramePasses, record_outputs
 from raytrace_addon.core.limits import PASS_BYTES, available_memory, check_memory, frame_bytes
 
 
@@ -80,3 +81,51 @@ def test_a_frame_too_big_is_refused_before_allocating():
     with pytest.raises(SettingError, match="needs about 2.0 GiB of memory, and 1.0 GiB is available"):
         check_memory(2 * 2**30, "this", available=2**30)
     assert render(camera(4, 4), demo_scene(), Settings()).rgba.shape == (4, 4, 4)
+
+
+def orthographic_demo_camera(nx, ny):
+    perspective = demo_camera(nx, ny)
+    return Camera(e=perspective.e, u=perspective.u, v=perspective.v, w=perspective.w, nx=nx, ny=ny,
+                  l=-4.0, r=4.0, b=-4.0 * ny / nx, t=4.0 * ny / nx, projection="ORTHOGRAPHIC")
+
+
+@pytest.mark.parametrize("make_camera", (demo_camera, orthographic_demo_camera))
+@pytest.mark.parametrize("samples, dtype, tile_size", ((1, "float64", None), (2, "float32", 8), (3, "float64", 13)))
+def test_passes_made_from_the_hit_record_are_the_films_own(make_camera, samples, dtype, tile_size, monkeypatch):
+    # Bit for bit, not within a tolerance: both are the same formulas on the same numbers. The demo has a
+    # sphere, an ellipsoid (normals through M^-T M^-1), misses and a ground a ray meets far away; bands of
+    # 3 rows (DERIVE_PIXELS) cut the raster unlike any tile.
+    monkeypatch.setattr("raytrace_addon.core.film.DERIVE_PIXELS", 3 * 37)
+    settings = Settings(samples=samples, dtype=dtype, tile_size=tile_size, reflection_depth=0)
+    camera, scene = make_camera(37, 23), demo_scene()
+    full = render(camera, scene, settings, outputs=AUX_OUTPUTS)
+    recorded = render(camera, scene, settings, outputs=record_outputs(AUX_OUTPUTS))
+    assert recorded.position is None and recorded.direction is None
+    passes = FramePasses(camera, scene.shapes, AUX_OUTPUTS, recorded)
+    for name in ("direction", "normal", "origin", "position", "object_index", "distance"):
+        made = passes.get(name)
+        np.testing.assert_array_equal(made, getattr(full, name), err_msg=name)
+        assert made.dtype == getattr(full, name).dtype and made.shape == getattr(full, name).shape
+    egg, index = scene.names.index("Egg"), passes.get("object_index")
+    assert (index == egg).any() and ((index < 0).any() or not camera.is_perspective)  # the ground fills an orthographic view
+
+
+def test_frame_passes_are_each_made_once_and_the_callers_to_change():
+    camera, scene = demo_camera(16, 9), demo_scene()
+    recorded = render(camera, scene, Settings(reflection_depth=0), outputs=record_outputs(AUX_OUTPUTS))
+    passes = FramePasses(camera, scene.shapes, AUX_OUTPUTS, recorded)
+    distance = passes.get("distance")
+    assert passes.get("distance") is distance
+    expected = passes.get("position").copy()
+    # position made: normal is still to come from the record, so distance was a copy of it.
+    distance[:] = 0.0
+    passes.get("object_index")[:] = -1
+    normal = passes.get("normal")
+    assert np.isfinite(normal).any() and passes.record is None  # nothing more to make from it
+    np.testing.assert_array_equal(passes.get("position"), expected)
+    assert not passes.get("origin").flags.writeable  # perspective: one point for every pixel, as the film keeps it
+    only = FramePasses(camera, scene.shapes, ("distance",), recorded)
+    assert only.get("distance") is recorded.distance and only.get("normal") is None  # nothing derived: no copy
+    assert record_outputs(("direction", "origin")) == ()
+    with pytest.raises(SettingError, match="unknown render output 'depth'"):
+        record_outputs(("distance", "depth"))
