@@ -92,11 +92,18 @@ def connected_parts(n_vertices, edges):
     label = np.arange(n_vertices)
     if len(edges) == 0:
         return label
+    # Each round, every vertex takes the smallest label over its edges: a scatter-minimum, done as
+    # a minimum over runs of the edge ends sorted once by vertex (np.minimum.at, the same thing, takes
+    # 0.1 ms a call in numpy 1.24, Blender 3.4's: 54 of 165 ms fitting 500 UV spheres there).
+    ends = edges.T.ravel()
+    order = np.argsort(ends, kind="stable")
+    other = np.concatenate((edges[:, 1], edges[:, 0]))[order]
+    ends = ends[order]
+    starts = np.flatnonzero(np.concatenate(([True], ends[1:] != ends[:-1])))
+    touched = ends[starts]
     while True:
-        low = np.minimum(label[edges[:, 0]], label[edges[:, 1]])
         new = label.copy()
-        np.minimum.at(new, edges[:, 0], low)
-        np.minimum.at(new, edges[:, 1], low)
+        new[touched] = np.minimum(label[touched], np.minimum.reduceat(label[other], starts))
         new = new[new]  # pointer jumping: labels converge in O(log diameter) rounds
         if (new == label).all():
             return label

@@ -6,6 +6,7 @@ instances) and never writes to bpy.data. docs/scene.md explains every rule and
 formula used here.
 """
 
+import functools
 import math
 from collections import OrderedDict
 from dataclasses import dataclass, field
@@ -82,6 +83,14 @@ def _read(collection, name, count, width, dtype):
     return array.reshape(-1, width) if width > 1 else array
 
 
+def _read_indices(collection, name, count, width=1):
+    """An unsigned index property (loops' vertex_index, faces' loop_total, triangles' vertices and
+    polygon_index) as int32. Into uint32, the type Blender declares them with, foreach_get is 2 to 14
+    times faster than into int32, which it converts item by item (Blender 3.4, 500 UV spheres 32 x 16:
+    vertex_index 2 ms against 28 ms). Indices are below 2^31: the same bits either way."""
+    return _read(collection, name, count, width, np.uint32).view(np.int32)
+
+
 def _attribute(mesh, name, count, width, dtype, field):
     """A mesh attribute by the generic attribute API (Blender 4.x: one memory copy), or None."""
     attribute = mesh.attributes.get(name)
@@ -105,7 +114,7 @@ def geometry_of(mesh):
         positions = _read(mesh.vertices, "co", n, 3, np.float32)
     corner_vert = _attribute(mesh, ".corner_vert", corners, 1, np.int32, "value")
     if corner_vert is None:
-        corner_vert = _read(mesh.loops, "vertex_index", corners, 1, np.int32)
+        corner_vert = _read_indices(mesh.loops, "vertex_index", corners)
     face_material = None
     if len(mesh.materials) > 1:
         face_material = _attribute(mesh, "material_index", n_faces, 1, np.int32, "value")
@@ -130,12 +139,12 @@ def mesh_arrays(mesh, positions, corner_vert, face_material):
         triangle_faces = _read(mesh.loop_triangle_polygons, "value", len(mesh.loop_triangle_polygons), 1, np.int32)
         face_sizes = np.bincount(triangle_faces, minlength=n_faces) + 2
     else:
-        face_sizes = _read(mesh.polygons, "loop_total", n_faces, 1, np.int32)
+        face_sizes = _read_indices(mesh.polygons, "loop_total", n_faces)
     triangles = None
     if n_faces and face_sizes.max() > 4:
-        triangles = _read(mesh.loop_triangles, "vertices", len(mesh.loop_triangles), 3, np.int32)
+        triangles = _read_indices(mesh.loop_triangles, "vertices", len(mesh.loop_triangles), 3)
         if triangle_faces is None:
-            triangle_faces = _read(mesh.loop_triangles, "polygon_index", len(mesh.loop_triangles), 1, np.int32)
+            triangle_faces = _read_indices(mesh.loop_triangles, "polygon_index", len(mesh.loop_triangles))
     return MeshArrays(positions, corner_vert, face_sizes, triangles, triangle_faces, face_material)
 
 
@@ -189,32 +198,85 @@ class FitCache:
 FITS = FitCache()
 
 
+def clear_caches():
+    """Forget what earlier reads kept (mesh fits, material terms): the next read is a first read."""
+    FITS.clear()
+    material_from_inputs.cache_clear()
+
+
 # --- materials --------------------------------------------------------------
+#
+# A material is read in two steps: material_inputs reads what the tracer uses of it
+# from bpy (its surface node's kind and input values: one hashable tuple), and
+# material_from_inputs turns those values into terms and notes. The second step is
+# kept per distinct set of values: materials that share their values, or a material
+# read again unchanged, cost only the reading; a changed material has other values,
+# so it is never served an old result.
 
-def _input(node, *names):
-    for name in names:
-        socket = node.inputs.get(name)
-        if socket is not None:
-            return socket
-    return None
+
+class NodeInputs:
+    """The inputs `names` of one shader node (the first input of a name, as inputs.get()), and which of
+    them are linked.
+
+    Which of `names` a node has is found once per node type (inputs.keys()): a built-in node's
+    inputs are fixed in a given Blender (and a node whose inputs are not the ones found is looked
+    at anew). Links are found from the tree's links into the node (most materials have none)
+    rather than by asking each input.
+    """
+
+    def __init__(self, node, tree, names):
+        inputs = node.inputs
+        layout = (node.bl_idname, names)
+        present = _PRESENT_INPUTS.get(layout)
+        if present is None:
+            found = set(inputs.keys())
+            present = _PRESENT_INPUTS[layout] = tuple(name for name in names if name in found)
+        self.sockets = {name: inputs.get(name) for name in present}
+        if None in self.sockets.values():  # not the layout it was taken for
+            del _PRESENT_INPUTS[layout]
+            self.__init__(node, tree, names)
+            return
+        self.linked_sockets = {link.to_socket.as_pointer() for link in tree.links if link.to_node == node}
+
+    def socket(self, *names):
+        """The first of `names` the node has, or None."""
+        for name in names:
+            socket = self.sockets.get(name)
+            if socket is not None:
+                return socket
+        return None
+
+    def value(self, names, default):
+        """The unlinked value of the first of `names` the node has (a colour as an RGB tuple), else default."""
+        socket = self.socket(*names)
+        return default if socket is None else _socket_value(socket)
+
+    def is_linked(self, name):
+        socket = self.sockets.get(name)
+        return socket is not None and socket.as_pointer() in self.linked_sockets
+
+    def noted_values(self):
+        """The values of the inputs material_notes looks at, and which read inputs are linked, as a tuple
+        of pairs in a fixed order (hashable: material_from_inputs is kept per distinct values)."""
+        values = tuple((name, _socket_value(self.sockets[name])) for name in _NOTED_INPUTS if name in self.sockets)
+        return values + (("linked", tuple(name for name in _READ_INPUTS
+                                          if self.linked_sockets and self.is_linked(name))),)
 
 
-def _value(node, names, default):
-    socket = _input(node, *names)
-    return default if socket is None else _socket_value(socket)
+_PRESENT_INPUTS = {}  # (node type, names) -> the names such a node has
 
 
 def _socket_value(socket):
     value = socket.default_value
-    return tuple(value)[:3] if hasattr(value, "__len__") else float(value)
+    return float(value) if isinstance(value, (float, int)) else tuple(value[:3])
 
 
-def node_f0(node):
-    """F0 of a Principled BSDF node, from the inputs of its Blender version (convert.principled_f0)."""
-    level = _input(node, "Specular IOR Level")
+def node_f0(inputs):
+    """F0 of a Principled BSDF node's NodeInputs, from the inputs of its Blender version (convert.principled_f0)."""
+    level = inputs.socket("Specular IOR Level")
     if level is not None:
-        return principled_f0(ior=_value(node, ("IOR",), 1.5), specular_ior_level=float(level.default_value))
-    return principled_f0(specular=_value(node, ("Specular",), 0.5))
+        return principled_f0(ior=inputs.value(("IOR",), 1.5), specular_ior_level=float(level.default_value))
+    return principled_f0(specular=inputs.value(("Specular",), 0.5))
 
 
 ALWAYS_NODES = bpy.app.version >= (5, 0, 0)
@@ -238,7 +300,8 @@ def _output_surface_node(tree, output_type):
     for node in active:
         socket = node.inputs.get("Surface")
         if socket is not None and socket.is_linked:
-            return socket.links[0].from_node
+            # The tree's links, not socket.links: that one sorts every link of the tree (12 us a material).
+            return next(link.from_node for link in tree.links if link.to_socket == socket)
     return None
 
 
@@ -248,17 +311,7 @@ _READ_INPUTS = ("Base Color", "Metallic", "Roughness", "IOR", "Transmission", "T
 # Inputs of features the tracer leaves out (material_notes says which are in use).
 _NOTED_INPUTS = ("Emission", "Emission Color", "Emission Strength", "Subsurface", "Subsurface Weight",
                  "Clearcoat", "Coat Weight", "Sheen", "Sheen Weight", "Alpha", "Anisotropic", "Transmission Roughness")
-
-
-def _noted_values(node):
-    inputs = node.inputs
-    values = {}
-    for name in _NOTED_INPUTS:
-        socket = inputs.get(name)
-        if socket is not None:
-            values[name] = _socket_value(socket)
-    values["linked"] = [name for name in _READ_INPUTS if (s := inputs.get(name)) is not None and s.is_linked]
-    return values
+_MATERIAL_INPUTS = _READ_INPUTS + _NOTED_INPUTS
 
 
 def _opaque(terms):
@@ -266,49 +319,83 @@ def _opaque(terms):
     return {"kd": kd, "ks": ks, "p": p, "km": km, "transmission": 0.0, "ior": 1.5, "kt": WHITE, "kr": WHITE}
 
 
-def material_terms(material):
-    """(terms, notes) of a Blender material: the core's Materials fields as a dict (None -> white
-    diffuse), and one line per feature it has that the tracer ignores or approximates."""
+def material_inputs(material):
+    """What the tracer reads of a Blender material (None: no material), as a hashable tuple whose
+    first item says which surface it is: ("none",), ("diffuse", name, colour, noted),
+    ("glass", name, node kind, colour, roughness, ior, noted), ("principled", name, other surface's
+    label or None, base colour, metallic, roughness, F0, transmission, ior, noted), or ("viewport",
+    name, other surface's label or None, diffuse colour, metallic, roughness, F0) for a material
+    without a node tree or without a Principled BSDF in it."""
     if material is None:
-        return _opaque(surface_terms(WHITE, 0.0, 1.0, 0.0)), []
+        return ("none",)
     name = material.name
     tree = material.node_tree if uses_nodes(material) else None
+    other = None
     if tree is not None:
         surface = _output_surface_node(tree, "ShaderNodeOutputMaterial")
         kind = None if surface is None else surface.bl_idname
         if kind == "ShaderNodeBsdfDiffuse":
-            return _opaque(surface_terms(_value(surface, ("Color",), WHITE), 0.0, 1.0, 0.0)), \
-                material_notes(name, _noted_values(surface))
+            inputs = NodeInputs(surface, tree, _MATERIAL_INPUTS)
+            return ("diffuse", name, inputs.value(("Color",), WHITE), inputs.noted_values())
         if kind in ("ShaderNodeBsdfGlass", "ShaderNodeBsdfRefraction"):
-            colour, roughness = _value(surface, ("Color",), WHITE), _value(surface, ("Roughness",), 0.0)
-            values = dict(_noted_values(surface), transmission=1.0, Roughness=roughness)
-            if kind == "ShaderNodeBsdfRefraction":
-                values["node"] = "a Refraction BSDF is traced as a Glass BSDF (its Fresnel reflection added)"
-            return glass_terms(colour, 0.0, roughness, 0.0, 1.0, _value(surface, ("IOR",), 1.5), tint_reflection=True), \
-                material_notes(name, values)
+            inputs = NodeInputs(surface, tree, _MATERIAL_INPUTS)
+            return ("glass", name, kind, inputs.value(("Color",), WHITE), inputs.value(("Roughness",), 0.0),
+                    inputs.value(("IOR",), 1.5), inputs.noted_values())
         principled = surface if kind == "ShaderNodeBsdfPrincipled" else None
-        notes = []
         if principled is None:
             principled = next((n for n in tree.nodes if n.bl_idname == "ShaderNodeBsdfPrincipled"), None)
-            if surface is not None:
-                what = "its Principled BSDF" if principled is not None else "its viewport colour"
-                notes = [f"material '{name}': its surface is a {surface.bl_label}, which the tracer "
-                         f"does not model: {what} is used"]
+            other = None if surface is None else surface.bl_label
         if principled is not None:
-            transmission = _value(principled, ("Transmission Weight", "Transmission"), 0.0)
-            roughness = _value(principled, ("Roughness",), 0.5)
-            metallic = _value(principled, ("Metallic",), 0.0)
-            values = dict(_noted_values(principled), transmission=transmission, Roughness=roughness, Metallic=metallic)
-            terms = glass_terms(
-                _value(principled, ("Base Color",), WHITE), metallic,
-                roughness, node_f0(principled), transmission, _value(principled, ("IOR",), 1.5),
-                blender_version=bpy.app.version,
-            )
-            return terms, notes + material_notes(name, values)
-    return _opaque(surface_terms(
-        tuple(material.diffuse_color)[:3], material.metallic, material.roughness,
-        principled_f0(specular=material.specular_intensity),
-    )), []
+            inputs = NodeInputs(principled, tree, _MATERIAL_INPUTS)
+            return ("principled", name, other, inputs.value(("Base Color",), WHITE), inputs.value(("Metallic",), 0.0),
+                    inputs.value(("Roughness",), 0.5), node_f0(inputs),
+                    inputs.value(("Transmission Weight", "Transmission"), 0.0), inputs.value(("IOR",), 1.5),
+                    inputs.noted_values())
+    return ("viewport", name, other, tuple(material.diffuse_color)[:3], float(material.metallic),
+            float(material.roughness), principled_f0(specular=material.specular_intensity))
+
+
+@functools.lru_cache(maxsize=4096)
+def material_from_inputs(inputs):
+    """(terms, notes) of material_inputs' tuple: the core's Materials fields as a dict, and one line per
+    feature the tracer ignores or approximates. Kept per distinct tuple: the terms' arrays are read-only."""
+    kind = inputs[0]
+    if kind == "none":  # no material: white diffuse
+        terms, notes = _opaque(surface_terms(WHITE, 0.0, 1.0, 0.0)), []
+    elif kind == "diffuse":
+        _, name, colour, noted = inputs
+        terms, notes = _opaque(surface_terms(colour, 0.0, 1.0, 0.0)), material_notes(name, dict(noted))
+    elif kind == "glass":
+        _, name, node, colour, roughness, ior, noted = inputs
+        values = dict(noted, transmission=1.0, Roughness=roughness)
+        if node == "ShaderNodeBsdfRefraction":
+            values["node"] = "a Refraction BSDF is traced as a Glass BSDF (its Fresnel reflection added)"
+        terms = glass_terms(colour, 0.0, roughness, 0.0, 1.0, ior, tint_reflection=True)
+        notes = material_notes(name, values)
+    elif kind == "principled":
+        _, name, other, base, metallic, roughness, f0, transmission, ior, noted = inputs
+        values = dict(noted, transmission=transmission, Roughness=roughness, Metallic=metallic)
+        terms = glass_terms(base, metallic, roughness, f0, transmission, ior, blender_version=bpy.app.version)
+        notes = _other_surface_note(name, other, "its Principled BSDF") + material_notes(name, values)
+    else:
+        _, name, other, colour, metallic, roughness, f0 = inputs
+        terms = _opaque(surface_terms(colour, metallic, roughness, f0))
+        notes = _other_surface_note(name, other, "its viewport colour")
+    for value in terms.values():
+        if isinstance(value, np.ndarray):
+            value.setflags(write=False)
+    return terms, notes
+
+
+def _other_surface_note(name, label, used):
+    if label is None:
+        return []
+    return [f"material '{name}': its surface is a {label}, which the tracer does not model: {used} is used"]
+
+
+def material_terms(material):
+    """(terms, notes) of a Blender material (None -> white diffuse): material_from_inputs of material_inputs."""
+    return material_from_inputs(material_inputs(material))
 
 
 def object_material(obj, index):
@@ -358,10 +445,11 @@ def world_colour(world):
         return np.zeros(3), None
     if surface.bl_idname != "ShaderNodeBackground":
         return np.zeros(3), f"world shader {surface.bl_idname} is not a Background: the world is black"
-    colour = np.array(_value(surface, ("Color",), (0.0, 0.0, 0.0)), dtype=np.float64)
-    strength = _value(surface, ("Strength",), 1.0)
+    inputs = NodeInputs(surface, tree, ("Color", "Strength"))
+    colour = np.array(inputs.value(("Color",), (0.0, 0.0, 0.0)), dtype=np.float64)
+    strength = inputs.value(("Strength",), 1.0)
     note = None
-    if surface.inputs["Color"].is_linked:
+    if inputs.is_linked("Color"):
         note = "the world colour comes from a texture: its unlinked colour is used"
     return colour * strength, note
 
@@ -479,7 +567,8 @@ def read_scene(scene, depsgraph=None, camera=None):
     render_depsgraph = getattr(depsgraph, "mode", "VIEWPORT") == "RENDER"
     visible_objects = render_visible_objects(depsgraph.view_layer)
     meshes = {}  # evaluated mesh address -> index: stable while the depsgraph lives
-    mesh_fits, pending = [], []  # per mesh: fits (or NotASphere, or None until fitted); (index, key, arrays)
+    mesh_fits = []  # per mesh: fits (or NotASphere, or None until fitted)
+    pending = {}  # geometry key -> (the meshes of that geometry, MeshArrays), each geometry fitted once
     terms = {}  # material address (0: none) -> (kd, ks, p, km): spheres often share materials
     instances = []
     seen = set()
@@ -541,9 +630,10 @@ def read_scene(scene, depsgraph=None, camera=None):
         instances.append(_MeshInstance(name, original, matrix, meshes[address], tuple(slot_terms),
                                        bool(getattr(obj, "visible_shadow", True))))
     if pending:
-        for (index, key, arrays), fits in zip(pending, fit_meshes([arrays for _, _, arrays in pending])):
-            mesh_fits[index] = fits
-            if key is not None:
+        for (key, (indices, _)), fits in zip(pending.items(), fit_meshes([arrays for _, arrays in pending.values()])):
+            for index in indices:
+                mesh_fits[index] = fits
+            if not isinstance(key, _EditGeometry):
                 FITS.put(key, fits)
     if not render_depsgraph:
         # Objects hidden in the viewport are not in a viewport depsgraph, yet renders show them.
@@ -562,8 +652,13 @@ _TYPE_WORDS = {"META": "metaball", "CURVE": "curve", "SURFACE": "NURBS surface",
                "GPENCIL": "grease pencil object", "GREASEPENCIL": "grease pencil object"}
 
 
+class _EditGeometry(int):
+    """The key in read_scene's pending fits of an edit mesh (its mesh index): edits change, so it is not cached."""
+
+
 def _fits_of(obj, original, mesh, index, pending):
-    """The cached fits of evaluated mesh number `index`, or None after queueing its arrays in `pending`.
+    """The cached fits of evaluated mesh number `index`, or None after queueing it in `pending` (meshes of one
+    geometry, such as copies of one sphere by Shift+D, queued once).
 
     An object in edit mode has an empty evaluated mesh until something asks for
     it: to_mesh() gives the edit geometry that F12 renders (and to_mesh_clear frees it).
@@ -576,7 +671,7 @@ def _fits_of(obj, original, mesh, index, pending):
         try:
             if not len(mesh.vertices):
                 return NotASphere("in edit mode, and its edit geometry has no vertices")
-            pending.append((index, None, mesh_arrays(mesh, *geometry_of(mesh))))  # edits change: not cached
+            pending[_EditGeometry(index)] = ([index], mesh_arrays(mesh, *geometry_of(mesh)))
         finally:
             obj.to_mesh_clear()
         return None
@@ -585,7 +680,10 @@ def _fits_of(obj, original, mesh, index, pending):
     fits = FITS.get(key)
     if fits is not None:
         return fits
-    pending.append((index, key, mesh_arrays(mesh, *geometry)))
+    if key in pending:
+        pending[key][0].append(index)
+    else:
+        pending[key] = ([index], mesh_arrays(mesh, *geometry))
     return None
 
 

@@ -2,12 +2,15 @@
 every object (none re-modelled). A measurement, not a test (timings on shared machines are
 not assertions):
 
-    python tests/blender/read_speed.py [--shared] [--root CHECKOUT]
-    blender -b --factory-startup --python tests/blender/read_speed.py -- [--shared] [--root CHECKOUT]
+    python tests/blender/read_speed.py [--copies | --shared] [--root CHECKOUT]
+    blender -b --factory-startup --python tests/blender/read_speed.py -- [--copies | --shared] [--root CHECKOUT]
 
-Each of the 500 objects is a 32 x 16 UV sphere with its own mesh and material (--shared: one
-mesh and material for all), placed at random. Prints the best of three rounds, CPU time of the
-process beside wall time (a loaded machine stretches the wall time, not the CPU time).
+Each of the 500 objects is a 32 x 16 UV sphere with its own mesh, of its own radius, and its own
+material, a Principled BSDF, placed at random: 500 geometries to fit. --copies: the meshes are
+copies of one unit sphere (as Shift+D makes them: one geometry to fit); --shared: one mesh and one
+material for all. Prints the best of three rounds: the CPU time of the reading thread, beside the
+process's CPU time and the wall time (a loaded machine stretches the wall time, not the CPU time).
+A first read starts with nothing kept (scene.clear_caches).
 """
 
 import math
@@ -29,7 +32,7 @@ from raytrace_addon.blender import scene as reader  # noqa: E402
 COUNT = 500
 
 
-def build(shared):
+def build(shared, copies):
     bpy.ops.wm.read_homefile(use_empty=True)
     scene = bpy.context.scene
     camera = bpy.data.objects.new("Camera", bpy.data.cameras.new("Camera"))
@@ -40,12 +43,19 @@ def build(shared):
     mesh = None
     for k in range(COUNT):
         if mesh is None or not shared:
-            mesh = bpy.data.meshes.new(f"Sphere{k}")
-            bm = bmesh.new()
-            bmesh.ops.create_uvsphere(bm, u_segments=32, v_segments=16, radius=1.0)
-            bm.to_mesh(mesh)
-            bm.free()
-            mesh.materials.append(bpy.data.materials.new(f"Material{k}"))
+            if copies and mesh is not None:
+                mesh = mesh.copy()
+                mesh.materials.clear()
+            else:
+                mesh = bpy.data.meshes.new(f"Sphere{k}")
+                bm = bmesh.new()
+                bmesh.ops.create_uvsphere(bm, u_segments=32, v_segments=16, radius=1.0 + k / COUNT)
+                bm.to_mesh(mesh)
+                bm.free()
+            material = bpy.data.materials.new(f"Material{k}")
+            if material.node_tree is None:  # Blender 3.4: a Principled BSDF, as its New button makes
+                material.use_nodes = True
+            mesh.materials.append(material)
         obj = bpy.data.objects.new(f"Sphere{k}", mesh)
         obj.location, obj.scale = rng.uniform(-20.0, 20.0, 3), (0.3, 0.3, 0.3)
         scene.collection.objects.link(obj)
@@ -53,11 +63,14 @@ def build(shared):
 
 
 def timed_read(scene):
+    """(thread CPU, process CPU, wall) seconds of one read_scene. The reader runs on this thread
+    alone; the process's CPU time also counts Blender's worker threads, which may still be spinning
+    after the depsgraph evaluation that comes before the read (up to twice the wall time seen)."""
     depsgraph = bpy.context.evaluated_depsgraph_get()
-    wall, cpu = time.perf_counter(), time.process_time()
+    wall, cpu, thread = time.perf_counter(), time.process_time(), time.thread_time()
     reading = reader.read_scene(scene, depsgraph)
     assert len(reading.data.names) == COUNT, reading.skipped[:3]
-    return time.process_time() - cpu, time.perf_counter() - wall
+    return time.thread_time() - thread, time.process_time() - cpu, time.perf_counter() - wall
 
 
 def move_all(scene, dz):
@@ -67,21 +80,21 @@ def move_all(scene, dz):
 
 
 def main():
-    shared = "--shared" in args
-    scene = build(shared)
+    shared, copies = "--shared" in args, "--copies" in args
+    scene = build(shared, copies)
     first, second = [], []
     for _ in range(3):
-        if hasattr(reader, "FITS"):
-            reader.FITS.clear()
+        # An older checkout (--root, to compare with) keeps only the fits.
+        (reader.clear_caches if hasattr(reader, "clear_caches") else reader.FITS.clear)()
         move_all(scene, 0.01)
         first.append(timed_read(scene))
         move_all(scene, 0.5)
         second.append(timed_read(scene))
-    (c1, w1), (c2, w2) = min(first), min(second)
-    print(f"read_scene, {COUNT} spheres ({'one shared mesh' if shared else 'a mesh each'}), Blender "
-          f"{bpy.app.version_string}: first read {1e3 * c1:.0f} ms CPU ({1e3 * w1:.0f} ms wall), "
-          f"second read, all moved {1e3 * c2:.0f} ms CPU ({1e3 * w2:.0f} ms wall); load average "
-          f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
+    (t1, c1, w1), (t2, c2, w2) = min(first), min(second)
+    print(f"read_scene, {COUNT} spheres ({'one shared mesh' if shared else 'copies of one mesh' if copies else 'a mesh each'}), Blender "
+          f"{bpy.app.version_string}: first read {1e3 * t1:.0f} ms CPU ({1e3 * c1:.0f} ms process CPU, "
+          f"{1e3 * w1:.0f} ms wall), second read, all moved {1e3 * t2:.0f} ms CPU ({1e3 * c2:.0f} ms process "
+          f"CPU, {1e3 * w2:.0f} ms wall); load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
 
 
 main()

@@ -15,7 +15,8 @@ import numpy as np
 import pytest
 
 from raytrace_addon.blender.fitting import (
-    MIN_INNER_RADIUS_FRACTION, PRISM_BOUND, MeshArrays, NotASphere, fit_mesh, fit_meshes, world_shapes,
+    MIN_INNER_RADIUS_FRACTION, PRISM_BOUND, MeshArrays, NotASphere, connected_parts, fit_mesh, fit_meshes,
+    world_shapes,
 )
 from raytrace_addon.core.errors import UserError
 
@@ -224,3 +225,32 @@ def test_world_shapes_check_finiteness_first():
     m = np.eye(4)[None].copy()
     m[0, 0, 0] = np.finfo(np.float32).max  # how Blender stores an infinite scale
     assert "which Blender clamps" in world_shapes(centres[:1], radii[:1], m)[2][0]
+
+
+def scatter_minimum_parts(n_vertices, edges):
+    """The plainest connected_parts: each round np.minimum.at over both ends of every edge."""
+    label = np.arange(n_vertices)
+    while len(edges):
+        low = np.minimum(label[edges[:, 0]], label[edges[:, 1]])
+        new = label.copy()
+        np.minimum.at(new, edges[:, 0], low)
+        np.minimum.at(new, edges[:, 1], low)
+        new = new[new]
+        if (new == label).all():
+            break
+        label = new
+    return label
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_connected_parts_are_the_scatter_minimums(seed):
+    # Random graphs of 1 to 60 parts (chains, loops, isolated vertices, repeated edges, self-loops):
+    # labels equal, element for element, to the np.minimum.at rounds they replace.
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(1, 400))
+    edges = rng.integers(0, n, size=(int(rng.integers(0, 2 * n)), 2))
+    chain = rng.permutation(n)[: n // 2]
+    edges = np.concatenate((edges, np.column_stack((chain[:-1], chain[1:])))).astype(np.int64)
+    got = connected_parts(n, edges)
+    np.testing.assert_array_equal(got, scatter_minimum_parts(n, edges))
+    assert (got[got] == got).all() and (got <= np.arange(n)).all()

@@ -11,7 +11,9 @@ from raytrace_addon.core.demo import demo_scene
 from raytrace_addon.core.errors import SettingError
 from raytrace_addon.core.image import BAND_ROWS, FILE_FORMATS, output_format, to_8bit, write_png
 from raytrace_addon.core.demo import demo_camera
-from raytrace_addon.core.film import AUX_OUTPUTS, COLOUR_BYTES, LINEAR, SRGB8, Film, FramePasses, record_outputs
+from raytrace_addon.core.film import (
+    AUX_OUTPUTS, COLOUR_BYTES, LINEAR, SRGB8, Film, FramePasses, record_outputs,
+)
 from raytrace_addon.core.limits import PASS_BYTES, available_memory, check_memory, frame_bytes
 
 
@@ -107,7 +109,8 @@ def test_passes_made_from_the_hit_record_are_the_films_own(make_camera, samples,
         np.testing.assert_array_equal(made, getattr(full, name), err_msg=name)
         assert made.dtype == getattr(full, name).dtype and made.shape == getattr(full, name).shape
     egg, index = scene.names.index("Egg"), passes.get("object_index")
-    assert (index == egg).any() and ((index < 0).any() or not camera.is_perspective)  # the ground fills an orthographic view
+    # (An orthographic view of the demo is all ground and spheres: no miss.)
+    assert (index == egg).any() and ((index < 0).any() or not camera.is_perspective)
 
 
 def test_frame_passes_are_each_made_once_and_the_callers_to_change():
