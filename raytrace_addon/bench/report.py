@@ -9,6 +9,7 @@ from contextlib import redirect_stdout
 
 import numpy as np
 
+from ..blender.convert import summarised_notes  # bpy-free
 from .scenes import WEEKEND_SPAN
 
 # Runs of one measurement spreading wider than this (max / min) get a warning.
@@ -288,7 +289,7 @@ def glass_note(families):
         if e.get("glass_as_read"):
             read = e["glass_as_read"]
             terms = "; ".join(f"{name} {value}" for name, value in read.items())
-            notes = "; ".join(e["notes"]) or "none"
+            notes = "; ".join(summarised_notes(e["notes"])) or "none"
             verdict = ("so the tracer refracts them" if read.get("transmission", 0.0) > 0.0 else
                        "transmission 0: the tracer renders them as opaque balls, not as glass")
             return (f"Glass: the {e['glass']} glass balls of the {e['family']} scene are Principled BSDFs with "

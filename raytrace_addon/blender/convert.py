@@ -9,11 +9,13 @@ docs/scene.md states each rule with its reason and measurement.
 
 - camera: render_size, image_window, camera_frame <-> camera_settings, frame_matrix
 - materials: principled_f0, surface_terms <-> principled_parameters, glass_terms, material_notes
+- notes: summarised_notes (notes of one kind about many materials or lights said once)
 - lights: light_terms <-> light_strength, and the power factors
 - settings: resolve_settings, the one place scene.raytrace and overrides become core.Settings
 """
 
 import math
+import re
 from dataclasses import fields
 
 import numpy as np
@@ -262,6 +264,64 @@ def material_notes(name, values):
     if values.get("node"):
         notes.append(values["node"])
     return [f"material '{name}': {note}" for note in notes]
+
+
+# A note about one thing of the scene: "material 'Steel': rough metal (roughness 0.25): ...".
+_SUBJECT_NOTE = re.compile(r"(material|light|object) '(.*?)': (.*)", re.DOTALL)
+# A number in a note's text (not inside a word): what differs between notes of one kind.
+_NUMBER = re.compile(r"(?<![\w.])-?\d+(?:\.\d+)?(?:e[-+]?\d+)?(?![\w.])")
+_ITS = re.compile(r"\bits\b")  # said of many: their
+NAMES_SHOWN = 5  # names a summary gives (all of them, up to this many)
+
+
+def summarised_notes(notes):
+    """The notes with those of one kind said once: notes about different materials (lights,
+    objects) whose texts differ only in their numbers become one, at the place of the first,
+    naming the first few and giving each differing number as its range:
+
+        "63 materials (sphere_7, sphere_10, sphere_12, sphere_33 and 59 more): rough metal
+        (roughness 0.0007 to 0.47): their blurred reflection is traced as a sharp mirror of
+        (1 - roughness) their strength plus a broad highlight"
+
+    A kind met once, and a note about no one thing ("shadows are off in the settings"), stays as it is.
+    """
+    groups = {}  # (subject, text with its numbers taken out) -> [(name, text)]
+    order = []  # each note, or the key of its group
+    for note in notes:
+        found = _SUBJECT_NOTE.fullmatch(note)
+        if found is None:
+            order.append(note)
+            continue
+        subject, name, text = found.groups()
+        key = (subject, _NUMBER.sub("#", text))
+        if key not in groups:
+            groups[key] = []
+            order.append(key)
+        groups[key].append((name, text))
+    return [item if isinstance(item, str) else _one_note_for(item[0], groups[item]) for item in order]
+
+
+def _one_note_for(subject, members):
+    if len(members) == 1:
+        name, text = members[0]
+        return f"{subject} '{name}': {text}"
+    numbers = [_NUMBER.findall(text) for _, text in members]
+    ranges = iter([_number_range(values) for values in zip(*numbers)])
+    text = _NUMBER.sub(lambda _: next(ranges), members[0][1])
+    names = [name for name, _ in members]
+    if len(names) <= NAMES_SHOWN:
+        shown = ", ".join(names)
+    else:
+        shown = ", ".join(names[:NAMES_SHOWN - 1]) + f" and {len(names) - NAMES_SHOWN + 1} more"
+    return f"{len(members)} {subject}s ({shown}): {_ITS.sub('their', text)}"
+
+
+def _number_range(values):
+    """One number as written if all are the same, else 'smallest to largest' as written."""
+    if len(set(values)) == 1:
+        return values[0]
+    low, high = min(values, key=float), max(values, key=float)
+    return f"{low} to {high}"
 
 
 def principled_parameters(kd, ks, p, km):

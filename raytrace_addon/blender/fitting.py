@@ -87,23 +87,55 @@ class MeshArrays:
     face_material: np.ndarray = None
 
 
-def connected_parts(n_vertices, edges):
-    """Label of each vertex's connected part (the smallest vertex index in it)."""
-    label = np.arange(n_vertices)
-    if len(edges) == 0:
-        return label
-    # Each round, every vertex takes the smallest label over its edges: a scatter-minimum, done as
-    # a minimum over runs of the edge ends sorted once by vertex (np.minimum.at, the same thing, takes
-    # 0.1 ms a call in numpy 1.24, Blender 3.4's: 54 of 165 ms fitting 500 UV spheres there).
+def lowest_neighbours_at(edges):
+    """label -> each vertex's smallest label over itself and its neighbours: np.minimum.at over both
+    ends of every edge."""
+    a, b = edges[:, 0], edges[:, 1]
+
+    def lowest(label):
+        low = np.minimum(label[a], label[b])
+        new = label.copy()
+        np.minimum.at(new, a, low)
+        np.minimum.at(new, b, low)
+        return new
+    return lowest
+
+
+def lowest_neighbours_sorted(edges):
+    """lowest_neighbours_at's answer as a minimum over runs of the edge ends, sorted once by vertex."""
     ends = edges.T.ravel()
     order = np.argsort(ends, kind="stable")
     other = np.concatenate((edges[:, 1], edges[:, 0]))[order]
     ends = ends[order]
     starts = np.flatnonzero(np.concatenate(([True], ends[1:] != ends[:-1])))
     touched = ends[starts]
-    while True:
+
+    def lowest(label):
         new = label.copy()
         new[touched] = np.minimum(label[touched], np.minimum.reduceat(label[other], starts))
+        return new
+    return lowest
+
+
+# np.minimum.at is fast from numpy 1.25: on a 32 x 16 UV sphere's connectivity it took 0.15 ms in
+# numpy 1.26 (the sorted runs 0.25 ms) and 1.7 ms in 1.24, Blender 3.4's (the sorted runs 0.28 ms;
+# 500 such meshes: 54 of 165 ms of fitting there).
+LOWEST_NEIGHBOURS = (lowest_neighbours_at if np.lib.NumpyVersion(np.__version__) >= "1.25.0"
+                     else lowest_neighbours_sorted)
+
+
+def connected_parts(n_vertices, edges, lowest_neighbours=None):
+    """Label of each vertex's connected part (the smallest vertex index in it).
+
+    lowest_neighbours: how a round takes each vertex's smallest label over its edges
+    (LOWEST_NEIGHBOURS, the faster in this numpy; tests pass each).
+    """
+    label = np.arange(n_vertices)
+    if len(edges) == 0:
+        return label
+    lowest = (lowest_neighbours or LOWEST_NEIGHBOURS)(edges)
+    while True:
+        new = lowest(label)
         new = new[new]  # pointer jumping: labels converge in O(log diameter) rounds
         if (new == label).all():
             return label

@@ -17,7 +17,7 @@ import numpy as np
 from ..core import Camera, Lights, Materials, SceneData, Shapes
 from .convert import (
     WHITE, SceneError, camera_frame, glass_terms, image_window, light_terms, material_notes, principled_f0,
-    projection_of, render_size, surface_terms,
+    projection_of, render_size, summarised_notes, surface_terms,
 )
 from .fitting import MeshArrays, NotASphere, fit_meshes, world_shapes
 
@@ -729,7 +729,9 @@ def _reading(scene, camera, out, instances, mesh_fits):
 
 def render_notes(reading, settings):
     """The reading's notes and those that depend on the settings: one line per scene feature
-    the tracer ignores or approximates in this render."""
+    the tracer ignores or approximates in this render, those of one kind about many materials
+    or lights said once (convert.summarised_notes): what F12, Render to Image, the panel and the
+    command line show."""
     notes = list(reading.notes)
     lights = reading.data.lights
     if settings.samples == 1:
@@ -739,4 +741,4 @@ def render_notes(reading, settings):
                              "shadows are hard; 2 x 2 samples or more sample its shape, angle or radius")
     if not settings.shadows and len(lights):
         notes.append("shadows are off in the settings")
-    return notes
+    return summarised_notes(notes)

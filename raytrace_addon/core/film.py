@@ -133,15 +133,21 @@ class FramePasses:
     band of rows at a time. A pass not in `outputs` is None. Each array handed out is
     the caller's to change: while position or normal are still to be made from the
     record, distance and object_index are handed out as copies of it, and the record
-    is let go once nothing more is to be made from it.
+    is let go once nothing more is to be made from it. FramePasses.kept hands out arrays
+    already made.
     """
 
-    def __init__(self, camera, shapes, outputs, result):
+    def __init__(self, camera, shapes, outputs, result, made=None):
         self.camera, self.shapes = camera, shapes
         self.outputs = tuple(outputs)
         record_outputs(self.outputs)  # unknown names refused now, not on first access
-        self.record = (result.distance, result.object_index)
-        self.made = {}
+        self.record = None if result is None else (result.distance, result.object_index)
+        self.made = dict(made or {})
+
+    @classmethod
+    def kept(cls, passes):
+        """The passes {name: array} as they are (a film's that kept them, or arrays of one's own)."""
+        return cls(None, None, tuple(passes), None, made=passes)
 
     def get(self, name):
         """The pass `name` (film.AUX_OUTPUTS) as the film would have kept it, or None if not asked for."""

@@ -56,6 +56,9 @@ def test_quick_run_without_matplotlib_writes_every_table(quick_run):
     for family in FAMILY_TITLES.values():
         assert family in readme
     assert readme.count("**worst**") == 2 and "CPU:" in readme and "![" not in readme
+    # The reader's notes of the weekend scene (its several rough metals) said once per kind.
+    (glass,) = [line for line in readme.splitlines() if line.startswith("Glass: ")]
+    assert glass.count("rough metal") == 1 and " materials (" in glass, glass
     assert "](bench.png)" not in (folder / "docs" / "bench.md").read_text()
 
 

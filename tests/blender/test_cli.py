@@ -283,7 +283,9 @@ def test_notes_and_skipped_objects_are_printed(tmp_path):
     run = cli(path, "-o", tmp_path / "out.png", "--samples", 1, "--resolution", 30, 20)
     assert run.returncode == 0, run.stderr
     assert "raytrace_addon render: Skipped 1 object: Cube" in run.stderr
-    assert "raytrace_addon render: note: light 'Panel': at 1 sample a pixel sees only" in run.stderr, run.stderr
+    # The note of every light sampled only at its centre, said once (scene.render_notes), naming the panel.
+    (soft,) = [line for line in run.stderr.splitlines() if "at 1 sample a pixel sees only" in line]
+    assert soft.startswith("raytrace_addon render: note: ") and "Panel" in soft, run.stderr
 
 
 def test_no_spheres_is_refused_as_the_operator_refuses_it(tmp_path):

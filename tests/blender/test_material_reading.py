@@ -13,6 +13,7 @@ import bmesh  # noqa: E402
 
 from raytrace_addon.blender import scene as reader
 from raytrace_addon.blender.scene import read_scene
+from raytrace_addon.core import Settings
 
 # Node values are float32: a colour typed as 0.3 reads back as float32(0.3).
 FLOAT32 = 1e-7
@@ -155,3 +156,17 @@ def test_material_terms_kept_between_reads_are_read_only():
     terms, _ = reader.material_from_inputs(("none",))
     with pytest.raises(ValueError):
         terms["kd"][0] = 0.5
+
+
+def test_render_notes_say_notes_of_one_kind_once(empty_scene):
+    """What F12, Render to Image, the panel and the command line show: one line for three rough metals."""
+    add_camera(empty_scene, (0.0, -10.0, 0.0), (math.pi / 2, 0.0, 0.0))
+    for k, roughness in enumerate((0.2, 0.4, 0.1)):
+        material = principled(f"Metal{k}")
+        node = material.node_tree.nodes["Principled BSDF"]
+        node.inputs["Metallic"].default_value, node.inputs["Roughness"].default_value = 1.0, roughness
+        ball_with(empty_scene, material, f"Metal{k}", (3.0 * k, 0.0, 0.0))
+    read = reading(empty_scene)
+    assert len(read.notes) == 3  # the reading keeps each material's own note
+    (note,) = reader.render_notes(read, Settings(samples=1))
+    assert note.startswith("3 materials (Metal0, Metal1, Metal2): rough metal (roughness 0.1 to 0.4): their blurred")

@@ -14,6 +14,7 @@ from raytrace_addon.blender.verify import (  # noqa: E402
     AGREE, CLASS_COLOURS, GENUINE, IMAGE_NAME, NOT_MODELLED, error_image_rgba, verify_result, verify_scene,
 )
 from raytrace_addon.core import AUX_OUTPUTS, Settings, Shapes, render  # noqa: E402
+from raytrace_addon.core.film import FramePasses  # noqa: E402
 
 
 @pytest.fixture
@@ -37,10 +38,15 @@ def retrace(result, camera=None, shapes=None):
     reading = dataclasses.replace(reading, camera=camera or reading.camera, data=data)
     out = render(reading.camera, data, Settings(), outputs=AUX_OUTPUTS)
     return dataclasses.replace(
-        result, rgba=out.rgba, distance=out.distance, position=out.position, normal=out.normal,
-        object_index=out.object_index, origin=out.origin, direction=out.direction,
+        result, rgba=out.rgba, passes=FramePasses.kept({name: getattr(out, name) for name in AUX_OUTPUTS}),
         camera=reading.camera, reading=reading,
     )
+
+
+def with_passes(result, **changed):
+    """The result with some of its passes replaced (the others as they were)."""
+    passes = {name: getattr(result, name) for name in AUX_OUTPUTS}
+    return dataclasses.replace(result, passes=FramePasses.kept({**passes, **changed}))
 
 
 def verify(scene, result):
@@ -114,11 +120,11 @@ def test_wrong_distances_and_normals_are_genuine(spheres_scene):
     result = trace_scene(spheres_scene, depsgraph)
     hit = result.object_index >= 0
     # Past the mesh by 2 % of the smallest radius: farther than any mesh lies inside its sphere.
-    later = dataclasses.replace(result, distance=result.distance + 0.02 * 0.6 * 0.7)
+    later = with_passes(result, distance=result.distance + 0.02 * 0.6 * 0.7)
     assert (verify(spheres_scene, later).primary_class[hit] == GENUINE).all()
     # Normals turned by 0.3 rad: far past a 32 x 16 face's cap, arccos(0.99044) = 0.138 rad.
     turn = np.array([[1, 0, 0], [0, np.cos(0.3), -np.sin(0.3)], [0, np.sin(0.3), np.cos(0.3)]])
-    turned = dataclasses.replace(result, normal=result.normal @ turn.T)
+    turned = with_passes(result, normal=result.normal @ turn.T)
     report = verify(spheres_scene, turned)
     assert (report.primary_class[hit] == GENUINE).mean() > 0.9
 
@@ -156,7 +162,7 @@ def test_image_marks_classes_and_touches_nothing_else(spheres_scene):
     assert np.allclose(pixels.reshape(18, 24, 4), error_image_rgba(report))
     # A wrong result paints its mismatches red.
     result = trace_scene(spheres_scene, depsgraph)
-    later = dataclasses.replace(result, distance=result.distance + 0.1)
+    later = with_passes(result, distance=result.distance + 0.1)
     rgba = error_image_rgba(verify(spheres_scene, later))
     hit = result.object_index >= 0
     assert np.allclose(rgba[hit, :3], CLASS_COLOURS[GENUINE])

@@ -16,7 +16,7 @@ import pytest
 
 from raytrace_addon.blender.fitting import (
     MIN_INNER_RADIUS_FRACTION, PRISM_BOUND, MeshArrays, NotASphere, connected_parts, fit_mesh, fit_meshes,
-    world_shapes,
+    lowest_neighbours_at, lowest_neighbours_sorted, world_shapes,
 )
 from raytrace_addon.core.errors import UserError
 
@@ -242,15 +242,16 @@ def scatter_minimum_parts(n_vertices, edges):
     return label
 
 
+@pytest.mark.parametrize("lowest_neighbours", (lowest_neighbours_at, lowest_neighbours_sorted))
 @pytest.mark.parametrize("seed", range(6))
-def test_connected_parts_are_the_scatter_minimums(seed):
-    # Random graphs of 1 to 60 parts (chains, loops, isolated vertices, repeated edges, self-loops):
-    # labels equal, element for element, to the np.minimum.at rounds they replace.
+def test_connected_parts_are_the_scatter_minimums(seed, lowest_neighbours):
+    # Random graphs (chains, isolated vertices, repeated edges, self-loops): labels equal, element for
+    # element, to the plain np.minimum.at rounds, whichever way a round is taken.
     rng = np.random.default_rng(seed)
     n = int(rng.integers(1, 400))
     edges = rng.integers(0, n, size=(int(rng.integers(0, 2 * n)), 2))
     chain = rng.permutation(n)[: n // 2]
     edges = np.concatenate((edges, np.column_stack((chain[:-1], chain[1:])))).astype(np.int64)
-    got = connected_parts(n, edges)
+    got = connected_parts(n, edges, lowest_neighbours)
     np.testing.assert_array_equal(got, scatter_minimum_parts(n, edges))
     assert (got[got] == got).all() and (got <= np.arange(n)).all()
