@@ -30,8 +30,11 @@ _renders_lock = threading.Lock()
 # COMPAT_ENGINES while the add-on is registered. Panels marked for every engine
 # ('BLENDER_RENDER') are added as a family, the EEVEE node panels by name.
 _NODE_PANELS = ("EEVEE_MATERIAL_PT_context_material", "EEVEE_MATERIAL_PT_surface", "EEVEE_WORLD_PT_surface")
-# Previews need bl_use_preview; the light's type is in our own light panel.
-_SKIP_PANELS = {"DATA_PT_preview", "TEXTURE_PT_preview", "DATA_PT_light"}
+# Previews need bl_use_preview; the light's type is in our own light panel; Simplify is drawn by
+# panels.SimplifySection with what of it the tracer reads, among our panels (Blender's would show
+# above them: panels.SECTIONS says why).
+_SKIP_PANELS = {"DATA_PT_preview", "TEXTURE_PT_preview", "DATA_PT_light", "RENDER_PT_simplify",
+                "RENDER_PT_simplify_viewport", "RENDER_PT_simplify_render", "RENDER_PT_simplify_greasepencil"}
 _added_to = []
 
 

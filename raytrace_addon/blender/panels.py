@@ -53,6 +53,46 @@ class MaxBouncesSection:
         split(self.layout).prop(context.scene.raytrace, "reflection_depth", text="Reflection")
 
 
+class SimplifySection:
+    """Blender's Simplify, the part of it the tracer reads (as Cycles draws its own Simplify): the
+    evaluated meshes (a capped Subdivision Surface may leave a sphere a sphere) and the instances
+    (child particles). Volumes, normals and grease pencil are nothing the tracer renders."""
+
+    bl_label = "Simplify"
+    bl_options = {"DEFAULT_CLOSED"}
+
+    def draw_header(self, context):
+        self.layout.prop(context.scene.render, "use_simplify", text="")
+
+    def draw(self, context):
+        pass
+
+
+def _simplify_limits(layout, render, reads, subdivision, child_particles):
+    col = split(layout)
+    col.active = render.use_simplify
+    col.prop(render, subdivision, text="Max Subdivision")
+    col.prop(render, child_particles, text="Max Child Particles")
+    layout.label(text=reads)
+
+
+class SimplifyViewportSection:
+    bl_label = "Viewport"
+
+    def draw(self, context):
+        # They read the view layer's (viewport) evaluation, as the 3D View shows it.
+        _simplify_limits(self.layout, context.scene.render, "Rendered viewport, Render to Image, Verify",
+                         "simplify_subdivision", "simplify_child_particles")
+
+
+class SimplifyRenderSection:
+    bl_label = "Render"
+
+    def draw(self, context):
+        _simplify_limits(self.layout, context.scene.render, "F12, animation and blender -b renders",
+                         "simplify_subdivision_render", "simplify_child_particles_render")
+
+
 class FilmSection:
     bl_label = "Film"
 
@@ -127,10 +167,16 @@ class NotesSection:
                    context.preferences.system.ui_scale)
 
 
-# (section, parent section or None) in the order they show.
+# (section, parent section or None) in the order they show. Panels of equal bl_order show in the
+# order they were registered; ours keep the default order 0 (bl_order is unsigned: a negative one
+# is clamped to 0) and are registered after Blender's own. In Properties > Render the only panel of
+# Blender's at order 0 that lists our engine is the Render Engine chooser (engine.py leaves Blender's
+# Simplify out: SimplifySection draws it), so ours follow it, and Grease Pencil and Freestyle
+# (order 10) and Color Management (100) follow ours, as with Cycles.
 SECTIONS = (
     (SamplingSection, None), (SamplingAdvancedSection, SamplingSection),
     (LightPathsSection, None), (MaxBouncesSection, LightPathsSection),
+    (SimplifySection, None), (SimplifyViewportSection, SimplifySection), (SimplifyRenderSection, SimplifySection),
     (FilmSection, None),
     (VerifySection, None), (VerifyLegendSection, VerifySection),
     (TeachingSection, None), (ConstructionSection, TeachingSection),
@@ -179,11 +225,9 @@ def _panel_classes():
     for prefix, base, root in (("RENDER_PT_raytrace", RenderPropertiesPanel, None),
                                ("VIEW3D_PT_raytrace", None, VIEW3D_PT_raytrace)):
         names = {}
-        for order, (section, parent) in enumerate(SECTIONS):
+        for section, parent in SECTIONS:
             name = f"{prefix}_{_section_key(section)}"
-            # Before Blender's own panels that serve every engine (Simplify, Color Management):
-            # their order is 0, and ours start below it, as an engine's own panels come first.
-            attributes = {"bl_order": order - len(SECTIONS)}
+            attributes = {}
             if base is None:
                 attributes.update(bl_space_type="VIEW_3D", bl_region_type="UI", bl_category="Ray Tracer",
                                   bl_parent_id=names[parent] if parent else root.__name__)

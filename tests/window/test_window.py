@@ -113,6 +113,22 @@ def test_the_camera_view_traces_the_cameras_frame(window_run):
     assert abs(check["aspect"] - check["render_aspect"]) < 0.01
 
 
+def test_our_panels_come_first_in_properties_render(window_run):
+    """As Cycles': the engine's own panels (with its own Simplify), then Blender's that serve every engine."""
+    from raytrace_addon.blender.panels import SECTIONS, _section_key
+
+    results, _ = window_run
+    laid_out = step(results, "render panels as laid out")
+    ours = [f"RENDER_PT_raytrace_{_section_key(section)}" for section, parent in SECTIONS if parent is None]
+    shown, drawn = laid_out["shown"], laid_out["drawn"]
+    # What Blender drew with Python (open panels' draw, and draw_header) came in the laid-out order.
+    assert drawn == [name for name in shown if name in drawn] and "RENDER_PT_raytrace_simplify" in drawn, laid_out
+    assert shown[0] == "RENDER_PT_context"  # the Render Engine chooser
+    assert shown[1:1 + len(ours)] == ours, shown
+    assert set(shown[1 + len(ours):]) == {"RENDER_PT_gpencil", "RENDER_PT_freestyle", "RENDER_PT_color_management"}
+    assert "RENDER_PT_simplify" in laid_out["hidden"]  # Blender's: ours draws Simplify
+
+
 def test_panels_pick_explain_and_render_to_image_as_a_user_sees_them(window_run):
     results, _ = window_run
     picked = step(results, "pick in the camera view")

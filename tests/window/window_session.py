@@ -171,15 +171,14 @@ def panels(scene):
     properties.tag_redraw()
     redraw()
     yield 0.5
+    yield from render_panels_as_laid_out(properties)
     screenshot("07_panels_render_properties.png")
     # The sidebar's Ray Tracer tab (Blender 3.4 has no API to choose a tab: click it). The tabs
     # run down the sidebar's right edge, Item, Tool, View, Ray Tracer; in the factory layout of a
     # 1600 x 1000 window the last is at (1307, 744), measured on 07_panels_render_properties.png.
     sidebar = next(r for r in window_area("VIEW_3D")[1].regions if r.type == "UI")
     x, y = sidebar.x + sidebar.width - 10, 744
-    window.event_simulate(type="MOUSEMOVE", value="NOTHING", x=x, y=y)
-    window.event_simulate(type="LEFTMOUSE", value="PRESS", x=x, y=y)
-    window.event_simulate(type="LEFTMOUSE", value="RELEASE", x=x, y=y)
+    click(window, x, y)
     yield 0.5
     screenshot("07c_sidebar_ray_tracer_tab.png")
     # The whole Render tab, the Properties editor maximised (Ctrl Space), then back.
@@ -187,6 +186,13 @@ def panels(scene):
         bpy.ops.screen.screen_full_area()
     yield 0.5
     screenshot_window(window, "07b_panels_render_properties_full.png")
+    # Simplify opened (a click on its header, at (115, 615) in this layout: measured on 07b), then the
+    # editor scrolled to its end: Blender's panels for every engine follow ours.
+    click(window, 115, 615)
+    for _ in range(60):
+        window.event_simulate(type="WHEELDOWNMOUSE", value="PRESS", x=700, y=500)
+    yield 0.5
+    screenshot_window(window, "07d_panels_render_properties_simplify_and_end.png")
     _, properties = window_area("PROPERTIES")
     with bpy.context.temp_override(window=window, area=properties):
         bpy.ops.screen.screen_full_area()
@@ -252,6 +258,67 @@ def panels(scene):
     record("render to image", seconds=took, new_windows=len(windows) - before,
            colorspace=image.colorspace_settings.name, **shown)
     yield from verify_modal(scene)
+
+
+def click(window, x, y):
+    window.event_simulate(type="MOUSEMOVE", value="NOTHING", x=x, y=y)
+    window.event_simulate(type="LEFTMOUSE", value="PRESS", x=x, y=y)
+    window.event_simulate(type="LEFTMOUSE", value="RELEASE", x=x, y=y)
+
+
+def render_panels_as_laid_out(properties):
+    """Properties > Render's top-level panels in the order Blender lays them out and draws them.
+
+    Blender 3.4 (ED_region_panels_layout_ex) asks each panel's poll() walking the region's panel
+    list backwards, closed panels too, then lays out and draws the shown ones forwards: draw_header()
+    and, for open panels, draw(). So the polls reversed give every panel's place, and the draw calls,
+    the panels with Python to draw, in the order they appear (no panel was dragged here). Every
+    such method of every top-level render panel is wrapped for one redraw.
+    """
+    calls = []
+
+    def recording_poll(inner, name):
+        def poll(cls, context):  # exactly (cls, context): Blender passes as many arguments as it has
+            shown = inner(context)
+            calls.append(("poll", name, bool(shown)))
+            return shown
+        return classmethod(poll)
+
+    def recording_draw(inner, name):
+        def draw(self, context):
+            calls.append(("draw", name, True))
+            return inner(self, context)
+        return draw
+
+    panels = [p for p in bpy.types.Panel.__subclasses__()
+              if getattr(p, "bl_space_type", "") == "PROPERTIES" and getattr(p, "bl_context", "") == "render"
+              and not getattr(p, "bl_parent_id", "")]
+    methods = [(p, name) for p in panels for name in ("poll", "draw_header", "draw") if hasattr(p, name)]
+    own = {(p, name): p.__dict__[name] for p, name in methods if name in p.__dict__}
+    try:
+        for p, name in methods:
+            inner = getattr(p, name)
+            setattr(p, name, recording_poll(inner, p.__name__) if name == "poll" else
+                    recording_draw(getattr(p, name), p.__name__))
+        properties.tag_redraw()
+        yield 0.5
+    finally:
+        for p, name in methods:
+            if (p, name) in own:
+                setattr(p, name, own[p, name])
+            else:
+                delattr(p, name)
+    # The first redraw: its polls, then its draws, up to the first poll of the next one.
+    first_poll = [k for k, (kind, _, _) in enumerate(calls) if kind == "poll"]
+    polls_end = next((k for k in first_poll if k and calls[k - 1][0] == "draw"), len(calls))
+    first = calls[:polls_end]
+    polls = [(name, shown) for kind, name, shown in first if kind == "poll"][::-1]
+    drawn = []
+    for kind, name, _ in first:
+        if kind == "draw" and name not in drawn:
+            drawn.append(name)
+    record("render panels as laid out", shown=[name for name, shown in polls if shown],
+           hidden=[name for name, shown in polls if not shown], drawn=drawn)
 
 
 def verify_modal(scene):
