@@ -13,7 +13,7 @@ import numpy as np
 
 from ..core import TileTracer
 from ..core.errors import UserError, internal_error_message
-from . import images, notes, viewport
+from . import images, notes, render_gate, viewport
 from .api import scene_settings, skipped_message
 from .scene import read_scene, render_notes
 
@@ -59,6 +59,15 @@ def depth_along_view(distance, direction, camera):
     """Blender's Depth (Z) pass: distance along the view axis -w, not along the ray."""
     z = distance * (direction @ -camera.w)
     return np.where(np.isfinite(distance), z, images.MISS_DEPTH)
+
+
+def is_last_view_layer(depsgraph):
+    """Whether this render() is the frame's last (Blender renders each used view layer in turn)."""
+    scene = depsgraph.scene
+    if scene.render.use_single_layer:
+        return True
+    used = [layer.name for layer in scene.view_layers if layer.use]
+    return not used or depsgraph.view_layer.name == used[-1]
 
 
 class RaytraceRenderEngine(bpy.types.RenderEngine):
@@ -109,7 +118,12 @@ class RaytraceRenderEngine(bpy.types.RenderEngine):
             self.register_pass(scene, renderlayer, "IndexOB", 1, "X", "VALUE")
 
     def render(self, depsgraph):
-        """A UserError becomes the render's error message; anything else is reported as a bug."""
+        """A UserError becomes the render's error message; anything else is reported as a bug.
+
+        Entered on F12's render thread, with Blender's main thread held in a timer
+        (render_gate says why); held again before the next view layer's entry.
+        """
+        render_gate.gate.release_main_thread()
         with _renders_lock:
             _renders["running"] += 1
         try:
@@ -122,6 +136,8 @@ class RaytraceRenderEngine(bpy.types.RenderEngine):
         finally:
             with _renders_lock:
                 _renders["running"] -= 1
+            if not is_last_view_layer(depsgraph):
+                render_gate.gate.hold_main_thread()
 
     def fail(self, message):
         self.error_set(message)
@@ -198,6 +214,7 @@ def register_engine():
             bpy.app.timers.unregister(_unregister_when_idle)
         return
     bpy.utils.register_class(RaytraceRenderEngine)
+    render_gate.register()
 
 
 def unregister_engine():
@@ -208,7 +225,12 @@ def unregister_engine():
     if _renders["unregister_pending"]:
         bpy.app.timers.register(_unregister_when_idle, first_interval=0.1)
     else:
-        bpy.utils.unregister_class(RaytraceRenderEngine)
+        _unregister_engine_class()
+
+
+def _unregister_engine_class():
+    render_gate.unregister()
+    bpy.utils.unregister_class(RaytraceRenderEngine)
 
 
 def _unregister_when_idle():
@@ -219,7 +241,7 @@ def _unregister_when_idle():
     if _renders["running"] or (job_running is not None and job_running("RENDER")):
         return 0.2
     _renders["unregister_pending"] = False
-    bpy.utils.unregister_class(RaytraceRenderEngine)
+    _unregister_engine_class()
     return None
 
 

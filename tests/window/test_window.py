@@ -161,3 +161,23 @@ def test_f12_error_paths_leave_python_free_to_write(window_run):
     results, _ = window_run
     outcomes = step(results, "F12 error paths")["outcomes"]
     assert [allowed for _, allowed in outcomes] == [True] * 4, outcomes
+
+
+def test_f12_beside_a_sleeping_draw_leaves_python_free_to_write(window_run):
+    """The render thread reaches the engine's Python while the main thread sleeps inside a Python
+    draw(): guarded, the render begins only after that draw (the main thread held in render_gate's
+    timer), and Python can still write afterwards."""
+    results, _ = window_run
+    for run in step(results, "F12 beside a sleeping draw, guarded")["runs"]:
+        assert run["draw_overlapped"] and run["holds"] >= 1 and run["misses"] == 0, run
+        assert run["render_began_during_draw"] is False, run
+        assert run["write_allowed"] is True, run
+
+
+def test_unguarded_the_same_f12_leaves_writes_forbidden(window_run):
+    """The same F12 with the guard's render_pre handler removed: the render's Python was entered
+    during the draw, and Blender's write flag stays "forbidden" after it (the cause, reproduced)."""
+    results, _ = window_run
+    run = step(results, "F12 beside a sleeping draw, unguarded")
+    assert run["draw_overlapped"] and run["render_began_during_draw"] is True, run
+    assert "not allowed" in str(run["write_allowed"]) or "can't modify" in str(run["write_allowed"]), run

@@ -393,6 +393,97 @@ def f12_error_paths(scene):
     yield 1.0
     screenshot("13_after_f12_errors.png")
     record("F12 error paths", outcomes=outcomes)
+    yield from f12_beside_a_sleeping_draw(scene)
+
+
+class SleepingDraw:
+    """A test-only panel (Properties > Render, any engine) whose draw() sleeps SLEEP seconds while
+    armed, letting the GIL go as any long Python draw does, and a render_pre handler, run before the
+    add-on's, that keeps F12's render thread until that draw has begun: the moment the render thread
+    goes on to the engine's Python, the main thread is inside a Python draw()."""
+
+    SLEEP = 0.1
+
+    def __init__(self):
+        import threading
+
+        self.armed = False
+        self.pre_reached, self.drawing = threading.Event(), threading.Event()
+        self.render_began_during_draw = None
+        owner = self
+
+        class WINDOWTEST_PT_sleeping_draw(bpy.types.Panel):
+            bl_space_type, bl_region_type, bl_context = "PROPERTIES", "WINDOW", "render"
+            bl_label = "Sleeping draw (window test)"
+
+            def draw(self, context):
+                self.layout.label(text="draw() sleeps while F12 starts")
+                if owner.armed and owner.pre_reached.is_set() and not owner.drawing.is_set():
+                    owner.drawing.set()
+                    time.sleep(owner.SLEEP)
+                    # Our render() counts itself running from its first line.
+                    owner.render_began_during_draw = bool(engine_module()._renders["running"])
+
+        def pre(scene, *_):
+            if owner.armed:
+                owner.pre_reached.set()
+                owner.drawing.wait(5.0)
+
+        self.panel, self.pre = WINDOWTEST_PT_sleeping_draw, pre
+        bpy.utils.register_class(self.panel)
+        bpy.app.handlers.render_pre.insert(0, pre)
+
+    def f12(self, window):
+        """F12 with the draw armed; yields until the render has ended; returns what was measured."""
+        from raytrace_addon.blender.render_gate import gate
+
+        holds, misses = gate.holds, gate.misses
+        self.pre_reached.clear()
+        self.drawing.clear()
+        self.render_began_during_draw = None
+        self.armed = True
+        start = time.perf_counter()
+        with bpy.context.temp_override(window=window):
+            bpy.ops.render.render("INVOKE_DEFAULT")
+        _, properties = window_area("PROPERTIES")
+        while time.perf_counter() - start < 30.0 and (bpy.app.is_job_running("RENDER") or not self.drawing.is_set()):
+            if not self.drawing.is_set():
+                properties.tag_redraw()
+            yield 0.02
+        self.armed = False
+        yield 0.3
+        return {"draw_overlapped": self.drawing.is_set(), "render_began_during_draw": self.render_began_during_draw,
+                "seconds": time.perf_counter() - start, "holds": gate.holds - holds, "misses": gate.misses - misses, "waited": gate.last_wait,
+                "write_allowed": write_allowed()}
+
+
+def engine_module():
+    from raytrace_addon.blender import engine
+
+    return engine
+
+
+def f12_beside_a_sleeping_draw(scene):
+    """F12 whose render thread arrives while the main thread sleeps inside a Python draw():
+    guarded (render_gate), Python can still write after it, every time; then, as the very last
+    step, once with the guard's render_pre handler removed, to show the hazard is real here
+    (it leaves the session unable to write: nothing may follow)."""
+    from raytrace_addon.blender import render_gate
+
+    window, _ = window_area("VIEW_3D")
+    scene.camera.data.type = "PERSP"
+    for obj in scene.objects:
+        obj.hide_render = False
+    # 2 x 2 samples at 100 %: a render of about a second, ten times the draw's sleep.
+    scene.render.resolution_percentage, scene.raytrace.samples = 100, 2
+    sleeping = SleepingDraw()
+    guarded = []
+    for _ in range(3):
+        guarded.append((yield from sleeping.f12(window)))
+    record("F12 beside a sleeping draw, guarded", runs=guarded)
+    bpy.app.handlers.render_pre.remove(render_gate._render_pre)
+    unguarded = yield from sleeping.f12(window)
+    record("F12 beside a sleeping draw, unguarded", **unguarded)
 
 
 def screenshot_window(window, name):
@@ -460,7 +551,11 @@ def run():
 def finish():
     with open(os.path.join(OUT, "results.json"), "w") as out:
         json.dump(results, out, indent=1)
-    bpy.ops.wm.quit_blender()
+    try:
+        bpy.ops.wm.quit_blender()
+    except RuntimeError:  # the last step left Python unable to call operators (on purpose)
+        sys.stdout.flush()
+        os._exit(0)
 
 
 run()
