@@ -220,30 +220,41 @@ def culling_slack(eps, size, origin_size):
 def pair_distances(shapes, rays, ray, k, method, dtype, skip):
     """Distance along ray[i] to shape k[i] (inf on a miss or where the ray skips that shape).
 
-    spheres.may_meet screens the pairs first (an ellipsoid's pairs all go on);
-    the rest go to the exact test, spheres.own_shape_distances. In float64 with
-    robust roots the screen's f = o - c, f.d and f.f are the roots' own
-    (spheres.robust_roots_of_offset), so a sphere's pair computes them once.
+    A ray leaving a shape has it among its packet's candidates: such pairs are
+    dropped before any arithmetic. spheres.may_meet screens the others (an
+    ellipsoid's pairs all go on); the rest go to the exact test,
+    spheres.own_shape_distances. In float64 with robust roots the screen's
+    f = o - c, f.d and f.f are the roots' own (spheres.robust_roots_of_offset),
+    so a sphere's pair computes them once, and a pair whose ray starts outside
+    the sphere and moves away from it is a miss without its roots (see below).
     """
+    if skip is not None:
+        kept = np.flatnonzero(skip[ray] != k)
+        if len(kept) < len(k):
+            t = np.full(len(k), np.inf)
+            t[kept] = pair_distances(shapes, rays, ray[kept], k[kept], method, dtype, None)
+            return t
     o = vectors.rows(np.broadcast_to(np.asarray(rays.origin), (len(rays), 3)), ray)
     d = vectors.rows(np.asarray(rays.direction), ray)
     f = o - vectors.rows(shapes.centre, k)
     f_dot_d, f_dot_f = dot(f, d), dot(f, f)
     R = shapes.radius[k]
     sphere = shapes.is_sphere[k]
-    near = may_meet_at_offset(f_dot_f, f_dot_d, R, dtype) | ~sphere
-    if skip is not None:
-        near &= skip[ray] != k
     t = np.full(len(k), np.inf)
-    rows = np.flatnonzero(near)
+    rows = np.flatnonzero(may_meet_at_offset(f_dot_f, f_dot_d, R, dtype) | ~sphere)
     if len(rows) == 0:
         return t
     if method == ROBUST and np.dtype(dtype) == np.float64:
         spheres, rows = rows[sphere[rows]], rows[~sphere[rows]]
+        t_min = rays.t_min[ray[spheres]]
+        # b' = f.d > 0 and |f| > R as the roots compute them: q < 0, c > 0, so both roots c / q and
+        # q / a are negative, and a miss for t_min >= 0 (the ground, for most rays going up).
+        ahead = np.flatnonzero((f_dot_d[spheres] <= 0) | (np.sqrt(f_dot_f[spheres]) <= R[spheres]) | (t_min < 0))
+        spheres, t_min = spheres[ahead], t_min[ahead]
         d_s = vectors.rows(d, spheres)
         t_near, t_far = robust_roots_of_offset(vectors.rows(f, spheres), d_s, dot(d_s, d_s), f_dot_d[spheres],
                                                f_dot_f[spheres], R[spheres])
-        t[spheres] = first_root(t_near, t_far, rays.t_min[ray[spheres]], rays.t_max[ray[spheres]])
+        t[spheres] = first_root(t_near, t_far, t_min, rays.t_max[ray[spheres]])
     if len(rows):
         t[rows] = own_shape_distances(shapes, k[rows], vectors.rows(o, rows), vectors.rows(d, rows),
                                       rays.t_min[ray[rows]], rays.t_max[ray[rows]], method, dtype)
