@@ -49,6 +49,9 @@ class SurfaceRays(Rays):
 
     inside: np.ndarray = None
 
+    def __post_init__(self):
+        self.inside = np.full(len(self.direction), -1) if self.inside is None else np.asarray(self.inside)
+
     def subset(self, index):
         rays = Rays.subset(self, index)
         return SurfaceRays(rays.origin, rays.direction, rays.t_min, rays.t_max, self.inside[index])

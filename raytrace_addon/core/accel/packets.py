@@ -344,7 +344,8 @@ class BallTree:
         margin = 1e-9 * (1.0 + self.size)
         self.box_lo = np.array([(c[:, i] - r).min() for i in range(3)]) - margin if len(leaves) else None
         self.box_hi = np.array([(c[:, i] + r).max() for i in range(3)]) + margin if len(leaves) else None
-        # levels[0] is the top; each: (centre, radius, first child, child count); children of the last are leaves.
+        # levels[0] is the top; each: (centre, radius, nodes below); node i's children are the nodes
+        # (or, below the last level, the leaves) i B .. i B + B - 1 below it, B = BRANCHING.
         self.levels = []
         while len(c) > self.BRANCHING:
             first = np.arange(0, len(c), self.BRANCHING)
@@ -354,7 +355,7 @@ class BallTree:
             node_c = 0.5 * (lo + hi)
             gap = vectors.norm(c - np.repeat(node_c, count, axis=0)) + r
             node_r = np.maximum.reduceat(gap, first) * (1.0 + 1e-9)
-            self.levels.insert(0, (node_c, node_r, first, count))
+            self.levels.insert(0, (node_c, node_r, len(c)))
             c, r = node_c, node_r
         self.top = np.arange(len(c))
 
@@ -364,12 +365,15 @@ class BallTree:
         pk = np.repeat(packet, len(self.top))
         node = np.tile(self.top, len(packet))
         t_far = packets_.t_far_in_box(self.box_lo, self.box_hi) if len(self.leaves) else packets_.t_far
-        for node_c, node_r, first, count in self.levels:
+        branching = self.BRANCHING
+        for node_c, node_r, below in self.levels:
             keep = packets_.meets(pk, vectors.rows(node_c, node), node_r[node], slack, t_far)
             pk, node = pk[keep], node[keep]
-            n_children = count[node]
-            pk = np.repeat(pk, n_children)
-            node = np.repeat(first[node], n_children) + (np.arange(len(pk)) - np.repeat(np.cumsum(n_children) - n_children, n_children))
+            pk = np.repeat(pk, branching)
+            node = (node[:, None] * branching + np.arange(branching)).ravel()
+            if below % branching:  # the level's last node has fewer children
+                real = node < below
+                pk, node = pk[real], node[real]
         shape = self.leaves[node]
         keep = packets_.meets(pk, vectors.rows(centre, shape), R[shape], slack, t_far)
         pk, shape = pk[keep], shape[keep]
