@@ -24,16 +24,18 @@ from .vectors import dot
 _INSIDE_START_ULPS = 1e3
 
 
-def secondary_rays(points, directions, normal_out, object_index, t_max, dtype):
+def secondary_rays(points, directions, normal_out, object_index, t_max, dtype, leaving=None):
     """Rays leaving hit points, with the object each may ignore.
 
     A ray leaving a convex shape through its outside cannot meet that shape
     again, so it skips it and starts at t = 0: no offset, no acne, and no thin
     gap between two shapes is jumped. A ray going into its shape keeps it,
     starts just past the t ~ 0 root, and is marked as running inside it
-    (SurfaceRays.inside).
+    (SurfaceRays.inside). leaving: direction . normal_out > 0 per ray, when
+    the caller knows it already (then normal_out is not used).
     """
-    leaving = dot(directions, normal_out) > 0
+    if leaving is None:
+        leaving = dot(directions, normal_out) > 0
     t_min = np.zeros(len(points))
     entering = np.flatnonzero(~leaving)
     if len(entering):
@@ -62,9 +64,12 @@ class Integrator:
                                                 shadow_casters=scene.casts_shadow)
         self.shiny = (scene.materials.ks > 0).any(axis=1)  # shapes with a Blinn-Phong highlight
 
-    def shadow_batch(self, light, sampled, points, towards, normal_out, k, distance):
-        """The typed shadow rays from points towards a light, and the shape each skips."""
-        shadow, skip = secondary_rays(points, towards, normal_out, k, distance, self.settings.float_type)
+    def shadow_batch(self, light, sampled, points, towards, leaving, k, distance):
+        """The typed shadow rays from points towards a light, and the shape each skips.
+
+        leaving: whether each ray leaves its shape through the outside (l . n_out > 0).
+        """
+        shadow, skip = secondary_rays(points, towards, None, k, distance, self.settings.float_type, leaving)
         lights = self.scene.lights
         if sampled:
             return shadow, skip
@@ -135,8 +140,10 @@ class Integrator:
             if settings.shadows and lights.casts_shadow[light] and len(lit):
                 # A sun's l is one vector: kept broadcast, not gathered (any_hit sees the shared direction at once).
                 towards = np.broadcast_to(l[0], (len(lit), 3)) if sun else vectors.rows(l, lit)
-                shadow, skip = self.shadow_batch(light, sampled, vectors.rows(p, lit), towards,
-                                                 vectors.rows(n_out, lit), k[lit], distance[lit])
+                # n . l > 0 on these rows, and n = n_out where the ray sees the outside, -n_out
+                # elsewhere (exactly), so l . n_out > 0 just where the ray sees the outside.
+                shadow, skip = self.shadow_batch(light, sampled, vectors.rows(p, lit), towards, sees_outside[lit],
+                                                 k[lit], distance[lit])
                 blocked = self.aggregate.occluded(shadow, skip)
                 if record is not None:
                     record.shadow(light, lit=lit, blocked=blocked, rays=shadow, skip=skip)
