@@ -78,17 +78,24 @@ class TileTracer:
         rows, rays, hit = self.aggregate.hits_only(batch)
         region = (slice(tile.j0, tile.j1), slice(tile.i0, tile.i1))
         block = self.film.pixels(region)
-        # Background and alpha of every pixel first: whole rows of one repeating pattern.
-        block[...] = self.empty_pixels[:w]
         transparent = self.settings.transparent
         if k == 1:
-            # One sample per pixel: the hit pixels' colours in place.
+            # One sample per pixel: background and alpha first (whole rows of one repeating
+            # pattern), then the hit pixels' colours, in a contiguous copy of the block where
+            # each channel is one 1-D scatter (a 2-D indexed write into the film's strided
+            # block took 2-3 times as long), then the copy into the film.
+            pixels = np.empty((h * w, 4), dtype=np.float32)
+            pixels.reshape(h, w, 4)[...] = self.empty_pixels[:w]
             if len(rows):
-                r, c = np.divmod(rows, w)
-                block[r, c, :3] = self.integrator.shade(rays, hit)
+                colour = self.integrator.shade(rays, hit)
+                for channel in range(3):
+                    pixels[:, channel][rows] = colour[:, channel]
                 if transparent:
-                    block[r, c, 3] = 1.0
+                    pixels[:, 3][rows] = 1.0
+            block[...] = pixels.reshape(h, w, 4)
         else:
+            # Background and alpha of every pixel first: whole rows of one repeating pattern.
+            block[...] = self.empty_pixels[:w]
             colour = np.empty((len(batch), 3))
             colour[:] = self.scene.background
             if len(rows):
