@@ -21,9 +21,12 @@ from .shading import light_strata
 
 # Samples across a block: large enough that numpy's per-call cost is shared by
 # many rays and two tile threads seldom wait for each other's Python steps
-# (the GIL), small enough to stay in cache. Of 128..1024 measured at 1920x1080,
-# 1 spp, 2 threads, 512 was fastest at 100 and 1000 spheres.
-BLOCK_SIDE = 512
+# (the GIL: 2^16 samples keep arrays of some 3 * 10^4 to 6 * 10^4 hit rays),
+# small enough to stay in cache. At 1920x1080, 1 spp, CPU seconds of 1 thread,
+# medians of 5-9 alternating runs, load average 8: the random volume of 100
+# spheres 0.568 s at 512, 0.531 at 384, 0.529 at 256; of 1000 spheres 1.115,
+# 1.014, 0.835; the field of 100 0.229, 0.220, 0.212.
+BLOCK_SIDE = 256
 
 
 @dataclass(frozen=True)
