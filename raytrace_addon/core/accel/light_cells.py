@@ -29,7 +29,8 @@ class PlaneCells:
     ray's own sphere), so is that pair.
     """
 
-    # At most 255 x 255 cells: a cell's key fits uint16, which numpy sorts by radix sort.
+    # At most 255 x 255 cells: a cell's column and row fit uint8, its key uint16, which numpy
+    # sorts by radix sort.
     MAX_SIDE = 255
     MAX_PAIRS = 1 << 18  # pairs per batch: bounded memory whatever the discs
 
@@ -61,6 +62,8 @@ class PlaneCells:
         """Batches of (point index, disc index) arrays covering every point near each disc
         (and, given min_depth per disc, no shallower than it); ignored: per point, the disc
         it pairs with in no batch, or -1 (None: none)."""
+        if len(cx) == 0:
+            return
         column0, column1 = self._cell_range(cx, reach, 0)
         row0, row1 = self._cell_range(cy, reach, 1)
         # Every cell of every disc's square, listed by cell; the discs of a cell keep their order.
