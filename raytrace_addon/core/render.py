@@ -21,7 +21,7 @@ from .shading import light_strata
 
 # Samples across a block: large enough that numpy's per-call cost is shared by
 # many rays and two tile threads seldom wait for each other's Python steps
-# (the GIL: 2^16 samples keep arrays of some 3 * 10^4 to 6 * 10^4 hit rays),
+# (the GIL: 2^16 samples hand it 2.5 * 10^4 to 5 * 10^4 hit rays on the benchmark's scenes),
 # small enough to stay in cache. At 1920x1080, 1 spp, CPU seconds of 1 thread,
 # medians of 5-9 alternating runs, load average 8: the random volume of 100
 # spheres 0.568 s at 512, 0.531 at 384, 0.529 at 256; of 1000 spheres 1.115,

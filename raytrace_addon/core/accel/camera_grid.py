@@ -27,7 +27,8 @@ import numpy as np
 
 from ..camera import perspective_directions
 from .. import vectors
-from ..spheres import ROBUST, TEXTBOOK, first_root, own_shape_distances, robust_c, robust_roots_of_offset, shape_distances
+from ..spheres import (ROBUST, TEXTBOOK, first_root, own_shape_distances, robust_c, robust_roots_of_offset,
+                       shape_distances)
 from ..vectors import dot
 
 

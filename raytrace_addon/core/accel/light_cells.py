@@ -214,7 +214,8 @@ class ConvergingBundle:
         self.frame = frame_along(mean / length if length > 0 else np.array([0.0, 0.0, 1.0]))
         # Depth: each ray's length, the distance from its point to L; a sphere
         # whose nearest point lies farther from L than a ray's point cannot block it.
-        self.cells = PlaneCells(dot(d, -self.frame[0]), dot(d, -self.frame[1]), np.asarray(rays.t_max, dtype=np.float64))
+        self.cells = PlaneCells(dot(d, -self.frame[0]), dot(d, -self.frame[1]),
+                                np.asarray(rays.t_max, dtype=np.float64))
         origin = np.asarray(rays.origin)
         self.point_size = max(max(-float(origin[:, i].min()), float(origin[:, i].max())) for i in range(3))
 
