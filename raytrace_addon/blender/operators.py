@@ -1,8 +1,10 @@
 """bpy.ops.raytrace.render_image: trace the scene into an image datablock.
 
-Interactive: modal, tiles traced while a timer ticks, progress bar, Esc keeps
-the tiles done so far. In background mode (blender -b, the bpy module) it runs
-to the end before returning.
+Interactive: modal, tiles traced on Blender's main thread a few per timer tick,
+progress bar, Esc keeps the tiles done so far. No thread of ours traces beside
+the window (blender/viewport_trace.py says why): a tile pool runs only inside a
+call that returns when its tiles are done, as in background mode (blender -b,
+the bpy module) and from scripts, where it runs to the end before returning.
 """
 
 import time
@@ -29,6 +31,9 @@ _OUTPUTS = {
 
 # How long one timer tick may trace before handing the UI back (seconds).
 _TICK_BUDGET = 0.1
+# The modal run's tiles: one thread, so the window answers between two tiles (a 128 x 128 tile of
+# 100 spheres at 2 x 2 samples took about 50 ms; the image is the same whatever the tile size).
+_MODAL_SETTINGS = {"threads": 1, "tile_size": 128}
 
 
 def scene_poll(cls, context):
@@ -79,11 +84,7 @@ class RenderJob:
         return True
 
     def publish(self):
-        """Write the tiles traced so far; the others stay transparent black.
-
-        While tiles are in flight a worker thread may be filling one; after
-        step() returned True or cancel() every tile is whole.
-        """
+        """Write the tiles traced so far; the others stay transparent black."""
         return images.write_image(self.image_name, images.view_rgba(self.tracer.result, self.view_mode), self.data)
 
     def cancel(self):
@@ -142,7 +143,7 @@ class RAYTRACE_OT_render_image(bpy.types.Operator):
         if bpy.app.background or mode not in _OUTPUTS:
             return self.execute(context)
         try:
-            self.job = RenderJob(context.scene, context.evaluated_depsgraph_get(), mode, name)
+            self.job = RenderJob(context.scene, context.evaluated_depsgraph_get(), mode, name, **_MODAL_SETTINGS)
             images.show_in_image_editor(self.job.image, context.window_manager)
         except UserError as error:
             self.report({"ERROR"}, str(error))

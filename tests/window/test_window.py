@@ -147,6 +147,9 @@ def test_panels_pick_explain_and_render_to_image_as_a_user_sees_them(window_run)
     assert max((x1 - x0) / width, (y1 - y0) / height) > 0.95
     # Picking on the image: its middle is the raster's middle pixel (960 x 540 at 100 %).
     assert render["pick_middle"] == [480, 270]
+    # Traced on the main thread: no tile thread of ours runs while the window runs its own code
+    # (a Python thread beside it crashed Debian's Blender 3.4: viewport_trace.py).
+    assert len(render["tile_threads"]) >= 3 and not any(render["tile_threads"]), render["tile_threads"]
 
 
 def test_verify_is_modal_and_esc_stops_it(window_run):
@@ -155,6 +158,8 @@ def test_verify_is_modal_and_esc_stops_it(window_run):
     assert verify["started"] == ["RUNNING_MODAL"]
     assert verify["image_after_esc"] is False  # stopped: nothing written
     assert verify["seconds"] is not None and verify["shown"]
+    # Its trace's tile pool lives inside one modal call: none of its threads between two calls.
+    assert len(verify["tile_threads"]) >= 3 and not any(verify["tile_threads"]), verify["tile_threads"]
 
 
 def test_f12_error_paths_leave_python_free_to_write(window_run):

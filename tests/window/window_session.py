@@ -238,7 +238,8 @@ def panels(scene):
         bpy.ops.raytrace.render_image("INVOKE_DEFAULT")
     image = bpy.data.images.get("Raytrace")
     # The modal render remembers the render's notes when its last tile is in.
-    took = yield from wait_until(lambda: notes.recall(scene) is not None, 60.0)
+    alive = []  # tile threads found alive at each of the session's timer calls (the window's own time)
+    took = yield from wait_until(lambda: sampled(alive) and notes.recall(scene) is not None, 60.0)
     yield 0.5
     editors = [(w, a) for w in windows for a in w.screen.areas if a.type == "IMAGE_EDITOR"
                and a.spaces.active.image is not None and a.spaces.active.image.name == "Raytrace"]
@@ -255,7 +256,7 @@ def panels(scene):
         shown["pick_middle"] = pick.pixel_at(bpy.context, render_window, editor_region.x + middle[0] + 0.5,
                                              editor_region.y + middle[1] + 0.5)
         screenshot_window(render_window, "10_render_to_image_normals.png")
-    record("render to image", seconds=took, new_windows=len(windows) - before,
+    record("render to image", seconds=took, new_windows=len(windows) - before, tile_threads=alive,
            colorspace=image.colorspace_settings.name, **shown)
     yield from verify_modal(scene)
 
@@ -321,6 +322,14 @@ def render_panels_as_laid_out(properties):
            hidden=[name for name, shown in polls if not shown], drawn=drawn)
 
 
+def sampled(alive):
+    """Notes the tile pool's threads alive now (between two of the operator's modal calls); True."""
+    import threading
+
+    alive.append(sorted(t.name for t in threading.enumerate() if t.name.startswith("ThreadPoolExecutor")))
+    return True
+
+
 def verify_modal(scene):
     """Verify in the window: modal with progress in the status bar; Esc stops it, writing nothing."""
     from raytrace_addon.blender.verify import IMAGE_NAME
@@ -337,14 +346,15 @@ def verify_modal(scene):
     stopped_image = bpy.data.images.get(IMAGE_NAME) is not None
     with bpy.context.temp_override(window=window, area=properties):
         bpy.ops.raytrace.verify("INVOKE_DEFAULT", max_rays=40_000)  # to its end, on a sample: CI stays short
-    took = yield from wait_until(lambda: bpy.data.images.get(IMAGE_NAME) is not None, 120.0)
+    alive = []
+    took = yield from wait_until(lambda: sampled(alive) and bpy.data.images.get(IMAGE_NAME) is not None, 120.0)
     yield 0.5
     shown = [(w, a) for w in bpy.context.window_manager.windows for a in w.screen.areas
              if a.type == "IMAGE_EDITOR" and a.spaces.active.image is not None
              and a.spaces.active.image.name == IMAGE_NAME]
     if shown:
         screenshot_window(shown[0][0], "12_verify_image.png")
-    record("verify modal", started=sorted(started), image_after_esc=stopped_image, seconds=took,
+    record("verify modal", started=sorted(started), image_after_esc=stopped_image, seconds=took, tile_threads=alive,
            shown=bool(shown))
     yield from f12_error_paths(scene)
 
