@@ -116,8 +116,8 @@ def test_draw_image_draws_the_trace_where_the_gpu_module_can_draw_without_a_wind
     step, 0.5/255, plus RGBA16F's rounding of values <= 1, 2**-11): the upload, the texture,
     the quad at the session's rectangle and the premultiplied blend. The view transform is not
     applied there: draw_texture_2d binds its own image shader. In Debian's Blender 3.4 window the
-    same draw showed a linear 0.2 as 0.486 on screen (the sRGB of 0.2 is 0.4845): the window
-    applies it; a 5.x window is not available here.
+    same draw shows the traced values through the view transform (tests/window checks a pixel
+    against sRGB's encoding): the window applies it; a 5.x window is not available here.
     """
     import json
     import os

@@ -95,6 +95,18 @@ def test_a_change_cancels_the_running_pass(window_run):
         assert step(results, name)["seconds"] is not None, name
 
 
+def srgb_encoded(c):
+    return 12.92 * c if c <= 0.0031308 else 1.055 * c ** (1 / 2.4) - 0.055
+
+
+def test_the_viewport_shows_the_view_transform_of_the_traced_values(window_run):
+    results, _ = window_run
+    colour = step(results, "viewport colour")
+    # The screenshot is 8-bit: half a step of rounding, and up to a step of Blender's dither.
+    for linear, shown in zip(colour["linear"], colour["shown"]):
+        assert 0.0 < linear < 1.0 and abs(shown - srgb_encoded(linear)) <= 1.5 / 255, colour
+
+
 def test_the_free_view_traces_the_views_own_matrices(window_run):
     results, _ = window_run
     perspective, orthographic = [s for s in results["steps"] if s["name"] == "view camera vs Blender's projection"]

@@ -16,6 +16,7 @@ import time
 import traceback
 
 import bpy
+import numpy as np
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 sys.path.insert(0, ROOT)
@@ -152,6 +153,7 @@ def steps():
     check_camera_view(scene)
     record("camera view refined", seconds=took)
     screenshot("05_viewport_camera.png")
+    yield from viewport_colour(scene)
 
     # A scene change restarts it too.
     bpy.data.objects["Sphere.001"].location.z += 0.8
@@ -526,6 +528,39 @@ def check_free_view(scene):
         worst = max(worst, abs(i - blender.x), abs(j - blender.y))
     record("view camera vs Blender's projection", projection=camera.projection, worst_pixels=float(worst),
            raster=[camera.nx, camera.ny], region=[region.width, region.height])
+
+
+def viewport_colour(scene):
+    """What the screen shows of a traced pixel: the view transform of its linear value. With
+    the Standard view transform that is sRGB's encoding; a background pixel near the camera
+    frame's corner (flat world colour) is read back from a screenshot."""
+    view = scene.view_settings
+    before = view.view_transform, view.look
+    view.view_transform, view.look = "Standard", "None"
+    redraw()
+    yield 0.1
+    yield from wait_until(trace_finished, 60.0)
+    yield 0.5
+    trace, rectangle = session().trace, session().rectangle
+    i, j = 5, 5  # raster pixel, from the bottom left
+    linear = [float(v) for v in trace.image[j, i, :3]]
+    _, area = window_area("VIEW_3D")
+    region = next(r for r in area.regions if r.type == "WINDOW")
+    scale = rectangle[2] / trace.camera.nx, rectangle[3] / trace.camera.ny
+    x = int(region.x + rectangle[0] + (i + 0.5) * scale[0])
+    y = int(region.y + rectangle[1] + (j + 0.5) * scale[1])
+    path = os.path.join(OUT, "colour_check.png")
+    window, _ = window_area("VIEW_3D")
+    with bpy.context.temp_override(window=window, area=area):
+        bpy.ops.screen.screenshot(filepath=path)
+    shot = bpy.data.images.load(path)
+    width = shot.size[0]
+    pixels = np.empty(shot.size[0] * shot.size[1] * 4, dtype=np.float32)
+    shot.pixels.foreach_get(pixels)  # a byte image: its display values / 255, bottom row first
+    bpy.data.images.remove(shot)
+    os.remove(path)
+    view.view_transform, view.look = before
+    record("viewport colour", linear=linear, shown=[float(v) for v in pixels[(y * width + x) * 4:][:3]])
 
 
 def check_camera_view(scene):
