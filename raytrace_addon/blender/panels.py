@@ -68,29 +68,29 @@ class SimplifySection:
         pass
 
 
-def _simplify_limits(layout, render, reads, subdivision, child_particles):
+def _simplify_limits(layout, render, subdivision, child_particles):
     col = split(layout)
     col.active = render.use_simplify
     col.prop(render, subdivision, text="Max Subdivision")
     col.prop(render, child_particles, text="Max Child Particles")
-    layout.label(text=reads)
 
 
 class SimplifyViewportSection:
     bl_label = "Viewport"
+    # They read the view layer's (viewport) evaluation, as the 3D View shows it.
+    bl_description = "What the rendered viewport, Render to Image and Verify read"
 
     def draw(self, context):
-        # They read the view layer's (viewport) evaluation, as the 3D View shows it.
-        _simplify_limits(self.layout, context.scene.render, "Rendered viewport, Render to Image, Verify",
-                         "simplify_subdivision", "simplify_child_particles")
+        _simplify_limits(self.layout, context.scene.render, "simplify_subdivision", "simplify_child_particles")
 
 
 class SimplifyRenderSection:
     bl_label = "Render"
+    bl_description = "What F12, animation and blender -b renders read"
 
     def draw(self, context):
-        _simplify_limits(self.layout, context.scene.render, "F12, animation and blender -b renders",
-                         "simplify_subdivision_render", "simplify_child_particles_render")
+        _simplify_limits(self.layout, context.scene.render, "simplify_subdivision_render",
+                         "simplify_child_particles_render")
 
 
 class FilmSection:

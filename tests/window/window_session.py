@@ -191,6 +191,7 @@ def panels(scene):
     # Simplify opened (a click on its header, at (115, 615) in this layout: measured on 07b), then the
     # editor scrolled to its end: Blender's panels for every engine follow ours.
     click(window, 115, 615)
+    yield 0.5  # laid out open before scrolling: a scroll stops at the region's height as last drawn
     for _ in range(60):
         window.event_simulate(type="WHEELDOWNMOUSE", value="PRESS", x=700, y=500)
     yield 0.5
