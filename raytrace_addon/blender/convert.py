@@ -8,7 +8,8 @@ read by attribute), so all of it is tested without bpy (tests/core/test_convert.
 docs/scene.md states each rule with its reason and measurement.
 
 - camera: render_size, image_window, camera_frame <-> camera_settings, frame_matrix
-- materials: principled_f0, surface_terms <-> principled_parameters, glass_terms, material_notes
+- materials: principled_f0, surface_terms <-> principled_parameters, glass_terms, material_notes,
+  material_note_texts
 - notes: summarised_notes (notes of one kind about many materials or lights said once)
 - lights: light_terms <-> light_strength, and the power factors
 - settings: resolve_settings, the one place scene.raytrace and overrides become core.Settings
@@ -229,7 +230,12 @@ def glass_terms(base, metallic, roughness, f0, transmission, ior, tint_reflectio
 
 
 def material_notes(name, values):
-    """One line per feature of a material the tracer ignores or approximates.
+    """One line per feature of material `name` the tracer ignores or approximates (material_note_texts)."""
+    return [f"material '{name}': {text}" for text in material_note_texts(values)]
+
+
+def material_note_texts(values):
+    """What the tracer ignores or approximates of a material, one text per feature (without its name).
 
     values: what the scene reader found, by Blender's input names (absent when the
     node has no such input): 'Emission Strength' with 'Emission Color' (or 3.x 'Emission'),
@@ -263,7 +269,7 @@ def material_notes(name, values):
                      "the unlinked value is used")
     if values.get("node"):
         notes.append(values["node"])
-    return [f"material '{name}': {note}" for note in notes]
+    return notes
 
 
 # A note about one thing of the scene: "material 'Steel': rough metal (roughness 0.25): ...".

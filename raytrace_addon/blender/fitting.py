@@ -298,17 +298,33 @@ def fit_positions(vertices, part, local):
     xyz = (vertices[..., 0], vertices[..., 1], vertices[..., 2])
     triangles = local[part.triangles]
     signed, (nx, ny, nz) = _planes(xyz, triangles, centre)
+    outward, inward, nearest = _sides(signed)
     checks = part.quad_checks
     if len(checks):
         rows, fourth, first = checks[:, 0], local[checks[:, 1]], triangles[checks[:, 0], 0]
         off = sum(n[:, rows] * (c[:, fourth] - c[:, first]) for n, c in zip((nx, ny, nz), xyz))
-        if np.nanmax(np.abs(off) / radius[:, None], initial=0.0) > NON_PLANAR_TOLERANCE:
-            signed = np.concatenate((signed, _planes(xyz, local[part.other_triangles], centre)[0]), axis=1)
-    with np.errstate(invalid="ignore"):
-        outward = np.where(np.isnan(signed), np.inf, signed).min(axis=1) > 0
-        inward = np.where(np.isnan(signed), -np.inf, signed).max(axis=1) < 0
-        inner = np.where(np.isnan(signed), np.inf, np.abs(signed)).min(axis=1) / radius
+        with np.errstate(invalid="ignore", divide="ignore"):
+            bent = np.flatnonzero(np.where(np.isnan(off), 0.0, np.abs(off)).max(axis=1) / radius > NON_PLANAR_TOLERANCE)
+        if len(bent):
+            # Only the meshes with a quad off its plane: their planes and those of every other split.
+            more = _sides(_planes(tuple(c[bent] for c in xyz), local[part.other_triangles], centre[bent])[0])
+            outward[bent] &= more[0]
+            inward[bent] &= more[1]
+            nearest[bent] = np.minimum(nearest[bent], more[2])
+    with np.errstate(invalid="ignore", divide="ignore"):
+        inner = nearest / radius
     return centre, radius, inner, outer, spread, outward | inward
+
+
+def _sides(signed):
+    """Per mesh, of the signed plane distances (m, t) (nan: no plane): whether the centre is inside
+    every plane facing out, inside every plane facing in, and the nearest plane's distance."""
+    with np.errstate(invalid="ignore"):
+        missing = np.isnan(signed)
+        outward = np.where(missing, np.inf, signed).min(axis=1) > 0
+        inward = np.where(missing, -np.inf, signed).max(axis=1) < 0
+        nearest = np.where(missing, np.inf, np.abs(signed)).min(axis=1)
+    return outward, inward, nearest
 
 
 def structural_reason(n_vertices, closed):
@@ -337,13 +353,16 @@ def geometric_reason(radius, inner, spread, inside):
 
 
 def fit_meshes(meshes):
-    """fit_mesh for many meshes at once: meshes of one topology are fitted in one numpy pass.
+    """fit_mesh for many meshes at once: meshes of one topology (once their vertices are numbered
+    alike: numbered_by_corners) are fitted in one numpy pass.
 
     meshes: MeshArrays. Returns, per mesh, a list of SphereFit (one per part) or
     the NotASphere it raised (not raised here, so that one bad mesh costs no other).
     """
     results = [None] * len(meshes)
     groups = {}
+    numberings = {}  # corner_vert's bytes -> (the order of the vertices, their numbers): one per numbering
+    meshes = [numbered_by_corners(arrays, numberings) for arrays in meshes]
     for index, arrays in enumerate(meshes):
         key = topology_key(arrays)
         groups.setdefault(key, []).append(index)
@@ -383,6 +402,37 @@ def fit_meshes(meshes):
         for j, index in enumerate(indices):
             results[index] = errors[j] if errors[j] is not None else fits[j]
     return results
+
+
+def numbered_by_corners(arrays, numberings=None):
+    """The same mesh with its vertices numbered in the order its face corners first name them (vertices
+    no face uses last, in their order).
+
+    Meshes that differ only in how their vertices are numbered then share one topology and are fitted
+    in one pass: Blender numbers the vertices of its UV spheres in a different order for different radii
+    (its vertex welding): 500 of 32 x 16 made 349 topologies, 80 of every 100 radii a numbering of
+    its own (bpy 5.0.1; 100 of 100 in Blender 3.4). A fit does not depend on the numbering (the
+    faces, their corners' order and every vertex stay; only sums over vertices add in another order).
+    numberings: {corner_vert's bytes: (order, number)}, kept across calls for meshes numbered alike.
+    """
+    corner_vert = np.asarray(arrays.corner_vert, dtype=np.int64)
+    n = len(arrays.positions)
+    key = (n, corner_vert.tobytes())
+    known = None if numberings is None else numberings.get(key)
+    if known is None:
+        used, first = np.unique(corner_vert, return_index=True)
+        unused = np.ones(n, dtype=bool)
+        unused[used] = False
+        order = np.concatenate((used[np.argsort(first)], np.flatnonzero(unused)))
+        number = np.empty(n, dtype=np.int64)
+        number[order] = np.arange(n)
+        if numberings is not None:
+            numberings[key] = order, number
+    else:
+        order, number = known
+    triangles = None if arrays.triangles is None else number[np.asarray(arrays.triangles, dtype=np.int64)]
+    return MeshArrays(np.asarray(arrays.positions)[order], number[corner_vert], arrays.face_sizes, triangles,
+                      arrays.triangle_faces, arrays.face_material)
 
 
 def fit_mesh(arrays):

@@ -16,7 +16,7 @@ import numpy as np
 
 from ..core import Camera, Lights, Materials, SceneData, Shapes
 from .convert import (
-    WHITE, SceneError, camera_frame, glass_terms, image_window, light_terms, material_notes, principled_f0,
+    WHITE, SceneError, camera_frame, glass_terms, image_window, light_terms, material_note_texts, principled_f0,
     projection_of, render_size, summarised_notes, surface_terms,
 )
 from .fitting import MeshArrays, NotASphere, fit_meshes, world_shapes
@@ -320,14 +320,14 @@ def _opaque(terms):
 
 
 def material_inputs(material):
-    """What the tracer reads of a Blender material (None: no material), as a hashable tuple whose
-    first item says which surface it is: ("none",), ("diffuse", name, colour, noted),
-    ("glass", name, node kind, colour, roughness, ior, noted), ("principled", name, other surface's
-    label or None, base colour, metallic, roughness, F0, transmission, ior, noted), or ("viewport",
-    name, other surface's label or None, diffuse colour, metallic, roughness, F0) for a material
-    without a node tree or without a Principled BSDF in it."""
+    """(name, values): the name of a Blender material (None: no material) and what the tracer reads
+    of it, a hashable tuple whose first item says which surface it is: ("none",), ("diffuse",
+    colour, noted), ("glass", node kind, colour, roughness, ior, noted), ("principled", other
+    surface's label or None, base colour, metallic, roughness, F0, transmission, ior, noted), or
+    ("viewport", other surface's label or None, diffuse colour, metallic, roughness, F0) for a
+    material without a node tree or without a Principled BSDF in it."""
     if material is None:
-        return ("none",)
+        return None, ("none",)
     name = material.name
     tree = material.node_tree if uses_nodes(material) else None
     other = None
@@ -336,10 +336,10 @@ def material_inputs(material):
         kind = None if surface is None else surface.bl_idname
         if kind == "ShaderNodeBsdfDiffuse":
             inputs = NodeInputs(surface, tree, _MATERIAL_INPUTS)
-            return ("diffuse", name, inputs.value(("Color",), WHITE), inputs.noted_values())
+            return name, ("diffuse", inputs.value(("Color",), WHITE), inputs.noted_values())
         if kind in ("ShaderNodeBsdfGlass", "ShaderNodeBsdfRefraction"):
             inputs = NodeInputs(surface, tree, _MATERIAL_INPUTS)
-            return ("glass", name, kind, inputs.value(("Color",), WHITE), inputs.value(("Roughness",), 0.0),
+            return name, ("glass", kind, inputs.value(("Color",), WHITE), inputs.value(("Roughness",), 0.0),
                     inputs.value(("IOR",), 1.5), inputs.noted_values())
         principled = surface if kind == "ShaderNodeBsdfPrincipled" else None
         if principled is None:
@@ -347,55 +347,59 @@ def material_inputs(material):
             other = None if surface is None else surface.bl_label
         if principled is not None:
             inputs = NodeInputs(principled, tree, _MATERIAL_INPUTS)
-            return ("principled", name, other, inputs.value(("Base Color",), WHITE), inputs.value(("Metallic",), 0.0),
+            return name, ("principled", other, inputs.value(("Base Color",), WHITE), inputs.value(("Metallic",), 0.0),
                     inputs.value(("Roughness",), 0.5), node_f0(inputs),
                     inputs.value(("Transmission Weight", "Transmission"), 0.0), inputs.value(("IOR",), 1.5),
                     inputs.noted_values())
-    return ("viewport", name, other, tuple(material.diffuse_color)[:3], float(material.metallic),
+    return name, ("viewport", other, tuple(material.diffuse_color)[:3], float(material.metallic),
             float(material.roughness), principled_f0(specular=material.specular_intensity))
 
 
 @functools.lru_cache(maxsize=4096)
 def material_from_inputs(inputs):
-    """(terms, notes) of material_inputs' tuple: the core's Materials fields as a dict, and one line per
-    feature the tracer ignores or approximates. Kept per distinct tuple: the terms' arrays are read-only."""
+    """(terms, notes) of material_inputs' values: the core's Materials fields as a dict, and one text per
+    feature the tracer ignores or approximates (without the material's name: materials of the same
+    values share them). Kept per distinct values: the terms' arrays are read-only."""
     kind = inputs[0]
     if kind == "none":  # no material: white diffuse
         terms, notes = _opaque(surface_terms(WHITE, 0.0, 1.0, 0.0)), []
     elif kind == "diffuse":
-        _, name, colour, noted = inputs
-        terms, notes = _opaque(surface_terms(colour, 0.0, 1.0, 0.0)), material_notes(name, dict(noted))
+        _, colour, noted = inputs
+        terms, notes = _opaque(surface_terms(colour, 0.0, 1.0, 0.0)), material_note_texts(dict(noted))
     elif kind == "glass":
-        _, name, node, colour, roughness, ior, noted = inputs
+        _, node, colour, roughness, ior, noted = inputs
         values = dict(noted, transmission=1.0, Roughness=roughness)
         if node == "ShaderNodeBsdfRefraction":
             values["node"] = "a Refraction BSDF is traced as a Glass BSDF (its Fresnel reflection added)"
         terms = glass_terms(colour, 0.0, roughness, 0.0, 1.0, ior, tint_reflection=True)
-        notes = material_notes(name, values)
+        notes = material_note_texts(values)
     elif kind == "principled":
-        _, name, other, base, metallic, roughness, f0, transmission, ior, noted = inputs
+        _, other, base, metallic, roughness, f0, transmission, ior, noted = inputs
         values = dict(noted, transmission=transmission, Roughness=roughness, Metallic=metallic)
         terms = glass_terms(base, metallic, roughness, f0, transmission, ior, blender_version=bpy.app.version)
-        notes = _other_surface_note(name, other, "its Principled BSDF") + material_notes(name, values)
+        notes = _other_surface_note(other, "its Principled BSDF") + material_note_texts(values)
     else:
-        _, name, other, colour, metallic, roughness, f0 = inputs
+        _, other, colour, metallic, roughness, f0 = inputs
         terms = _opaque(surface_terms(colour, metallic, roughness, f0))
-        notes = _other_surface_note(name, other, "its viewport colour")
+        notes = _other_surface_note(other, "its viewport colour")
     for value in terms.values():
         if isinstance(value, np.ndarray):
             value.setflags(write=False)
-    return terms, notes
+    return terms, tuple(notes)
 
 
-def _other_surface_note(name, label, used):
+def _other_surface_note(label, used):
     if label is None:
         return []
-    return [f"material '{name}': its surface is a {label}, which the tracer does not model: {used} is used"]
+    return [f"its surface is a {label}, which the tracer does not model: {used} is used"]
 
 
 def material_terms(material):
-    """(terms, notes) of a Blender material (None -> white diffuse): material_from_inputs of material_inputs."""
-    return material_from_inputs(material_inputs(material))
+    """(terms, notes) of a Blender material (None -> white diffuse): material_from_inputs of material_inputs,
+    each note naming the material."""
+    name, inputs = material_inputs(material)
+    terms, texts = material_from_inputs(inputs)
+    return terms, [f"material '{name}': {text}" for text in texts]
 
 
 def object_material(obj, index):

@@ -18,6 +18,7 @@ from raytrace_addon.blender.fitting import (
     MIN_INNER_RADIUS_FRACTION, PRISM_BOUND, MeshArrays, NotASphere, connected_parts, fit_mesh, fit_meshes,
     lowest_neighbours_at, lowest_neighbours_sorted, world_shapes,
 )
+from raytrace_addon.blender import fitting
 from raytrace_addon.core.errors import UserError
 
 EXACT = 1e-12
@@ -255,3 +256,46 @@ def test_connected_parts_are_the_scatter_minimums(seed, lowest_neighbours):
     got = connected_parts(n, edges, lowest_neighbours)
     np.testing.assert_array_equal(got, scatter_minimum_parts(n, edges))
     assert (got[got] == got).all() and (got <= np.arange(n)).all()
+
+
+def renumbered(vertices, faces, seed):
+    """The same sphere with its vertices numbered in a random order (as Blender's welding numbers UV spheres
+    of different radii), its faces and their corners' order kept."""
+    order = np.random.default_rng(seed).permutation(len(vertices))  # new vertex k is old vertex order[k]
+    number = np.empty(len(order), dtype=np.int64)
+    number[order] = np.arange(len(order))
+    return vertices[order], [tuple(int(number[c]) for c in face) for face in faces]
+
+
+def test_meshes_numbered_differently_are_one_topology_and_fit_as_before(monkeypatch):
+    v, faces = uv_sphere(24, 12)
+    meshes = [mesh(v, faces)] + [mesh(*renumbered(v * (1.0 + k), faces, seed=k)) for k in range(1, 4)]
+    groups = []
+    monkeypatch.setattr("raytrace_addon.blender.fitting.topology",
+                        lambda arrays, original=fitting.topology: groups.append(1) or original(arrays))
+    fits = fit_meshes(meshes)
+    assert len(groups) == 1  # one topology for the four numberings
+    for k, (fit,) in enumerate(fits):
+        # The same sphere scaled by 1 + k: only sums over vertices add in another order (EXACT).
+        assert fit.radius == pytest.approx(1.0 + k, rel=EXACT)
+        np.testing.assert_allclose(fit.centre, 0.0, atol=EXACT * (1.0 + k))
+        assert fit.inner_radius_fraction == pytest.approx(uv_inner_fraction(24, 12), rel=EXACT)
+        np.testing.assert_array_equal(fit.faces, fits[0][0].faces)
+
+
+def test_a_mesh_fits_alike_whatever_meshes_it_is_fitted_with(monkeypatch):
+    # Only a mesh with a quad off its plane counts that quad's other splits: its neighbour in the pass does not.
+    v, faces = uv_sphere(16, 8)
+    twisted = v.copy()
+    twisted[20] *= 1.0 + 5e-5
+    plain, bent = mesh(v, faces), mesh(twisted, faces)
+    (plain_alone,), (bent_alone,) = fit_mesh(plain), fit_mesh(bent)
+    meshes_of_each_plane_pass = []
+    original = fitting._planes
+    monkeypatch.setattr("raytrace_addon.blender.fitting._planes", lambda xyz, triangles, centre:
+                        meshes_of_each_plane_pass.append(len(xyz[0])) or original(xyz, triangles, centre))
+    (plain_with,), (bent_with,) = fit_meshes([plain, bent])
+    assert meshes_of_each_plane_pass == [2, 1]  # the faces' planes of both; the other splits of the bent one
+    for alone, together in ((plain_alone, plain_with), (bent_alone, bent_with)):
+        assert together.inner_radius_fraction == alone.inner_radius_fraction
+        assert together.radius == alone.radius and np.array_equal(together.centre, alone.centre)
