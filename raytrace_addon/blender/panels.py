@@ -138,7 +138,9 @@ class VerifyLegendSection:
             row = col.split(factor=0.35)
             row.label(text=colour)
             row.label(text=meaning)
-        col.label(text="Brighter grey: nearer the tolerance")
+        # Two short lines: one was cut at the sidebar's default width (07c_sidebar_ray_tracer_tab.png).
+        col.label(text="Brighter grey:")
+        col.label(text="nearer the tolerance")
 
 
 class TeachingSection:

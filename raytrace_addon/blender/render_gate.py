@@ -25,7 +25,7 @@ POLL_INTERVAL = 0.05  # seconds between two looks of the main thread's timer: a 
 # The longest a render thread waits for the main thread; busy longer, the entry goes unguarded. Timers
 # run between two redraws, and under Xvfb with Mesa's software GL on a busy 2-core machine a redraw
 # of the window took 1 to 2 s (the main thread waiting for llvmpipe, seen with gdb): the render
-# thread waited 1.7 to 2.1 s there. A stuck flag costs a restart, a wait only time.
+# thread waited 0.6 to 2.1 s there (8 runs). A stuck flag costs a restart, a wait only time.
 HOLD_WAIT = 10.0
 # The longest the main thread stays held: the render thread's C work between render_pre and
 # render() (the render's depsgraph evaluated), or between two view layers.
