@@ -21,12 +21,15 @@ from .shading import light_strata
 
 # Samples across a block: large enough that numpy's per-call cost is shared by
 # many rays and two tile threads seldom wait for each other's Python steps
-# (the GIL: 2^16 samples hand it 2.5 * 10^4 to 5 * 10^4 hit rays on the benchmark's scenes),
-# small enough to stay in cache. At 1920x1080, 1 spp, CPU seconds of 1 thread,
-# medians of 5-9 alternating runs, load average 8: the random volume of 100
-# spheres 0.568 s at 512, 0.531 at 384, 0.529 at 256; of 1000 spheres 1.115,
-# 1.014, 0.835; the field of 100 0.229, 0.220, 0.212.
-BLOCK_SIDE = 256
+# (the GIL), small enough to keep the per-block arrays modest. Chosen by wall
+# time with the default 2 threads, 1 spp, medians of 3, alternating 256 / 384 /
+# 512 twice each in fresh processes, quiet machine (docs/speed.md): field 100
+# 0.195-0.208 / 0.168-0.176 / 0.150 s; mirrors 100 0.600-0.623 / 0.516-0.555 /
+# 0.442-0.503; One Weekend 0.954-1.071 / 0.929-1.095 / 0.775-0.876; volume 100
+# 0.460-0.495 / 0.314-0.349 / 0.319-0.343; volume 1000 0.530-0.605 /
+# 0.485-0.540 / 0.565-0.589. (1 thread's CPU seconds favour 256: smaller
+# arrays stay nearer the cache, but two threads then contend for the GIL.)
+BLOCK_SIDE = 512
 
 
 @dataclass(frozen=True)

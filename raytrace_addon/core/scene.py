@@ -40,8 +40,8 @@ class SceneData:
 class Settings:
     """How to trace. samples: k for k x k stratified samples per pixel.
 
-    tile_size: the side of a tile in pixels; None: about 256 x 256 samples a
-    tile (256 pixels at 1 sample, 64 at 4 x 4; render.BLOCK_SIDE), so a tile takes about as long
+    tile_size: the side of a tile in pixels; None: about 512 x 512 samples a
+    tile (512 pixels at 1 sample, 128 at 4 x 4; render.BLOCK_SIDE), so a tile takes about as long
     whatever the samples, and progress and Esc come as often.
     """
 

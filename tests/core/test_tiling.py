@@ -52,7 +52,7 @@ def test_blocks_inside_a_tile_do_not_change_the_image(monkeypatch, camera):
         np.testing.assert_array_equal(getattr(result, name), getattr(reference, name))
 
 
-@pytest.mark.parametrize("samples, side", [(1, 256), (2, 128), (4, 64), (5, 51)])
+@pytest.mark.parametrize("samples, side", [(1, 512), (2, 256), (4, 128), (5, 102)])
 def test_default_tiles_hold_about_the_same_number_of_samples(samples, side):
     """tile_size None: BLOCK_SIDE // k pixels a side, so a tile's work (and the
     wait for progress or Esc) does not grow with the samples per pixel."""
