@@ -246,6 +246,7 @@ def _unregister_when_idle():
 
 
 def register():
+    viewport.register()
     for panel in _compatible_panels():
         if ENGINE_ID not in panel.COMPAT_ENGINES:
             panel.COMPAT_ENGINES.add(ENGINE_ID)
@@ -253,6 +254,7 @@ def register():
 
 
 def unregister():
+    viewport.unregister()
     while _added_to:
         _added_to.pop().COMPAT_ENGINES.discard(ENGINE_ID)
 

@@ -207,3 +207,25 @@ class ViewportSession:
 def draw_failure(engine, error):
     """A bug while drawing becomes the viewport's status line, not a traceback per redraw."""
     engine.update_stats("", f"Ray Tracer: {internal_error_message(error)}")
+
+
+@bpy.app.handlers.persistent
+def stop_sessions_before_load(*_):
+    """A file is about to load, and its 3D Views with it: every session stops and drops its timer
+    (one left registered across a file load made the bpy 4.2 module crash at exit, SIGSEGV in
+    bpy_class_free; tests/blender/test_viewport_session.py)."""
+    for session in list(SESSIONS):
+        session.close()
+        if bpy.app.timers.is_registered(session._timer):
+            bpy.app.timers.unregister(session._timer)
+
+
+def register():
+    if stop_sessions_before_load not in bpy.app.handlers.load_pre:
+        bpy.app.handlers.load_pre.append(stop_sessions_before_load)
+
+
+def unregister():
+    stop_sessions_before_load()
+    if stop_sessions_before_load in bpy.app.handlers.load_pre:
+        bpy.app.handlers.load_pre.remove(stop_sessions_before_load)

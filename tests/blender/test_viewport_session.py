@@ -54,10 +54,15 @@ def scene_and_view(nx=64, ny=48):
     have: its view matrix and Blender's own projection matrix of that camera."""
     scene = new_scene(nx, ny)
     depsgraph = bpy.context.evaluated_depsgraph_get()
+    return scene, depsgraph, camera_view(scene, depsgraph, nx, ny)
+
+
+def camera_view(scene, depsgraph, nx, ny):
+    """The view through the scene's camera of a region of nx x ny pixels."""
     camera = scene.camera
     window = camera.calc_matrix_camera(depsgraph, x=nx, y=ny)
     view = camera.matrix_world.inverted()
-    return scene, depsgraph, view_camera(np.array(view), np.array(window), nx, ny)
+    return view_camera(np.array(view), np.array(window), nx, ny)
 
 
 @pytest.fixture
@@ -101,10 +106,22 @@ def test_a_new_view_cancels_the_running_trace(started):
     session = started
     session.poll()
     first = session.trace
-    _, _, resized = scene_and_view(32, 24)  # the region resized: another raster
+    scene = bpy.context.scene
+    resized = camera_view(scene, bpy.context.evaluated_depsgraph_get(), 32, 24)  # the region resized
     session.restart(resized)
     assert first.cancelled and first.stopped_at is not None and not first.done
     assert session.trace is not first and (session.trace.camera.nx, session.trace.camera.ny) == (32, 24)
+
+
+def test_a_file_load_stops_every_session_and_its_timer(started):
+    """Loading a file (here: the next scene's empty home file) stops the running sessions
+    and unregisters their timers before the load (the add-on's load_pre handler); with the
+    timer left registered across the load, the bpy 4.2 module crashed at exit (SIGSEGV)."""
+    session = started
+    assert bpy.app.timers.is_registered(session._timer)
+    scene_and_view(32, 24)  # bpy.ops.wm.read_homefile
+    assert session.closed and session.trace.cancelled
+    assert not bpy.app.timers.is_registered(session._timer)
 
 
 def test_draw_image_draws_the_trace_where_the_gpu_module_can_draw_without_a_window():
