@@ -1,5 +1,8 @@
 """Shared fixtures for tests that need Blender (the bpy module or a real blender -b).
 
+- registered: the add-on registered for a whole module, as Blender's add-on manager would; a
+  module opts in with `pytestmark = pytest.mark.usefixtures("registered")` (modules that test
+  the add-on unregistered, or register parts of it themselves, do not).
 - empty_scene: a fresh, empty scene (factory startup file, no objects), an
   8 x 6 raster at 100 %, no world. Add-ons that are enabled stay enabled.
 - add_camera(scene, ...), add_uv_sphere(scene, ...), add_ico_sphere(scene, ...),
@@ -15,9 +18,16 @@ import pytest
 bpy = pytest.importorskip("bpy")
 import bmesh  # noqa: E402  (only after bpy is known to exist)
 
+from integration_scenes import addon_registered  # noqa: E402
 from raytrace_addon.blender.build import uv_sphere_mesh  # noqa: E402
 
 EPS32 = float(np.finfo(np.float32).eps)
+
+
+@pytest.fixture(scope="module")
+def registered():
+    with addon_registered():
+        yield
 
 
 @pytest.fixture

@@ -4,14 +4,10 @@ import pytest
 
 bpy = pytest.importorskip("bpy")
 
-from integration_scenes import addon_registered, new_scene  # noqa: E402
+from integration_scenes import new_scene  # noqa: E402
 from raytrace_addon.blender import engine, operators  # noqa: E402
 
-
-@pytest.fixture(autouse=True)
-def registered():
-    with addon_registered():
-        yield
+pytestmark = pytest.mark.usefixtures("registered")
 
 
 def broken(*args, **kwargs):

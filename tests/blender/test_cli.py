@@ -14,15 +14,11 @@ import pytest
 
 bpy = pytest.importorskip("bpy")
 
-from integration_scenes import addon_registered, new_scene  # noqa: E402
+from integration_scenes import new_scene  # noqa: E402
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-
-@pytest.fixture(scope="module", autouse=True)
-def registered():
-    with addon_registered():
-        yield
+pytestmark = pytest.mark.usefixtures("registered")
 
 
 def cli(*args):

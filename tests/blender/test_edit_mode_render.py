@@ -18,7 +18,7 @@ import pytest
 bpy = pytest.importorskip("bpy")
 
 import bmesh  # noqa: E402
-from integration_scenes import addon_registered, new_scene  # noqa: E402
+from integration_scenes import new_scene  # noqa: E402
 from test_engine import NX, NY, headless, read_pixels  # noqa: E402
 
 from raytrace_addon import trace_scene  # noqa: E402
@@ -26,11 +26,7 @@ from raytrace_addon import trace_scene  # noqa: E402
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 EDITED_RADIUS = 1.6
 
-
-@pytest.fixture(scope="module", autouse=True)
-def registered():
-    with addon_registered():
-        yield
+pytestmark = pytest.mark.usefixtures("registered")
 
 
 def edited_scene():

@@ -11,16 +11,12 @@ bpy = pytest.importorskip("bpy")
 
 import raytrace_addon  # noqa: E402
 from raytrace_addon.blender.api import settings_from_scene  # noqa: E402
-from integration_scenes import addon_registered, new_scene  # noqa: E402
+from integration_scenes import new_scene  # noqa: E402
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 NX, NY = 24, 16
 
-
-@pytest.fixture(scope="module", autouse=True)
-def registered():
-    with addon_registered():
-        yield
+pytestmark = pytest.mark.usefixtures("registered")
 
 
 def engine_scene(**kw):

@@ -8,15 +8,11 @@ bpy = pytest.importorskip("bpy")
 import raytrace_addon  # noqa: E402
 from raytrace_addon.blender import images  # noqa: E402
 from raytrace_addon.blender.operators import RenderJob  # noqa: E402
-from integration_scenes import addon_registered, new_scene  # noqa: E402
+from integration_scenes import new_scene  # noqa: E402
 
 NX, NY = 40, 24
 
-
-@pytest.fixture(scope="module", autouse=True)
-def registered():
-    with addon_registered():
-        yield
+pytestmark = pytest.mark.usefixtures("registered")
 
 
 def pixels(image):

@@ -5,13 +5,9 @@ import pytest
 
 bpy = pytest.importorskip("bpy")
 
-from integration_scenes import addon_registered, new_scene  # noqa: E402
+from integration_scenes import new_scene  # noqa: E402
 
-
-@pytest.fixture(scope="module", autouse=True)
-def registered():
-    with addon_registered():
-        yield
+pytestmark = pytest.mark.usefixtures("registered")
 
 
 def test_the_pixel_to_explain_is_the_middle_until_chosen():

@@ -9,15 +9,11 @@ import pytest
 bpy = pytest.importorskip("bpy")
 
 from raytrace_addon.blender.scene import read_scene  # noqa: E402
-from integration_scenes import addon_registered, new_scene  # noqa: E402
+from integration_scenes import new_scene  # noqa: E402
 
 NX, NY = 24, 16
 
-
-@pytest.fixture(scope="module", autouse=True)
-def registered():
-    with addon_registered():
-        yield
+pytestmark = pytest.mark.usefixtures("registered")
 
 
 def subdivided_scene():

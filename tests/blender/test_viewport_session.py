@@ -24,13 +24,9 @@ from raytrace_addon.blender import viewport  # noqa: E402
 from raytrace_addon.blender.engine import engine_settings  # noqa: E402
 from raytrace_addon.blender.scene import read_scene  # noqa: E402
 from raytrace_addon.blender.viewport_trace import view_camera  # noqa: E402
-from integration_scenes import addon_registered, new_scene  # noqa: E402
+from integration_scenes import new_scene  # noqa: E402
 
-
-@pytest.fixture(scope="module", autouse=True)
-def registered():
-    with addon_registered():
-        yield
+pytestmark = pytest.mark.usefixtures("registered")
 
 
 def test_the_drawing_calls_exist_with_the_arguments_draw_image_passes():
