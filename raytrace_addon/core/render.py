@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .aggregate import Aggregate
-from .camera import CameraRays
+from .camera import CameraRays, sphere_raster_bounds
 from .film import LINEAR, Film
 from .hit import MISS
 from .integrator import Integrator
@@ -30,6 +30,12 @@ from .shading import light_strata
 # 0.485-0.540 / 0.565-0.589. (1 thread's CPU seconds favour 256: smaller
 # arrays stay nearer the cache, but two threads then contend for the GIL.)
 BLOCK_SIDE = 512
+# What a pixel on a mirror or on glass costs, in pixels whose ray stops at its
+# first hit: its reflected and refracted rays are general rays (packets), and
+# glass sends a tree of them. An order of magnitude only, from One Weekend's
+# blocks at 1 thread (0.6 us a plain pixel; the block of its two big bouncing
+# balls 1.5 times its plain cost more): it decides only the order of the tiles.
+BOUNCE_PIXEL_COST = 10
 
 
 @dataclass(frozen=True)
@@ -47,6 +53,27 @@ def tiles_of(camera, size):
         for j0 in range(0, camera.ny, size)
         for i0 in range(0, camera.nx, size)
     ]
+
+
+def tile_costs(camera, scene, tiles):
+    """An estimate of each tile's tracing time, in plain pixels: its pixels, and
+    BOUNCE_PIXEL_COST - 1 more for each pixel that the raster bounds of a mirror
+    or glass shape cover (sphere_raster_bounds of its bounding ball)."""
+    lo = np.array([(tile.i0, tile.j0) for tile in tiles], dtype=np.int64)
+    hi = np.array([(tile.i1, tile.j1) for tile in tiles], dtype=np.int64)
+    cost = np.prod(hi - lo, axis=1).astype(np.float64)
+    m = scene.materials
+    bouncing = np.flatnonzero((m.km > 0).any(axis=1) | (m.transmission > 0))
+    bounds = sphere_raster_bounds(camera, scene.shapes.centre[bouncing], scene.shapes.radius[bouncing])
+    covered = np.zeros(len(tiles))
+    step = max(1, (1 << 20) // len(tiles))  # (tile, shape) rectangle pairs at a time: bounded memory
+    for first in range(0, len(bounds), step):
+        b = bounds[first:first + step]
+        width = np.minimum(hi[:, None, 0], b[None, :, 1]) - np.maximum(lo[:, None, 0], b[None, :, 0])
+        height = np.minimum(hi[:, None, 1], b[None, :, 3]) - np.maximum(lo[:, None, 1], b[None, :, 2])
+        covered += (np.maximum(width, 0) * np.maximum(height, 0)).sum(axis=1)
+    cost += (BOUNCE_PIXEL_COST - 1) * np.minimum(covered, cost)
+    return cost
 
 
 class TileTracer:
@@ -70,6 +97,11 @@ class TileTracer:
         self.samples_lights = self.samples_per_axis > 1 and any(lights.is_soft(index) for index in range(len(lights)))
         tile_size = int(settings.tile_size or self.block_side)
         self.tiles = tiles_of(camera, tile_size)
+        if settings.threads > 1 and len(self.tiles) > settings.threads:
+            # Costliest first (longest processing time first): a costly tile left for last
+            # keeps one thread busy while the others have nothing to do.
+            costs = tile_costs(camera, scene, self.tiles)
+            self.tiles = [self.tiles[k] for k in np.argsort(-costs, kind="stable")]
         self.film = Film(camera, self.outputs, encoding, len(self.tiles))
         self.result = self.film.result
         # One row of a tile's pixels before anything is hit: background, and alpha 0 when transparent.

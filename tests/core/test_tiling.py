@@ -58,7 +58,8 @@ def test_default_tiles_hold_about_the_same_number_of_samples(samples, side):
     wait for progress or Esc) does not grow with the samples per pixel."""
     camera = demo_camera(1920, 1080)
     tiles = TileTracer(camera, demo_scene(), Settings(samples=samples)).tiles
-    assert (tiles[0].i1 - tiles[0].i0, tiles[0].j1 - tiles[0].j0) == (side, side) == (render_module.BLOCK_SIDE // samples,) * 2
+    corner = min(tiles, key=lambda tile: (tile.j0, tile.i0))  # a whole tile (the threads' order is by cost)
+    assert (corner.i1 - corner.i0, corner.j1 - corner.j0) == (side, side) == (render_module.BLOCK_SIDE // samples,) * 2
     assert len(tiles) == -(-1920 // side) * -(-1080 // side)
 
 
@@ -201,3 +202,25 @@ def test_rendered_primary_hits_equal_brute_force(dtype, method):
         unexplained, differ = brute_force_mismatches(camera, scene, settings)
         # Measured: no pixel differs at all in these scenes.
         assert unexplained == 0, f"{unexplained} of {differ} differing pixels are not rounding cases"
+
+
+def test_with_threads_the_costliest_tiles_go_first():
+    """With more tiles than threads, a tile covered by a mirror goes first (a
+    costly tile left for last keeps one thread busy while the others idle); the
+    tiles still cover the raster once each, and the image is the one thread's."""
+    camera = Camera((0, 0, 10), (1, 0, 0), (0, 1, 0), (0, 0, 1), -2, 2, -2, 2, 64, 64, projection=ORTHOGRAPHIC)
+    materials = Materials(np.full((3, 3), 0.8), km=[(0, 0, 0), (0, 0, 0), (0.8, 0.8, 0.8)])  # the third: a mirror
+    scene = SceneData(
+        # The mirror in the top-right quarter of the raster, a diffuse ball in each bottom quarter.
+        Shapes.spheres([(-1.0, -1.0, 0.0), (1.0, -1.0, 0.0), (1.0, 1.0, 0.0)], [0.9, 0.9, 0.9]), materials,
+        Lights.from_list([{"kind": "SUN", "P": (1, 1, 1), "direction": (0.3, 0.2, -1.0)}]),
+    )
+    one = TileTracer(camera, scene, Settings(tile_size=32, threads=1))
+    two = TileTracer(camera, scene, Settings(tile_size=32, threads=2))
+    assert [(t.i0, t.j0) for t in one.tiles] == [(0, 0), (32, 0), (0, 32), (32, 32)]  # bottom row first
+    assert (two.tiles[0].i0, two.tiles[0].j0) == (32, 32)
+    assert sorted(two.tiles, key=lambda t: (t.j0, t.i0)) == one.tiles
+    for tracer in (one, two):
+        for _ in tracer.run():
+            pass
+    np.testing.assert_array_equal(two.result.rgba, one.result.rgba)
