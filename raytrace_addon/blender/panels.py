@@ -218,7 +218,11 @@ class VIEW3D_PT_raytrace(bpy.types.Panel):
     bl_category = "Ray Tracer"
 
     def draw(self, context):
-        self.layout.label(text="Checked against Blender's ray casts")
+        # Two short lines: the one line was cut at the sidebar's default width
+        # ("Checked against Blender's ra…", 07c_sidebar_ray_tracer_tab.png).
+        col = self.layout.column(align=True)
+        col.label(text="Checked against")
+        col.label(text="Blender's ray casts")
 
 
 def _panel_classes():
