@@ -9,15 +9,18 @@ Here it is with every step the plainest one: the viewing rays of all pixels'
 samples (camera.pixel_rays: e, u, v, w, l, r, b, t, d), the first hit of
 each by testing every shape (spheres.nearest_hit: A, B, C, D, t1, t2 and the
 nearest-root rule), and the colour by the integrator (Lambert, ambient,
-Blinn-Phong, shadows, mirrors), whose shadow and reflected rays also test
-every shape. The renderer (core.render) gives the same image with its
-aggregate's fast paths; tests hold it to this one, pixel for pixel.
+Blinn-Phong, shadows, mirrors, glass), whose shadow and reflected rays also
+test every shape. With k x k > 1 samples, each sample sees one point of each
+light with an extent (shading.light_strata: soft shadows), as in the renderer.
+The renderer (core.render) gives the same image with its aggregate's fast
+paths; tests hold it to this one, pixel for pixel.
 """
 
 import numpy as np
 
 from .camera import pixel_rays
 from .integrator import Integrator
+from .shading import light_strata
 from .spheres import any_hit, nearest_hit
 
 
@@ -47,5 +50,9 @@ def reference_render(camera, scene, settings):
     k = settings.samples
     rays = pixel_rays(camera, 0, camera.nx, 0, camera.ny, k)  # each pixel's k x k viewing rays
     hit = integrator.aggregate.nearest_hit(rays)  # the first object hit, its point and normal
-    colour = integrator.shade(rays, hit)  # the colour from the hit point, the lights and n
+    light_samples = None
+    if k > 1:  # sample s of pixel (i, j): ray ((j * nx) + i) * k^2 + s
+        j, i, s = np.meshgrid(np.arange(camera.ny), np.arange(camera.nx), np.arange(k * k), indexing="ij")
+        light_samples = light_strata(i.ravel(), j.ravel(), s.ravel(), k)
+    colour = integrator.shade(rays, hit, light_samples=light_samples)  # from the hit point, the lights and n
     return colour.reshape(camera.ny, camera.nx, k * k, 3).mean(axis=2)

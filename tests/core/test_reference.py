@@ -43,10 +43,24 @@ def weekend_scene(nx=48, ny=27):
     return Camera(e, u, v, w, -t * nx / ny, t * nx / ny, -t, t, nx, ny, d=1.0), scene
 
 
+# Lights with an extent (soft shadows when k x k > 1): a rectangle, a disk, a sphere lamp, a spot
+# with a radius and a sun with an angle.
+SOFT_LIGHTS = Lights.from_list([
+    {"kind": "AREA", "P": (20, 20, 20), "position": (2, 5, 3), "direction": (-0.3, -1, -0.2),
+     "axis_u": (1.0, 0, 0), "axis_v": (0, 0, 0.6)},
+    {"kind": "AREA", "P": (10, 10, 10), "position": (-3, 4, 2), "direction": (0.4, -1, 0),
+     "axis_u": (0.5, 0.2, 0), "axis_v": (0, 0, 0.5), "ellipse": True},
+    {"kind": "POINT", "P": (15, 15, 15), "position": (3, 4, 2), "radius": 0.7},
+    {"kind": "SPOT", "P": (25, 25, 25), "position": (6, 5, 3), "direction": (-0.8, -0.6, -0.3),
+     "spot_cos": 0.8, "spot_blend": 0.3, "radius": 0.4},
+    {"kind": "SUN", "P": (1, 1, 1), "direction": (-0.3, -1.0, -0.4), "angle": 0.3},
+])
+
+
 @pytest.mark.parametrize("settings", [
     Settings(), Settings(dtype="float32"), Settings(method="textbook"), Settings(samples=2, reflection_depth=3),
 ], ids=["float64", "float32", "textbook", "2x2-depth3"])
-@pytest.mark.parametrize("which", ["demo", "weekend", "weekend-orthographic"])
+@pytest.mark.parametrize("which", ["demo", "weekend", "weekend-orthographic", "weekend-soft-lights"])
 def test_renderer_equals_the_reference(which, settings):
     if which == "demo":
         camera, scene = demo_camera(48, 27), demo_scene()
@@ -54,6 +68,8 @@ def test_renderer_equals_the_reference(which, settings):
         camera, scene = weekend_scene()
         if which == "weekend-orthographic":
             camera = replace(camera, projection="ORTHOGRAPHIC", l=-6.0, r=6.0, b=-3.4, t=3.4)
+        if which == "weekend-soft-lights":
+            scene = replace(scene, lights=SOFT_LIGHTS)
     expected = reference_render(camera, scene, settings)
     result = render(camera, scene, replace(settings, tile_size=16))
     np.testing.assert_array_equal(result.rgba[..., :3], expected.astype(np.float32))
