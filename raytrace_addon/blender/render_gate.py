@@ -14,6 +14,11 @@ alone). So before the render thread enters the engine's Python (the render_pre h
 of a view layer's render() before the next one's), it waits until the main thread sits in
 MainThreadGate.tick; the engine's render() lets it go once entered, and so do render_post and
 render_cancel. A render on the main thread (blender -b, a script's EXEC render) has nothing beside it.
+
+The timer runs only while a scene of the file renders with our engine (or a render job runs): it
+stops itself otherwise, and is started again on the main thread when a scene's engine is set (a
+message bus subscription), after a file load, and after an undo or redo (neither publishes the
+change). The render thread cannot start it: Blender's timers are not thread-safe.
 """
 
 import threading
@@ -75,7 +80,8 @@ class MainThreadGate:
             self._lock.notify_all()
 
     def tick(self):
-        """The main thread's timer: held here while a request is pending."""
+        """The main thread's timer: held here while a request is pending; None (stopped) once no
+        render of ours can start."""
         with self._lock:
             if self._wanted > self._released:
                 ticket = self._holding = self._wanted
@@ -83,7 +89,7 @@ class MainThreadGate:
                 self._lock.notify_all()
                 self._lock.wait_for(lambda: self._released >= ticket, HOLD_LIMIT)
                 self._holding = 0
-        return POLL_INTERVAL
+        return POLL_INTERVAL if _renders_may_need_it() else None
 
 
 gate = MainThreadGate()
@@ -94,6 +100,35 @@ def _is_ours(scene):
     from .engine import ENGINE_ID
 
     return scene is not None and scene.render.engine == ENGINE_ID
+
+
+def _renders_may_need_it():
+    """A render of ours may start (any scene, as a compositor's Render Layers node renders others
+    too), or a render job runs (its next view layer asks again, whatever the engine is by then)."""
+    return any(_is_ours(scene) for scene in bpy.data.scenes) or bpy.app.is_job_running("RENDER")
+
+
+@bpy.app.handlers.persistent
+def _start_timer(*_):
+    """On the main thread; the timer's first tick decides whether it keeps running."""
+    if not bpy.app.timers.is_registered(_tick):
+        bpy.app.timers.register(_tick, first_interval=POLL_INTERVAL, persistent=True)
+
+
+_ENGINE_SET = object()  # the owner of our message bus subscription
+
+
+def _subscribe_to_engine_changes():
+    bpy.msgbus.clear_by_owner(_ENGINE_SET)
+    # Any scene's render settings: the message comes on the main thread after the change.
+    bpy.msgbus.subscribe_rna(key=(bpy.types.RenderSettings, "engine"), owner=_ENGINE_SET, args=(),
+                             notify=_start_timer)
+
+
+@bpy.app.handlers.persistent
+def _file_loaded(*_):
+    _subscribe_to_engine_changes()  # a file load drops every subscription
+    _start_timer()
 
 
 @bpy.app.handlers.persistent
@@ -108,22 +143,25 @@ def _render_end(scene, *_):
 
 
 _HANDLERS = (("render_pre", _render_pre), ("render_post", _render_end), ("render_cancel", _render_end))
+# A window only: in background mode every render runs on the main thread (and a timer left
+# registered made the bpy 4.2 module crash at exit).
+_WINDOW_HANDLERS = (("load_post", _file_loaded), ("undo_post", _start_timer), ("redo_post", _start_timer))
 
 
 def register():
-    for name, handler in _HANDLERS:
+    for name, handler in _HANDLERS + (() if bpy.app.background else _WINDOW_HANDLERS):
         getattr(bpy.app.handlers, name).append(handler)
-    # A window only: in background mode every render runs on the main thread (and a timer left
-    # registered made the bpy 4.2 module crash at exit).
-    if not bpy.app.background and not bpy.app.timers.is_registered(_tick):
-        bpy.app.timers.register(_tick, first_interval=POLL_INTERVAL, persistent=True)
+    if not bpy.app.background:
+        _subscribe_to_engine_changes()
+        _start_timer()
 
 
 def unregister():
-    for name, handler in _HANDLERS:
+    for name, handler in _HANDLERS + _WINDOW_HANDLERS:
         handlers = getattr(bpy.app.handlers, name)
         if handler in handlers:
             handlers.remove(handler)
+    bpy.msgbus.clear_by_owner(_ENGINE_SET)
     if bpy.app.timers.is_registered(_tick):
         bpy.app.timers.unregister(_tick)
     gate.release_main_thread()

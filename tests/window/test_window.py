@@ -191,6 +191,15 @@ def test_f12_beside_a_sleeping_draw_leaves_python_free_to_write(window_run):
         assert run["write_allowed"] is True, run
 
 
+def test_the_gate_timer_runs_only_while_a_scene_renders_with_our_engine(window_run):
+    """A window session that never renders with our engine runs no timer of ours (the F12 tests
+    above show the timer holding the main thread when it does)."""
+    results, _ = window_run
+    timer = step(results, "gate timer follows the engine")
+    assert timer["engine_after_undo"] == "RAYTRACE_EUVW" and timer["still_running"], timer
+    assert None not in timer["seconds"].values(), timer
+
+
 def test_unguarded_the_same_f12_leaves_writes_forbidden(window_run):
     """The same F12 with the guard's render_pre handler removed: the render's Python was entered
     during the draw, and Blender's write flag stays "forbidden" after it (the cause, reproduced)."""

@@ -97,8 +97,36 @@ def record(name, **values):
     results["steps"].append(dict(name=name, **values))
 
 
+def gate_timer_follows_the_engine():
+    """render_gate's timer runs only while a scene renders with our engine: it stops itself once
+    none does, and starts again when one is set (a message bus notification, on the main thread)
+    or comes back by an undo (which sends no notification). Seconds until each state (None: not
+    within 10 s; timers run between redraws, which take 1 to 2 s on software GL here)."""
+    from raytrace_addon.blender import render_gate
+
+    def running():
+        return bpy.app.timers.is_registered(render_gate._tick)
+
+    def stopped():
+        return not running()
+
+    seconds = {"stopped with the factory engine": (yield from wait_until(stopped, 10.0))}
+    bpy.context.scene.render.engine = "RAYTRACE_EUVW"
+    seconds["running with ours"] = yield from wait_until(running, 10.0)
+    bpy.ops.ed.undo_push(message="Ray Tracer engine")
+    bpy.context.scene.render.engine = "BLENDER_WORKBENCH"
+    bpy.ops.ed.undo_push(message="Workbench engine")
+    seconds["stopped with Workbench"] = yield from wait_until(stopped, 10.0)
+    bpy.ops.ed.undo()
+    seconds["running with ours again by undo"] = yield from wait_until(running, 10.0)
+    yield 0.5  # and still running: the tick keeps it while our engine is set
+    record("gate timer follows the engine", seconds=seconds, still_running=running(),
+           engine_after_undo=bpy.context.scene.render.engine)
+
+
 def steps():
     raytrace_addon.register()
+    yield from gate_timer_follows_the_engine()
     scene = build_scene()
     space = view3d()
     space.shading.type = "RENDERED"
