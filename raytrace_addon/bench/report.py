@@ -9,7 +9,7 @@ from contextlib import redirect_stdout
 
 import numpy as np
 
-from ..blender.convert import summarised_notes  # bpy-free
+from ..blender.convert import note_subject, summarised_notes  # bpy-free
 from .scenes import WEEKEND_SPAN
 
 # Runs of one measurement spreading wider than this (max / min) get a warning.
@@ -284,18 +284,32 @@ def terms_markdown(terms):
 
 
 def glass_note(families):
-    """What the tracer made of Blender's glass balls in this run (the scene reader's terms, its notes)."""
+    """What the tracer made of Blender's glass balls in this run: the scene reader's terms, and its
+    notes about the glass balls or their materials (its other notes: reading_paragraphs)."""
     for e in families.values():
         if e.get("glass_as_read"):
             read = e["glass_as_read"]
             terms = "; ".join(f"{name} {value}" for name, value in read.items())
-            notes = "; ".join(summarised_notes(e["notes"])) or "none"
+            if "glass_subjects" in e:
+                about_glass = [note for note in e["notes"] if note_subject(note) in e["glass_subjects"]]
+                notes = f" (its notes about them: {'; '.join(summarised_notes(about_glass)) or 'none'})"
+            else:  # results from before the subjects were kept: which notes are about glass is unknown
+                notes = ""
             verdict = ("so the tracer refracts them" if read.get("transmission", 0.0) > 0.0 else
                        "transmission 0: the tracer renders them as opaque balls, not as glass")
             return (f"Glass: the {e['glass']} glass balls of the {e['family']} scene are Principled BSDFs with "
                     f"Transmission 1 and IOR 1.5 in Blender, which Cycles refracts; our scene reader read each "
-                    f"as the tracer's terms {terms} (reader notes: {notes}), {verdict}.")
+                    f"as the tracer's terms {terms}{notes}, {verdict}.")
     return None
+
+
+def reading_paragraphs(families):
+    """The Glass paragraph, then the scene reader's notes (what it approximates or ignores) on each
+    family scene it noted anything of, each kind of note said once."""
+    glass = glass_note(families)
+    return ([glass] if glass else []) + [
+        f"The scene reader's notes on the {e['family']} scene: " + "; ".join(summarised_notes(e["notes"])) + "."
+        for e in families.values() if e.get("notes")]
 
 
 def families_section(results):
@@ -309,9 +323,8 @@ def families_section(results):
              "float64 robust, shadows, Blinn-Phong, mirror depth 2); Cycles on the CPU at 1 sample with its "
              "default bounces, no denoising; Workbench with anti-aliasing off. Ratios above 1: ours is faster.",
              "", families_markdown(families), ""]
-    note = glass_note(families)
-    if note:
-        parts += [note, ""]
+    for paragraph in reading_paragraphs(families):
+        parts += [paragraph, ""]
     if results.get("terms"):
         parts += ["### The cost of each term", "",
                   "Ours on the same read scene with the term and without it (shadows off; the mirrors or the "
@@ -374,9 +387,8 @@ def readme_markdown(results, chart_path=None):
                   + "; ".join(f"against {name}, {_family_what(families[key])} "
                               f"({_family_ratios(families[key])[name]:.2f}x)" for name, key in worst.items()) + ".",
                   "", families_markdown(families), ""]
-        note = glass_note(families)
-        if note:
-            lines += [note, ""]
+        for paragraph in reading_paragraphs(families):
+            lines += [paragraph, ""]
     lines += ["Targets:", "", targets_markdown(results["targets"]), ""]
     if results.get("terms"):
         lines += ["The cost of each term (ours, the same read scene with and without it):", "",

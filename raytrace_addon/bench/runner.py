@@ -274,6 +274,8 @@ def measure_family(blender_side, read_scene, spec, rounds):
         "lights": [int(k) for k in bench.data.lights.kind],
         "notes": list(reading.notes), "skipped": len(reading.skipped),
         "glass_as_read": material_fields(reading.data.materials, int(glass[0])) if len(glass) else None,
+        # What the reader's notes about the glass balls name: the objects and their materials.
+        "glass_subjects": blender_side.note_subjects(scene, [bench.data.names[k] for k in bench.glass]),
     }
     if bench.family == "volume":
         entry["covered_image_areas"] = covered_image_areas(bench.camera, bench.data.shapes)

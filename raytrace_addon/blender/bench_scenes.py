@@ -36,6 +36,14 @@ def build_scene(camera, data, segments=SEGMENTS, rings=RINGS):
     return build.build_scene(camera, data, segments=segments, rings=rings, factory=True)
 
 
+def note_subjects(scene, object_names):
+    """The names the scene reader's notes give these objects by: their own and their materials'."""
+    names = set(object_names)
+    for name in object_names:
+        names.update(slot.material.name for slot in scene.objects[name].material_slots if slot.material is not None)
+    return sorted(names)
+
+
 def set_shadows(scene, shadows):
     """Every light's shadow switch: Cycles' moved from light.cycles.cast_shadow (3.x) to light.use_shadow (4.x+)."""
     for obj in scene.objects:

@@ -280,6 +280,12 @@ _ITS = re.compile(r"\bits\b")  # said of many: their
 NAMES_SHOWN = 5  # names a summary gives (all of them, up to this many)
 
 
+def note_subject(note):
+    """The name of the material, light or object a note is about; None for a note about no one thing."""
+    found = _SUBJECT_NOTE.fullmatch(note)
+    return None if found is None else found.group(2)
+
+
 def summarised_notes(notes):
     """The notes with those of one kind said once: notes about different materials (lights,
     objects) whose texts differ only in their numbers become one, at the place of the first,

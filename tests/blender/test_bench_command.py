@@ -56,9 +56,12 @@ def test_quick_run_without_matplotlib_writes_every_table(quick_run):
     for family in FAMILY_TITLES.values():
         assert family in readme
     assert readme.count("**worst**") == 2 and "CPU:" in readme and "![" not in readme
-    # The reader's notes of the weekend scene (its several rough metals) said once per kind.
+    # The Glass paragraph says what is about glass; the reader's notes of the weekend scene (its
+    # several rough metals) come in their own paragraph, said once per kind.
     (glass,) = [line for line in readme.splitlines() if line.startswith("Glass: ")]
-    assert glass.count("rough metal") == 1 and " materials (" in glass, glass
+    assert "(its notes about them: none)" in glass and "metal" not in glass, glass
+    (weekend,) = [line for line in readme.splitlines() if line.startswith("The scene reader's notes on the weekend")]
+    assert weekend.count("rough metal") == 1 and " materials (" in weekend, weekend
     assert "](bench.png)" not in (folder / "docs" / "bench.md").read_text()
 
 

@@ -4,7 +4,7 @@ import pytest
 
 from raytrace_addon.__main__ import main
 from raytrace_addon.bench.report import (README_BEGIN, README_END, SPREAD_WARNING, machine, machine_markdown,
-                                         replace_readme_section, summarise)
+                                         reading_paragraphs, replace_readme_section, summarise)
 
 
 def test_summarise_takes_the_median_and_flags_wide_spreads():
@@ -49,3 +49,26 @@ def test_a_busy_machine_is_said_beside_the_numbers():
     assert "busy" not in machine_markdown(info)
     info["load_average_end"] = [8.2, 10.2, 11.6]
     assert "The machine was busy (a load average of 11.6 on 2 cores)" in machine_markdown(info)
+
+
+def test_the_glass_paragraph_says_only_what_is_about_glass():
+    """The reader's notes about the glass balls (by object or material name) in the Glass paragraph;
+    all of the scene's notes, metals included, in a paragraph of their own."""
+    notes = ["material 'Ball': rough glass (roughness 0.2) is traced as smooth glass: sharp reflection and refraction",
+             "material 'Steel': rough metal (roughness 0.3): its blurred reflection is traced as a sharp mirror",
+             "material 'Iron': rough metal (roughness 0.4): its blurred reflection is traced as a sharp mirror",
+             "object 'glass_2': Blender hides it from glossy rays; the tracer's reflected and refracted rays still see it",
+             "shadows are off in the settings"]
+    entry = {"family": "weekend", "glass": 2, "glass_as_read": {"transmission": 1.0, "ior": 1.5},
+             "glass_subjects": ["Ball", "glass_1", "glass_2"], "notes": notes}
+    glass, scene = reading_paragraphs({"weekend 11": entry, "field 100": {"family": "field", "notes": []}})
+    assert glass.startswith("Glass: the 2 glass balls of the weekend scene") and "refracts them" in glass
+    assert "rough glass" in glass and "hides it from glossy rays" in glass
+    assert "metal" not in glass and "shadows" not in glass, glass
+    assert scene.startswith("The scene reader's notes on the weekend scene: ") and "2 materials (Steel, Iron)" in scene
+    assert all(kind in scene for kind in ("rough glass", "glossy rays", "shadows are off")), scene
+    # Without glass notes it says so; from results that did not keep the subjects it says nothing of notes.
+    entry.update(notes=notes[1:3])
+    assert "(its notes about them: none)" in reading_paragraphs({"weekend 11": entry})[0]
+    del entry["glass_subjects"]
+    assert "notes" not in reading_paragraphs({"weekend 11": entry})[0]
