@@ -43,9 +43,9 @@ from .hit import MISS, HitRecord
 from .rays import ParallelRays, RaysToPoint, SurfaceRays
 from .spheres import ROBUST, any_hit, candidates_in_sweep, complete_hits, nearest_shapes, shape_distances
 
-# Up to this many shapes, testing every shape in turn costs less than sorting rays into packets
-# (measured on 100,000 incoherent rays: packets 0.11 s against 0.07 s at 8 spheres, 0.24 s against
-# 0.28 s at 32; at 487 spheres of a One Weekend layout they win tenfold).
+# Up to this many shapes, testing every shape in turn for nearest hits costs less than sorting
+# rays into packets (measured on 100,000 incoherent rays: packets 0.11 s against 0.07 s at 8
+# spheres, 0.24 s against 0.28 s at 32; at 487 spheres of a One Weekend layout they win tenfold).
 BRUTE_FORCE_SHAPES = 32
 # Up to this many (ray, shape) pairs, all pairs go through the pair test at once, no packets
 # (a few deep glass rays among hundreds of shapes).
@@ -142,8 +142,9 @@ class Aggregate:
             return np.zeros(n, dtype=bool)
         if isinstance(rays, (ParallelRays, RaysToPoint)):
             return self._light_occluded(rays, skip)
-        if len(self.casters) <= BRUTE_FORCE_SHAPES:
-            return any_hit(self.shapes, rays, self.method, self.dtype, skip, self.casters)
+        # General shadow rays (to points sampled on lights) go to packets however few the casters:
+        # short and coherent, they cull well (bench.sweep's soft 3x3, 1 thread: 0.41 s against
+        # 1.9 s testing every caster at 25 casters, 0.35 against 0.39 at 2).
         return packets.blocked(self.tree, rays, self.method, self.dtype, skip, None if self.all_cast else self._casts,
                                dense=n * len(self.casters) <= DENSE_PAIRS)
 
