@@ -41,7 +41,7 @@ from .accel import camera_grid, inside, light_cells, packets
 from .camera import CameraRays, sphere_raster_bounds
 from .hit import MISS, HitRecord
 from .rays import ParallelRays, RaysToPoint, SurfaceRays
-from .spheres import ROBUST, any_hit, candidates_in_sweep, complete_hits, nearest_shapes, shape_distances
+from .spheres import ROBUST, candidates_in_sweep, complete_hits, nearest_shapes, shape_distances
 
 # Up to this many shapes, testing every shape in turn for nearest hits costs less than sorting
 # rays into packets (measured on 100,000 incoherent rays: packets 0.11 s against 0.07 s at 8
@@ -82,7 +82,7 @@ class Aggregate:
     def neighbourhoods(self):
         """The shapes' overlapping neighbours (accel.inside), found as rays run inside shapes."""
         if self._neighbourhoods is None:
-            self._neighbourhoods = inside.Neighbourhoods(self.shapes, self.dtype)
+            self._neighbourhoods = inside.Neighbourhoods(self.shapes, self.dtype, self.method)
         return self._neighbourhoods
 
     # --- nearest hit --------------------------------------------------------
@@ -149,7 +149,7 @@ class Aggregate:
                                dense=n * len(self.casters) <= DENSE_PAIRS)
 
     def _light_occluded(self, rays, skip):
-        """Shadow rays of one light: the shapes the rays' sweep can reach, spheres all at once."""
+        """Shadow rays of one light: the shapes the rays' sweep can reach, all at once."""
         shapes = self.shapes
         points = np.asarray(rays.origin)
         if isinstance(rays, ParallelRays):
@@ -160,15 +160,8 @@ class Aggregate:
             bundle = light_cells.ConvergingBundle(rays, rays.point, self.dtype)
         candidates = np.intersect1d(candidates, self.casters, assume_unique=True)
         blocked = np.zeros(len(rays), dtype=bool)
-        spheres = candidates[shapes.is_sphere[candidates]]
-        if len(spheres):
-            bundle.block(shapes, spheres, self.method, skip, blocked)
-        others = candidates[~shapes.is_sphere[candidates]]
-        if len(others):
-            open_rows = np.flatnonzero(~blocked)
-            rest = rays.subset(open_rows)
-            blocked[open_rows] = any_hit(shapes, rest, self.method, self.dtype,
-                                         None if skip is None else skip[open_rows], others)
+        if len(candidates):  # spheres and ellipsoids (through their bounding spheres) alike
+            bundle.block(shapes, candidates, self.method, skip, blocked)
         return blocked
 
     # --- camera rays --------------------------------------------------------

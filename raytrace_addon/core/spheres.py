@@ -118,7 +118,7 @@ class Shapes:
     """n spheres or ellipsoids: world point = matrix @ unit-sphere point + centre.
 
     matrix is (n, 3, 3); radius is the bounding radius (largest singular value),
-    equal to the sphere radius R for a sphere.
+    equal to the sphere radius R for a sphere; condition is cond(M), 1 for a sphere.
     """
 
     centre: np.ndarray
@@ -138,6 +138,8 @@ class Shapes:
         object.__setattr__(self, "matrix", matrix)
         radius = singular[:, 0] if len(matrix) else np.zeros(0)
         object.__setattr__(self, "radius", radius)
+        # cond(M) = s_max / s_min: how much an ellipsoid's exact test rounds beyond a sphere's (1 for one).
+        object.__setattr__(self, "condition", singular[:, 0] / singular[:, -1] if len(matrix) else np.zeros(0))
         inverse = np.linalg.inv(matrix) if len(matrix) else np.zeros((0, 3, 3))
         object.__setattr__(self, "inverse", inverse)
         # Normals go by the inverse transpose: n ~ M^-T M^-1 (p - c).
@@ -244,6 +246,25 @@ def may_meet_at_offset(f_dot_f, f_dot_d, R, dtype):
     """may_meet from f.f and f.d (f = o - c), for a caller that has them."""
     R2 = R * R
     return f_dot_f - f_dot_d * f_dot_d <= R2 + 16.0 * float(np.finfo(dtype).eps) * (f_dot_f + R2)
+
+
+def rounding_slack(eps, scale, method=ROBUST, condition=1.0):
+    """How far beyond its bounding sphere a shape's exact test, in the float type of eps, can still
+    meet a ray, for rays and shapes with |o - c| + R <= scale: the margin a culling test adds.
+
+    condition: cond(M) of an ellipsoid's map (per shape or the largest; 1 for a sphere).
+    Robust roots: 16 eps scale (the rounding of f, f.d and the perpendicular distance).
+    Textbook roots: D = B^2 - 4AC carries 16 eps (|f|^2 + R^2), so a ray is met up to
+    sqrt(R^2 + 16 eps (|f|^2 + R^2)) <= R + 4 sqrt(eps) scale from the centre.
+    An ellipsoid is solved in the unit sphere's space, where |f_u| <= cond |f| / R: the same
+    terms there and the map's own rounding, eps cond |f_u| (tests/core/test_ellipsoids.py),
+    scaled back by at most R: cond times the sphere's terms, plus eps cond^2 scale.
+    """
+    cond = np.asarray(condition, dtype=np.float64)
+    slack = 16.0 * eps * cond * scale + np.where(cond > 1.0, eps * cond * cond * scale, 0.0)
+    if method == TEXTBOOK:
+        slack = slack + 4.0 * math.sqrt(eps) * cond * scale
+    return slack
 
 
 def candidates_in_sweep(shapes, points, towards_point=None, direction=None, extent=0.0, spread=0.0):

@@ -21,6 +21,7 @@ import numpy as np
 
 from .. import vectors
 from ..vectors import dot
+from ..spheres import ROBUST
 from .packets import culling_slack, nearest_of_pairs, pair_distances
 
 
@@ -32,12 +33,13 @@ class Neighbourhoods:
     same list, and a dict stores either whole.
     """
 
-    def __init__(self, shapes, dtype):
+    def __init__(self, shapes, dtype, method=ROBUST):
         self.shapes = shapes
         n = len(shapes)
         self.size = float(vectors.norm(shapes.centre).max() + shapes.radius.max()) if n else 0.0
         # An origin the check accepts lies within a radius and a slack of a centre: inside `size`, plus slack.
-        self.slack = culling_slack(float(np.finfo(dtype).eps), self.size, self.size + 1.0)
+        self.slack = culling_slack(float(np.finfo(dtype).eps), self.size, self.size + 1.0, method,
+                                   float(shapes.condition.max()) if n else 1.0)
         self._lists = {}
 
     def lists(self, seeds):

@@ -1,11 +1,13 @@
-"""Shadow rays of one light, tested against every candidate sphere at once.
+"""Shadow rays of one light, tested against every candidate shape at once.
 
 A sun's shadow rays share one direction (ParallelBundle: seen along it, a ray
 is a point and a sphere a disc); a point or spot light's converge on one point
 (ConvergingBundle: seen from the light, a ray is a direction and a sphere a
 cone). Either way PlaneCells sorts the rays into cells of a plane so that each
-sphere meets only the rays near its disc. The aggregate uses them for
-ParallelRays and RaysToPoint batches; tests hold them to spheres.any_hit.
+sphere meets only the rays near its disc. An ellipsoid takes part through its
+bounding sphere, widened by its own test's rounding (spheres.rounding_slack), and its
+pairs are decided by its exact test. The aggregate uses them for ParallelRays
+and RaysToPoint batches; tests hold them to spheres.any_hit.
 """
 
 import math
@@ -13,7 +15,7 @@ import math
 import numpy as np
 
 from .. import vectors
-from ..spheres import ROBUST, TEXTBOOK, may_meet, own_shape_distances
+from ..spheres import TEXTBOOK, may_meet, own_shape_distances, rounding_slack
 from ..vectors import dot
 
 
@@ -126,8 +128,9 @@ class ParallelBundle:
     points near its disc.
     """
 
-    def __init__(self, x, y, z, t_min, frame, origin):
+    def __init__(self, x, y, z, t_min, frame, origin, rays=None):
         self.x, self.y, self.z = x, y, z  # z: (p - origin).l
+        self.rays = rays  # the ParallelRays themselves, for the exact test of ellipsoids
         self.t_min = np.broadcast_to(t_min, x.shape)
         self.frame, self.origin = frame, origin
         self.cells = PlaneCells(x, y)
@@ -145,26 +148,42 @@ class ParallelBundle:
         # dot, not @: numpy hands a large matrix-vector product to the threaded
         # BLAS, whose own threads then fight the renderer's tile threads.
         x, y, z = (dot(relative, axis).astype(dtype, copy=False) for axis in frame)
-        return cls(x, y, z, np.asarray(rays.t_min, dtype=dtype), frame.astype(dtype), origin)
+        return cls(x, y, z, np.asarray(rays.t_min, dtype=dtype), frame.astype(dtype), origin, rays)
 
-    def block(self, shapes, spheres, method, skip, blocked):
-        """Mark in `blocked` every ray that meets one of these spheres (skipping its own)."""
-        spheres = spheres[np.argsort(-shapes.radius[spheres], kind="stable")]  # the largest shadows first
+    def block(self, shapes, candidates, method, skip, blocked):
+        """Mark in `blocked` every ray that meets one of these shapes (skipping its own)."""
+        candidates = candidates[np.argsort(-shapes.radius[candidates], kind="stable")]  # the largest shadows first
         dtype = self.x.dtype.type
-        relative = (shapes.centre[spheres] - self.origin).astype(dtype)
+        relative = (shapes.centre[candidates] - self.origin).astype(dtype)
         cx, cy, cz = (dot(relative, axis) for axis in self.frame)
-        R = shapes.radius[spheres].astype(dtype)
+        R = shapes.radius[candidates].astype(dtype)
         # The reach is wider than the disc by more than either test's rounding:
         # the textbook D can pass up to a few eps (h^2 + R^2) beyond gap^2 = R^2.
         R64, h_size = R.astype(np.float64), np.abs(cz) + self.z_size
         reach = np.sqrt(R64 * R64 + 16.0 * self.eps * (R64 * R64 + h_size * h_size)) * (1.0 + 1e-3)
         reach += 8.0 * self.eps * (np.abs(cx) + np.abs(cy) + self.cells.size)
+        sphere = shapes.is_sphere[candidates]
+        if not sphere.all():
+            # A ray point's offset from the centre: at most the centre's coordinates and the points' spread.
+            offset = np.abs(cx) + np.abs(cy) + h_size + self.cells.size
+            reach += np.where(sphere, 0.0, rounding_slack(self.eps, offset + R64, method, shapes.condition[candidates]))
+            rays = self.rays
         def meet(points, disc):
-            points, disc = _open_pairs(points, disc, spheres, skip, blocked)
+            points, disc = _open_pairs(points, disc, candidates, skip, blocked)
+            on_sphere = sphere[disc]
+            if not on_sphere.all():
+                rest = np.flatnonzero(~on_sphere)
+                ray = points[rest]
+                t = own_shape_distances(shapes, candidates[disc[rest]], vectors.rows(np.asarray(rays.origin), ray),
+                                        vectors.rows(np.asarray(rays.direction), ray), rays.t_min[ray],
+                                        rays.t_max[ray], method, dtype)
+                blocked[ray[np.isfinite(t)]] = True
+                keep = np.flatnonzero(on_sphere)
+                points, disc = points[keep], disc[keep]
             kept = self._pair_test(points, cx[disc], cy[disc], cz[disc], R[disc], method)
             blocked[points[kept]] = True
 
-        for points, disc in self.cells.pairs(cx, cy, reach, ignored=_skipped_discs(spheres, skip, len(shapes))):
+        for points, disc in self.cells.pairs(cx, cy, reach, ignored=_skipped_discs(candidates, skip, len(shapes))):
             meet(points, disc)
 
     def _pair_test(self, points, cx, cy, cz, R, method):
@@ -219,15 +238,20 @@ class ConvergingBundle:
         origin = np.asarray(rays.origin)
         self.point_size = max(max(-float(origin[:, i].min()), float(origin[:, i].max())) for i in range(3))
 
-    def block(self, shapes, spheres, method, skip, blocked):
-        """Mark in `blocked` every ray that meets one of these spheres (skipping its own)."""
+    def block(self, shapes, candidates, method, skip, blocked):
+        """Mark in `blocked` every ray that meets one of these shapes (skipping its own)."""
+        spheres = candidates  # bounding spheres, for an ellipsoid
         centre, R = shapes.centre[spheres], shapes.radius[spheres]
         to_centre = centre - self.light
         D = vectors.norm(to_centre)
         # Rounding of the exact test in its float type: it can meet a ray a few
         # eps of the coordinates beyond R.
         eps = float(np.finfo(self.dtype).eps)
-        reach = R + 16.0 * eps * (vectors.norm(centre) + R + self.point_size + float(np.sqrt(self.light @ self.light)))
+        offset = vectors.norm(centre) + R + self.point_size + float(np.sqrt(self.light @ self.light))
+        reach = R + 16.0 * eps * offset
+        sphere = shapes.is_sphere[spheres]
+        if not sphere.all():
+            reach += np.where(sphere, 0.0, rounding_slack(eps, offset, method, shapes.condition[spheres]))
         with np.errstate(invalid="ignore", divide="ignore"):
             angle = np.where(D > reach, np.arcsin(np.minimum(1.0, reach / D)), np.pi)
             s = to_centre / D[:, None]
@@ -236,6 +260,7 @@ class ConvergingBundle:
         sx, sy = dot(s, self.frame[0]), dot(s, self.frame[1])
         largest_first = np.argsort(-angle, kind="stable")  # the widest shadows first: later pairs find rays blocked
         spheres, sx, sy, chord = spheres[largest_first], sx[largest_first], sy[largest_first], chord[largest_first]
+        sphere = sphere[largest_first]
         rays = self.rays
         origin, direction = np.asarray(rays.origin), np.asarray(rays.direction)
 
@@ -243,7 +268,9 @@ class ConvergingBundle:
             points, disc = _open_pairs(points, disc, spheres, skip, blocked)
             k = spheres[disc]
             o, d = vectors.rows(origin, points), vectors.rows(direction, points)
-            near = np.flatnonzero(may_meet(o, d, vectors.rows(shapes.centre, k), shapes.radius[k], self.dtype))
+            # The screen's margin is a sphere's test's: an ellipsoid's pairs all go to its exact test.
+            near = np.flatnonzero(may_meet(o, d, vectors.rows(shapes.centre, k), shapes.radius[k], self.dtype)
+                                  | ~sphere[disc])
             t = own_shape_distances(shapes, k[near], vectors.rows(o, near), vectors.rows(d, near),
                                     rays.t_min[points[near]], rays.t_max[points[near]], method, self.dtype)
             blocked[points[near[np.isfinite(t)]]] = True

@@ -36,7 +36,8 @@ few candidates:
 import numpy as np
 
 from .. import vectors
-from ..spheres import ROBUST, first_root, may_meet_at_offset, own_shape_distances, robust_roots_of_offset
+from ..spheres import (ROBUST, first_root, may_meet_at_offset, own_shape_distances, robust_roots_of_offset,
+                       rounding_slack)
 from ..vectors import dot
 
 PACKET_RAYS = 32
@@ -169,12 +170,12 @@ class Packets:
         gap = across * self.cos_theta[packet] - along * self.sin_theta[packet]
         return (gap <= reach) & (dist - reach <= t_far[packet])
 
-    def candidates(self, tree, eps, allowed=None):
+    def candidates(self, tree, eps, allowed=None, method=ROBUST):
         """(packet, shape) pairs that can meet, packet by packet, shapes in ascending order.
 
         tree: the shapes' BallTree. allowed: a bool per shape, the only shapes to consider, or None.
         """
-        slack = culling_slack(eps, tree.size, self.origin_size)
+        slack = culling_slack(eps, tree.size, self.origin_size, method, tree.condition)
         n_packets = len(self.start)
         found = []
         step = max(1, MAX_CULL // max(1, len(tree.top)))
@@ -189,12 +190,12 @@ class Packets:
         order = np.argsort(packet * np.int64(tree.n_shapes) + shape, kind="stable")
         return packet[order], shape[order]
 
-    def pair_batches(self, tree, eps, allowed=None):
+    def pair_batches(self, tree, eps, allowed=None, method=ROBUST):
         """Batches of (ray index, shape index) pairs, rays in sorted order, at most MAX_PAIRS a batch.
 
         Within a batch the pairs of one ray are consecutive, its shapes ascending.
         """
-        packet, shape = self.candidates(tree, eps, allowed)
+        packet, shape = self.candidates(tree, eps, allowed, method)
         per_packet = np.bincount(packet, minlength=len(self.start))
         first_candidate = np.cumsum(per_packet) - per_packet
         per_ray = per_packet[self.packet_of]  # pairs of each sorted ray
@@ -211,10 +212,11 @@ class Packets:
             first = last
 
 
-def culling_slack(eps, size, origin_size):
-    """How far beyond a bounding ball the exact test in its float type may still report a hit:
-    its rounding, a few eps of the coordinates (size: the shapes', origin_size: the rays')."""
-    return 16.0 * eps * (size + origin_size)
+def culling_slack(eps, size, origin_size, method=ROBUST, condition=1.0):
+    """How far beyond a bounding ball the exact test in its float type may still report a hit
+    (spheres.rounding_slack; size: the shapes' coordinates, origin_size: the rays', condition:
+    the largest cond(M) of the shapes)."""
+    return float(rounding_slack(eps, size + origin_size, method, condition))
 
 
 def pair_distances(shapes, rays, ray, k, method, dtype, skip):
@@ -274,7 +276,8 @@ def nearest(tree, rays, method, dtype, skip, hit, dense=False):
     """
     eps = float(np.finfo(dtype).eps)
     shapes = tree.shapes
-    batches = every_pair(len(rays), np.arange(len(shapes))) if dense else Packets(rays).pair_batches(tree, eps)
+    batches = (every_pair(len(rays), np.arange(len(shapes))) if dense
+               else Packets(rays).pair_batches(tree, eps, method=method))
     for ray, k in batches:
         if len(ray) == 0:
             continue
@@ -306,7 +309,7 @@ def blocked(tree, rays, method, dtype, skip, allowed=None, dense=False):
     if dense:
         batches = every_pair(len(rays), np.arange(len(shapes)) if allowed is None else np.flatnonzero(allowed))
     else:
-        batches = Packets(rays).pair_batches(tree, eps, allowed)
+        batches = Packets(rays).pair_batches(tree, eps, allowed, method)
     for ray, k in batches:
         if len(ray):
             t = pair_distances(shapes, rays, ray, k, method, dtype, skip)
@@ -333,6 +336,7 @@ class BallTree:
         self.n_shapes = n = len(shapes)
         centre, R = shapes.centre, shapes.radius
         self.size = float(vectors.norm(centre).max() + R.max()) if n else 0.0
+        self.condition = float(shapes.condition.max()) if n else 1.0  # the roundings' worst ellipsoid
         huge = R > self.HUGE_RADIUS * np.median(R) if n else np.zeros(0, dtype=bool)
         self.huge = np.flatnonzero(huge)
         leaves = np.flatnonzero(~huge)
