@@ -182,12 +182,15 @@ class Aggregate:
     def _rectangles(self, batch, bounds):
         """(shape, grid rows, grid columns) of each shape's raster rectangle within the block."""
         b, k = bounds, batch.k
-        overlap = (b[:, 0] < batch.i1) & (b[:, 1] > batch.i0) & (b[:, 2] < batch.j1) & (b[:, 3] > batch.j0)
-        for s in np.flatnonzero(overlap):
-            i0, i1, j0, j1 = b[s]
-            rows = slice((max(j0, batch.j0) - batch.j0) * k, (min(j1, batch.j1) - batch.j0) * k)
-            cols = slice((max(i0, batch.i0) - batch.i0) * k, (min(i1, batch.i1) - batch.i0) * k)
-            yield s, rows, cols
+        overlap = np.flatnonzero((b[:, 0] < batch.i1) & (b[:, 1] > batch.i0)
+                                 & (b[:, 2] < batch.j1) & (b[:, 3] > batch.j0))
+        # Clipped to the block as arrays, then plain ints: per shape, Python work only to yield
+        # (10,000 spheres: 0.14 s a block when each shape's numpy ints were clipped one by one).
+        b = b[overlap]
+        r0, r1 = (np.maximum(b[:, 2], batch.j0) - batch.j0) * k, (np.minimum(b[:, 3], batch.j1) - batch.j0) * k
+        c0, c1 = (np.maximum(b[:, 0], batch.i0) - batch.i0) * k, (np.minimum(b[:, 1], batch.i1) - batch.i0) * k
+        for s, rows0, rows1, cols0, cols1 in zip(overlap.tolist(), r0.tolist(), r1.tolist(), c0.tolist(), c1.tolist()):
+            yield s, slice(rows0, rows1), slice(cols0, cols1)
 
     def _camera_hits(self, batch):
         camera, shapes = batch.camera, self.shapes

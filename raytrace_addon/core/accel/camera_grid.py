@@ -70,51 +70,78 @@ class SphereFrames:
         self.tau_max = camera.clip_end / camera.d
 
 
+# A sphere whose raster rectangle holds at most this many grid samples is tested with the other
+# small ones in one pass of (sample, sphere) pairs: per sphere, the loop's dozen numpy calls cost
+# more than the arithmetic of a few hundred samples (10,000 spheres of 2 x 2 pixels at 160 x 90
+# spent 0.4 s in 9,000 calls of robust_tau). 256 of 0, 64, 256 and 1024 measured (docs/speed.md):
+# 1024 gained a little more on 10,000 spheres and nothing on the families.
+SMALL_RECTANGLE = 256
+
+
 def grid_A(U, V, delta):
     """|D|^2 on the grid (rows V, columns U)."""
     return (V * V + delta * delta)[:, None] + (U * U)[None, :]
 
 
-def robust_tau(frames, k, U, V, A):
+def _outer(row_term, column_term):
+    """row term + column term on the grid (rows V, columns U)."""
+    return row_term[:, None] + column_term[None, :]
+
+
+def _paired(row_term, column_term):
+    """row term + column term of each (row, column) pair: the same additions, element by element."""
+    return row_term + column_term
+
+
+def robust_tau(frames, k, U, V, A, combine=_outer):
     """Nearest tau of sphere k on the grid (nan or inf where missed).
 
     spheres.robust_roots rearranged: b' = f.D and the discriminant A R^2 - |f x D|^2
     as column term + row term + one product, then q = -(b' + sign(b') sqrt), tau = C/q or q/A.
+    combine=_paired: k, U and V are per (sample, sphere) pair, and so is the result.
     """
     fu, fv, fw, R = frames.fu[k], frames.fv[k], frames.fw[k], frames.R[k]
     delta = frames.delta
     R2 = R * R
     X = -fv * delta - fw * V
     Y = fw * U + fu * delta
-    P = (fu * V)[:, None] - (fv * U)[None, :]
-    disc = (R2 * (V * V + delta * delta) - X * X)[:, None] + (R2 * (U * U) - Y * Y)[None, :]
+    P = combine(fu * V, -(fv * U))
+    disc = combine(R2 * (V * V + delta * delta) - X * X, R2 * (U * U) - Y * Y)
     disc -= P * P
     np.sqrt(disc, out=disc)
-    b = (fv * V - fw * delta)[:, None] + (fu * U)[None, :]
+    b = combine(fv * V - fw * delta, fu * U)
     C = frames.C[k]
-    if frames.clear[k]:
+    clear = frames.clear[k]
+    if np.all(clear):
         # b < 0 wherever the ray meets a sphere wholly in front: q = sqrt - b > 0.
         disc -= b
         return np.divide(C, disc, out=disc)
     q = -(b + np.copysign(disc, b))
     t_a, t_b = C / q, q / A
-    return _first_tau(np.fmin(t_a, t_b), np.fmax(t_a, t_b), frames)
+    tau = _first_tau(np.fmin(t_a, t_b), np.fmax(t_a, t_b), frames)
+    if np.any(clear):  # pairs of clear and other spheres
+        np.copyto(tau, C / (disc - b), where=clear)
+    return tau
 
 
-def textbook_tau(frames, k, U, V, A):
-    """The lecture's t = (-B - sqrt(B^2 - 4AC)) / 2A on the grid, D unnormalised."""
+def textbook_tau(frames, k, U, V, A, combine=_outer):
+    """The lecture's t = (-B - sqrt(B^2 - 4AC)) / 2A on the grid, D unnormalised (combine: as robust_tau)."""
     fu, fv, fw = frames.fu[k], frames.fv[k], frames.fw[k]
     delta = frames.delta
-    minus_B = (-2 * (fv * V - fw * delta))[:, None] + (-2 * (fu * U))[None, :]
+    minus_B = combine(-2 * (fv * V - fw * delta), -2 * (fu * U))
     disc = minus_B * minus_B
     disc -= 4 * frames.C[k] * A
     np.sqrt(disc, out=disc)
     two_A = 2 * A
-    if frames.clear[k]:
+    clear = frames.clear[k]
+    if np.all(clear):
         near = minus_B - disc
         return np.divide(near, two_A, out=near)
     t1, t2 = (minus_B + disc) / two_A, (minus_B - disc) / two_A
-    return _first_tau(np.fmin(t1, t2), np.fmax(t1, t2), frames)
+    tau = _first_tau(np.fmin(t1, t2), np.fmax(t1, t2), frames)
+    if np.any(clear):
+        np.copyto(tau, (minus_B - disc) / two_A, where=clear)
+    return tau
 
 
 def _first_tau(t_near, t_far, frames):
@@ -138,11 +165,13 @@ def grid_hits(camera, shapes, frames, U, V, rectangles):
     rectangles: (shape index, row slice, column slice) for each shape whose
     outline can reach the grid. Returns tau (H, W) and index (H, W), -1 = miss.
 
-    The shapes go nearest first, and one whose rectangle is already covered by
-    nearer hits everywhere (every tau there below the least tau any ray of the
-    rectangle can have on it: its nearest distance over the largest |D|) is
-    skipped: it cannot be the nearest there. Ties go to the lower shape index,
-    as they would in index order, so the choice is the same.
+    Spheres of small rectangles (SMALL_RECTANGLE) go first, all in one pass of
+    (sample, sphere) pairs (small_sphere_hits). The other shapes go nearest
+    first, and one whose rectangle is already covered by nearer hits everywhere
+    (every tau there below the least tau any ray of the rectangle can have on
+    it: its nearest distance over the largest |D|) is skipped: it cannot be the
+    nearest there. Ties go to the lower shape index, as they would in index
+    order, so the choice is the same.
     """
     dtype = frames.dtype
     Ud, Vd = U.astype(dtype), V.astype(dtype)
@@ -152,9 +181,18 @@ def grid_hits(camera, shapes, frames, U, V, rectangles):
     # The robust roots of a clear sphere never need A = |D|^2.
     A = grid_A(Ud, Vd, frames.delta) if textbook or not frames.clear.all() else None
     kernel = textbook_tau if textbook else robust_tau
+    rectangles = list(rectangles)
+    small = [r for r in rectangles
+             if shapes.is_sphere[r[0]] and (r[1].stop - r[1].start) * (r[2].stop - r[2].start) <= SMALL_RECTANGLE]
+    drawn = -1  # the largest shape index drawn so far
+    if small:
+        small_sphere_hits(frames, kernel, Ud, Vd, small, best, index)
+        drawn = max(r[0] for r in small)
+        rectangles = [r for r in rectangles
+                      if not (shapes.is_sphere[r[0]]
+                              and (r[1].stop - r[1].start) * (r[2].stop - r[2].start) <= SMALL_RECTANGLE)]
     rectangles = sorted(rectangles, key=lambda r: frames.near[r[0]])
     U2, V2 = U * U, V * V
-    drawn = -1  # the largest shape index drawn so far
     with np.errstate(invalid="ignore", divide="ignore"):
         for k, rows, cols in rectangles:
             best_view = best[rows, cols]
@@ -174,6 +212,55 @@ def grid_hits(camera, shapes, frames, U, V, rectangles):
             np.copyto(best_view, tau, where=closer)
             np.copyto(index_view, k, where=closer)
     return best, index
+
+
+# (sample, sphere) pairs a pass of small_sphere_hits holds at most: bounded memory whatever the spheres.
+SMALL_PAIRS = 1 << 18
+
+
+def small_sphere_hits(frames, kernel, U, V, small, best, index):
+    """The nearest of these spheres (rectangles of a few samples) on each grid sample, into best and
+    index (a grid no sphere has been drawn on yet): the kernel's arithmetic per (sample, sphere) pair,
+    element by element, so each pair's tau is the one the grid loop computes; per sample the least
+    tau, the lowest sphere index on a tie."""
+    k = np.array([r[0] for r in small])
+    row0 = np.array([r[1].start for r in small])
+    col0 = np.array([r[2].start for r in small])
+    columns = np.array([r[2].stop for r in small]) - col0
+    count = (np.array([r[1].stop for r in small]) - row0) * columns
+    end = np.cumsum(count)
+    width = best.shape[1]
+    flat_best, flat_index = best.reshape(-1), index.reshape(-1)
+    first = 0
+    while first < len(small):
+        last = max(first + 1, int(np.searchsorted(end, end[first] - count[first] + SMALL_PAIRS, "right")))
+        n = count[first:last]
+        sphere = np.repeat(np.arange(first, last), n)
+        within = np.arange(len(sphere)) - np.repeat(np.cumsum(n) - n, n)
+        row = row0[sphere] + within // columns[sphere]
+        col = col0[sphere] + within % columns[sphere]
+        shape = k[sphere]
+        Up, Vp = U[col], V[row]
+        A = None
+        if kernel is textbook_tau or not frames.clear[shape].all():
+            A = _paired(Vp * Vp + frames.delta * frames.delta, Up * Up)  # grid_A's sums, pair by pair
+        with np.errstate(invalid="ignore", divide="ignore"):
+            tau = kernel(frames, shape, Up, Vp, A, combine=_paired)
+        met = np.flatnonzero(tau < np.inf)  # nan and inf are misses
+        first = last
+        if len(met) == 0:
+            continue
+        sample = row[met] * width + col[met]
+        tau, shape = tau[met], shape[met]
+        # Per sample: the least tau, then the lowest shape; then against what earlier passes found.
+        order = np.lexsort((shape, tau, sample))
+        sample, tau, shape = sample[order], tau[order], shape[order]
+        lead = np.flatnonzero(np.r_[True, sample[1:] != sample[:-1]])
+        sample, tau, shape = sample[lead], tau[lead], shape[lead]
+        held = flat_best[sample]
+        closer = (tau < held) | ((tau == held) & (shape < flat_index[sample]))
+        flat_best[sample[closer]] = tau[closer]
+        flat_index[sample[closer]] = shape[closer]
 
 
 def hit_distances(frames, shapes, k, rays):
