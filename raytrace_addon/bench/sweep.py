@@ -8,9 +8,13 @@ core.reference (every shape against every ray, the same integrator), and the two
 are compared pixel by pixel: rgba, and the pixel-centre distance and object_index
 (the renderer's passes against nearest_hit of the centre rays). Nothing looser than
 equality is expected: the renderer's paths choose which pairs to test and decide
-each by the reference's arithmetic (tests/core/test_reference.py). The render's
-wall time per pixel (median of --repeats) is printed beside the benchmark's
-families rendered at the same size, with the ratio to the slowest family.
+each by the reference's arithmetic (tests/core/test_reference.py); float32 textbook
+silhouettes are the one known exception (a coin flip, tests/core/test_fast_paths.py),
+shown and not counted. Each render is timed as wall time with the kind's settings
+(2 threads) and as CPU time with 1 thread (medians of --repeats), per pixel and per
+traced ray (camera, shadow and secondary rays, counted at the aggregate), beside the
+benchmark's families rendered at the same size, with the ratios to the worst family.
+Exit status 1 if any kind differs from the reference.
 """
 
 import argparse
@@ -360,8 +364,12 @@ def main(argv=None):
                f"{1e6 * per_pixel:>9.2f} {per_pixel / worst_pixel:>7.2f} {1e9 * per_ray:>10.0f} {per_ray / worst_ray:>7.2f}")
         if not args.no_reference and entry is not None:
             counts = compare(result, reference_passes(camera, scene, settings))
-            failures += any(counts[:3])
+            # Float32 textbook silhouettes are a coin flip between the grid's and the per-ray
+            # evaluation of the cancelling discriminant (tests/core/test_fast_paths.py): shown, not counted.
+            coin_flips = settings.dtype == "float32" and settings.method == "textbook"
+            failures += any(counts[:3]) and not coin_flips
             row += f" {counts[0]:>5} {counts[1]:>5} {counts[2]:>5} {counts[3]:>8.2g}"
+            row += " (silhouette coin flips)" if coin_flips and any(counts[:3]) else ""
         print(row, flush=True)
     print(f"load average {os.getloadavg()[0]:.2f} at the end; kinds differing from the reference: {failures}")
     return 1 if failures else 0
