@@ -17,8 +17,11 @@ render_cancel. A render on the main thread (blender -b, a script's EXEC render) 
 
 The timer runs only while a scene of the file renders with our engine (or a render job runs): it
 stops itself otherwise, and is started again on the main thread when a scene's engine is set (a
-message bus subscription), after a file load, and after an undo or redo (neither publishes the
-change). The render thread cannot start it: Blender's timers are not thread-safe.
+message bus subscription), after a file load, after an undo or redo (neither publishes the
+change), and after a depsgraph update that finds a scene of ours without it (a scene appended or
+linked from another file publishes nothing either). The render thread cannot start it: Blender's
+timers are not thread-safe. A render that finds the timer stopped all the same does not wait for
+it: it goes unguarded at once, as every render did before this guard.
 """
 
 import threading
@@ -54,6 +57,8 @@ class MainThreadGate:
         self._released = 0  # requests up to this one need no hold any more
         self.holds = 0  # holds granted (the window test reads these two)
         self.misses = 0  # requests that waited HOLD_WAIT in vain
+        self.unguarded = 0  # requests made while the timer was stopped (not waited for)
+        self.timer_running = False  # set on the main thread as the timer starts and stops
         self.last_wait = None  # seconds the last request waited for the main thread
 
     def hold_main_thread(self):
@@ -63,6 +68,10 @@ class MainThreadGate:
             return False
         start = time.perf_counter()
         with self._lock:
+            if not self.timer_running:
+                self.unguarded += 1
+                self.last_wait = 0.0
+                return False
             self._wanted += 1
             ticket = self._wanted
             held = self._lock.wait_for(lambda: self._holding == ticket, HOLD_WAIT)
@@ -89,7 +98,8 @@ class MainThreadGate:
                 self._lock.notify_all()
                 self._lock.wait_for(lambda: self._released >= ticket, HOLD_LIMIT)
                 self._holding = 0
-        return POLL_INTERVAL if _renders_may_need_it() else None
+            self.timer_running = _renders_may_need_it()
+        return POLL_INTERVAL if self.timer_running else None
 
 
 gate = MainThreadGate()
@@ -112,7 +122,16 @@ def _renders_may_need_it():
 def _start_timer(*_):
     """On the main thread; the timer's first tick decides whether it keeps running."""
     if not bpy.app.timers.is_registered(_tick):
+        with gate._lock:
+            gate.timer_running = True
         bpy.app.timers.register(_tick, first_interval=POLL_INTERVAL, persistent=True)
+
+
+@bpy.app.handlers.persistent
+def _depsgraph_updated(*_):
+    """After every depsgraph update, so cheap: a look at the timer and at each scene's engine."""
+    if not bpy.app.timers.is_registered(_tick) and _renders_may_need_it():
+        _start_timer()
 
 
 _ENGINE_SET = object()  # the owner of our message bus subscription
@@ -145,7 +164,8 @@ def _render_end(scene, *_):
 _HANDLERS = (("render_pre", _render_pre), ("render_post", _render_end), ("render_cancel", _render_end))
 # A window only: in background mode every render runs on the main thread (and a timer left
 # registered made the bpy 4.2 module crash at exit).
-_WINDOW_HANDLERS = (("load_post", _file_loaded), ("undo_post", _start_timer), ("redo_post", _start_timer))
+_WINDOW_HANDLERS = (("load_post", _file_loaded), ("undo_post", _start_timer), ("redo_post", _start_timer),
+                    ("depsgraph_update_post", _depsgraph_updated))
 
 
 def register():
@@ -164,4 +184,5 @@ def unregister():
     bpy.msgbus.clear_by_owner(_ENGINE_SET)
     if bpy.app.timers.is_registered(_tick):
         bpy.app.timers.unregister(_tick)
+    gate.timer_running = False
     gate.release_main_thread()

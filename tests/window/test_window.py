@@ -191,12 +191,26 @@ def test_f12_beside_a_sleeping_draw_leaves_python_free_to_write(window_run):
         assert run["write_allowed"] is True, run
 
 
+def test_f12_does_not_wait_for_a_stopped_gate_timer(window_run):
+    """F12 of a scene of ours with render_gate's timer stopped (unregistered by the test): the
+    render thread does not wait HOLD_WAIT (10 s) for a timer that will not come; it goes unguarded
+    at once, and the render (about a second) ends well within that."""
+    from raytrace_addon.blender.render_gate import HOLD_WAIT
+
+    results, _ = window_run
+    run = step(results, "F12 with the gate's timer stopped")
+    assert run["unguarded"] == 1 and run["misses"] == 0 and run["waited"] == 0.0, run
+    assert run["seconds"] < HOLD_WAIT and run["write_allowed"] is True, run
+
+
 def test_the_gate_timer_runs_only_while_a_scene_renders_with_our_engine(window_run):
     """A window session that never renders with our engine runs no timer of ours (the F12 tests
-    above show the timer holding the main thread when it does)."""
+    above show the timer holding the main thread when it does); it starts when our engine is set,
+    comes back by an undo, and by a scene of ours appended from another file."""
     results, _ = window_run
     timer = step(results, "gate timer follows the engine")
     assert timer["engine_after_undo"] == "RAYTRACE_EUVW" and timer["still_running"], timer
+    assert timer["appended_engine"] == "RAYTRACE_EUVW", timer
     assert None not in timer["seconds"].values(), timer
 
 

@@ -120,8 +120,22 @@ def gate_timer_follows_the_engine():
     bpy.ops.ed.undo()
     seconds["running with ours again by undo"] = yield from wait_until(running, 10.0)
     yield 0.5  # and still running: the tick keeps it while our engine is set
-    record("gate timer follows the engine", seconds=seconds, still_running=running(),
-           engine_after_undo=bpy.context.scene.render.engine)
+    still_running, engine_after_undo = running(), bpy.context.scene.render.engine
+    # A scene of ours appended from another file publishes no engine change: the depsgraph
+    # update after it starts the timer. The scene is written out, the engine set back to
+    # Workbench (timer stopped), then the scene appended, and removed again.
+    library = os.path.join(OUT, "gate_library.blend")
+    bpy.data.libraries.write(library, {bpy.context.scene})
+    bpy.context.scene.render.engine = "BLENDER_WORKBENCH"
+    seconds["stopped with Workbench again"] = yield from wait_until(stopped, 10.0)
+    with bpy.data.libraries.load(library) as (source, target):
+        target.scenes = list(source.scenes)
+    appended = target.scenes[0]
+    appended_engine = appended.render.engine
+    seconds["running with a scene of ours appended"] = yield from wait_until(running, 10.0)
+    bpy.data.scenes.remove(appended)
+    record("gate timer follows the engine", seconds=seconds, still_running=still_running,
+           engine_after_undo=engine_after_undo, appended_engine=appended_engine)
 
 
 def steps():
@@ -522,6 +536,21 @@ def f12_beside_a_sleeping_draw(scene):
     for _ in range(3):
         guarded.append((yield from sleeping.f12(window)))
     record("F12 beside a sleeping draw, guarded", runs=guarded)
+    # The timer stopped while a scene of ours renders (a case no trigger covers): F12 does not
+    # wait HOLD_WAIT for it, it goes unguarded at once. The draw is not armed: nothing to guard.
+    bpy.app.timers.unregister(render_gate._tick)
+    render_gate.gate.timer_running = False
+    unguarded, misses = render_gate.gate.unguarded, render_gate.gate.misses
+    start = time.perf_counter()
+    with bpy.context.temp_override(window=window):
+        bpy.ops.render.render("INVOKE_DEFAULT")
+    while time.perf_counter() - start < 30.0 and (bpy.app.is_job_running("RENDER") or
+                                                  render_gate.gate.unguarded == unguarded):
+        yield 0.02
+    record("F12 with the gate's timer stopped", seconds=time.perf_counter() - start,
+           unguarded=render_gate.gate.unguarded - unguarded, misses=render_gate.gate.misses - misses,
+           waited=render_gate.gate.last_wait, write_allowed=write_allowed())
+    render_gate._start_timer()
     bpy.app.handlers.render_pre.remove(render_gate._render_pre)
     unguarded = yield from sleeping.f12(window)
     record("F12 beside a sleeping draw, unguarded", **unguarded)
