@@ -101,10 +101,17 @@ def lowest_neighbours_at(edges):
     return lowest
 
 
+def stable_order(ids, n):
+    """np.argsort(ids, kind="stable") of vertex ids in [0, n): as uint16 where they fit, which numpy sorts
+    by radix in linear time (7.6 us for a 32 x 16 UV sphere's 1,984 corners, 25-28 us as int64, numpy
+    1.24 and 1.26)."""
+    return np.argsort(ids.astype(np.uint16) if n <= 1 << 16 else ids, kind="stable")
+
+
 def lowest_neighbours_sorted(edges):
     """lowest_neighbours_at's answer as a minimum over runs of the edge ends, sorted once by vertex."""
     ends = edges.T.ravel()
-    order = np.argsort(ends, kind="stable")
+    order = stable_order(ends, int(ends.max()) + 1)
     other = np.concatenate((edges[:, 1], edges[:, 0]))[order]
     ends = ends[order]
     starts = np.flatnonzero(np.concatenate(([True], ends[1:] != ends[:-1])))
@@ -144,16 +151,21 @@ def connected_parts(n_vertices, edges, lowest_neighbours=None):
 
 @dataclass
 class Part:
-    """One connected part of a mesh: its vertices and faces (mesh ids), the triangles of its
-    faces' planes, whether it is closed, each vertex's face count, and its quads' planarity checks."""
+    """One connected part of a mesh: its vertices and faces (mesh ids), whether it is closed, and in
+    part-local vertex ids (rows of part.vertex_ids) what a fit reads: the radius-carrying vertices, the
+    triangles of its faces' planes and its quads' planarity checks.
+
+    Each index array is contiguous: numpy gathers through a strided index array (a column of a
+    (t, 3) array) 3 times slower (0.13 ms against 0.046 ms for 16 UV spheres' corners).
+    """
 
     vertex_ids: np.ndarray
     faces: np.ndarray
-    triangles: np.ndarray  # (t, 3) mesh vertex ids
     closed: bool
-    valence: np.ndarray
-    quad_checks: np.ndarray  # (q, 2): row in triangles, fourth corner's vertex id
-    other_triangles: np.ndarray  # (3q, 3): the other splits of the quads
+    carriers: np.ndarray  # the vertices of the rarest face count (fit_positions)
+    corners: np.ndarray  # (3, t): corner k of every triangle
+    quad_rows: np.ndarray  # (q,): the triangle (column of corners) of each quad, its first three corners
+    quad_fourth: np.ndarray  # (q,): each quad's fourth corner
 
 
 @dataclass
@@ -161,8 +173,7 @@ class Topology:
     """What a mesh's connectivity alone decides: faces, corners, parts, triangles.
 
     Meshes that share it (the same corner_vert and face sizes: copies of one
-    primitive, instances, an animation's frames) share one Topology, and their
-    positions are fitted together.
+    primitive, instances, an animation's frames) share one Topology.
     """
 
     n_vertices: int
@@ -190,7 +201,7 @@ def topology(arrays):
     edges = np.column_stack((corner_vert, corner_vert[face_start[face_of_corner]])) if len(corner_vert) else \
         np.zeros((0, 2), dtype=np.int64)
     label = connected_parts(n, edges)
-    triangles, triangle_faces, other_triangles, other_faces, quad_check = _triangles(arrays, sizes, face_start, corner_vert)
+    triangles, triangle_faces, quad_check = _triangles(arrays, sizes, face_start, corner_vert)
     face_part = label[corner_vert[face_start]] if len(sizes) else np.zeros(0, dtype=np.int64)
     # Each side of a face, as an undirected edge: a closed surface has each exactly twice.
     a, b = corner_vert, corner_vert[next_corner]
@@ -207,69 +218,116 @@ def topology(arrays):
         # A quad's check: (its row among this part's triangles, its fourth corner).
         row = np.cumsum(mine) - 1
         checks = quad_check[mine[quad_check[:, 0]]] if len(quad_check) else quad_check
-        checks = np.column_stack((row[checks[:, 0]], checks[:, 1])) if len(checks) else checks
-        parts.append(Part(vertex_ids, faces, triangles[mine], closed, valence[vertex_ids], checks,
-                          other_triangles[face_part[other_faces] == part]))
+        local = np.full(n, -1)
+        local[vertex_ids] = np.arange(len(vertex_ids))
+        part_valence = valence[vertex_ids]
+        # The radius-carrying vertices: those of the rarest face count (a UV sphere's
+        # poles, an ico sphere's 12 corners; ties: the larger face count).
+        values, how_many = np.unique(part_valence, return_counts=True)
+        carriers = np.flatnonzero(part_valence == values[np.flatnonzero(how_many == how_many.min())[-1]])
+        parts.append(Part(
+            vertex_ids, faces, closed, carriers, np.ascontiguousarray(local[triangles[mine]].T),
+            row[checks[:, 0]] if len(checks) else np.zeros(0, dtype=np.int64),
+            local[checks[:, 1]] if len(checks) else np.zeros(0, dtype=np.int64)))
     return Topology(n, face_start, face_of_corner, next_corner, corner_vert, label, parts)
 
 
 def _triangles(arrays, sizes, face_start, corner_vert):
-    """Triangles whose planes are the faces' planes: (t, 3) vertex ids, their faces, and for quads
-    the other triangles that a non-planar quad may be split into.
+    """Triangles whose planes are the faces' planes: (t, 3) vertex ids, their faces, and each quad's
+    check (q, 2): its row in the triangles and its fourth corner.
 
     A triangle is itself; a quad (0, 1, 2, 3) gives (0, 1, 2), and its fourth
-    corner is checked against that plane: if it lies off it, the quad also
-    gives (0, 2, 3), (0, 1, 3) and (1, 2, 3), so that whichever way Blender
-    splits it, its planes are counted. Faces of more corners use Blender's own
-    triangles (MeshArrays.triangles).
+    corner is checked against that plane: if it lies off it, the quad's other
+    triangles (0, 2, 3), (0, 1, 3) and (1, 2, 3) count too (OTHER_SPLITS), so that
+    whichever way Blender splits it, its planes are counted. Faces of more corners
+    use Blender's own triangles (MeshArrays.triangles).
     """
     if len(sizes) and sizes.max() > 4:
         if arrays.triangles is None:
             raise ValueError("a face has more than four corners: pass Blender's triangles")
         triangles = np.asarray(arrays.triangles, dtype=np.int64)
-        return triangles, np.asarray(arrays.triangle_faces, dtype=np.int64), np.zeros((0, 3), dtype=np.int64), \
-            np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+        return triangles, np.asarray(arrays.triangle_faces, dtype=np.int64), np.zeros((0, 2), dtype=np.int64)
     faces = np.flatnonzero((sizes == 3) | (sizes == 4))
     corners = lambda which, offsets: corner_vert[face_start[which][:, None] + np.array(offsets)]  # noqa: E731
     triangles = corners(faces, (0, 1, 2)).reshape(-1, 3)
     quads = np.flatnonzero(sizes[faces] == 4)  # rows of `triangles` that are quads
     fourth = corner_vert[face_start[faces[quads]] + 3]
-    quad_faces = faces[quads]
-    others = np.concatenate([corners(quad_faces, o) for o in ((0, 2, 3), (0, 1, 3), (1, 2, 3))]).reshape(-1, 3)
-    return triangles, faces, others, np.tile(quad_faces, 3), np.column_stack((quads, fourth)) if len(quads) else \
-        np.zeros((0, 2), dtype=np.int64)
+    return triangles, faces, np.column_stack((quads, fourth)) if len(quads) else np.zeros((0, 2), dtype=np.int64)
 
 
 # A quad whose fourth corner lies off the plane of its first three by more than
 # this (of r) has its other triangulations counted too (Blender's float32 UV
 # spheres: below 3e-7).
 NON_PLANAR_TOLERANCE = 1e-6
+# A quad (0, 1, 2, 3)'s triangles other than (0, 1, 2).
+OTHER_SPLITS = np.array([(0, 2, 3), (0, 1, 3), (1, 2, 3)])
 
 
-def _planes(xyz, triangles, centre):
-    """Signed distance from the centre of each triangle's plane (m, t) and its unit normal (3 arrays (m, t)).
+def _planes(a, b, c):
+    """Of triangles with corners a, b and c (each (3, ...): x, y and z about the fitted centre): each
+    triangle's plane's signed distance from the centre, its normal (3, ...) and that normal's length.
 
-    xyz: the positions' x, y and z as three (m, n) arrays (cheaper to gather
-    than (m, n, 3)); nan where a triangle has no area, so no plane.
+    The normal is (b - a) x (c - a), not normalised; the distance is nan where a
+    triangle has no area, so no plane.
     """
-    corner = [[c[:, triangles[:, k]] for c in xyz] for k in range(3)]
-    (ax, ay, az), (bx, by, bz), (cx, cy, cz) = corner
-    ux, uy, uz = bx - ax, by - ay, bz - az
-    vx, vy, vz = cx - ax, cy - ay, cz - az
-    nx, ny, nz = uy * vz - uz * vy, uz * vx - ux * vz, ux * vy - uy * vx
-    length = np.sqrt(nx * nx + ny * ny + nz * nz)
+    u, v = b - a, c - a
+    normal = np.empty_like(u)
+    for axis, (i, j) in enumerate(((1, 2), (2, 0), (0, 1))):  # (u x v)[axis] = u_i v_j - u_j v_i
+        np.multiply(u[i], v[j], out=normal[axis])
+        normal[axis] -= u[j] * v[i]
+    length = np.sqrt(np.einsum("i...,i...->...", normal, normal))
     with np.errstate(invalid="ignore", divide="ignore"):
-        nx, ny, nz = nx / length, ny / length, nz / length
-        signed = nx * (ax - centre[:, 0:1]) + ny * (ay - centre[:, 1:2]) + nz * (az - centre[:, 2:3])
-    return signed, (nx, ny, nz)
+        signed = np.einsum("i...,i...->...", normal, a) / length
+    return signed, normal, length
 
 
-def fit_positions(vertices, part, local):
-    """The sphere of one part's positions, stacked over m meshes of one topology.
+# Meshes whose plane arrays hold about this many triangles are fitted in one block: 16,384 float64s
+# (128 KiB) an array keep a block's two dozen temporaries in the 2 MiB L2 cache of a core. Fitting
+# 500 UV spheres of 32 x 16 in blocks of 32 meshes instead of all at once took a third of the time for
+# the planes (measured, bpy 5.0.1 and Blender 3.4's numpy 1.24); the fits do not depend on the blocks.
+BLOCK_TRIANGLES = 16_384
 
-    vertices: (m, n, 3) positions in part-local vertex ids; local: mesh -> part-local ids.
+
+@dataclass
+class PartStack:
+    """The index arrays of parts of as many vertices, triangles, quads and radius carriers, stacked (one
+    row a part), so that the parts of meshes of different topologies are fitted in one pass (Blender 3.4
+    orders the faces of its UV spheres differently for different radii: 500 radii made 37 topologies,
+    each fitted apart before)."""
+
+    carriers: np.ndarray  # (R, c)
+    corners: np.ndarray  # (3, R, t)
+    quad_rows: np.ndarray  # (R, q)
+    quad_fourth: np.ndarray  # (R, q)
+
+    @classmethod
+    def of(cls, parts):
+        return cls(np.stack([part.carriers for part in parts]), np.stack([part.corners for part in parts], axis=1),
+                   np.stack([part.quad_rows for part in parts]), np.stack([part.quad_fourth for part in parts]))
+
+
+def part_shape(part):
+    """Parts of equal shapes stack into one PartStack."""
+    return len(part.vertex_ids), part.corners.shape[1], len(part.quad_rows), len(part.carriers)
+
+
+def fit_positions(vertices, parts, part_of_row):
+    """The spheres of m parts' positions, fitted in blocks of rows (BLOCK_TRIANGLES).
+
+    vertices: (m, n, 3), each row the positions of one part's vertices (Part.vertex_ids, in that order);
+    parts: the PartStack of the parts; part_of_row: (m,) each row's part (a row of the stack).
     Returns (centre (m, 3), radius (m,), inner (m,), outer (m,), spread (m,), inside (m,) bool).
     """
+    block = max(1, BLOCK_TRIANGLES // max(1, parts.corners.shape[2]))
+    blocks = [_fit_block(vertices[start:start + block], parts, part_of_row[start:start + block])
+              for start in range(0, len(vertices), block)]
+    return tuple(np.concatenate(values) for values in zip(*blocks))
+
+
+def _fit_block(vertices, parts, part_of_row):
+    """fit_positions of one block of rows."""
+    m, n = vertices.shape[:2]
+    row = np.arange(m)[:, None]
     mean = vertices.mean(axis=1, keepdims=True)
     x = vertices - mean
     # Least squares: |x|^2 = 2 c.x + k is linear in (c, k); with x centred on its
@@ -282,48 +340,57 @@ def fit_positions(vertices, part, local):
     except np.linalg.LinAlgError:  # a flat part (it fails rule 3 afterwards)
         offset = 0.5 * np.matmul(np.linalg.pinv(gram), moment)[..., 0]
     centre = mean[:, 0] + offset
-    # The radius-carrying vertices: those of the rarest face count (a UV sphere's
-    # poles, an ico sphere's 12 corners; ties: the larger face count).
-    values, counts = np.unique(part.valence, return_counts=True)
-    carriers = np.flatnonzero(part.valence == values[np.flatnonzero(counts == counts.min())[-1]])
-    carrier_mean = vertices[:, carriers].mean(axis=1)
-    reach = np.linalg.norm(vertices[:, carriers[0]] - centre, axis=1)
+    carriers = parts.carriers[part_of_row]
+    carrier_positions = vertices[row, carriers]
+    carrier_mean = carrier_positions.mean(axis=1)
+    reach = np.linalg.norm(carrier_positions[:, 0] - centre, axis=1)
     symmetric = np.linalg.norm(carrier_mean - centre, axis=1) <= SYMMETRIC_CENTRE_TOLERANCE * reach
     centre = np.where(symmetric[:, None], carrier_mean, centre)
-    distance = np.sqrt(np.einsum("mni,mni->mn", vertices - centre[:, None], vertices - centre[:, None]))
-    radius = distance[:, carriers].max(axis=1)
+    relative = vertices - centre[:, None]
+    distance = np.sqrt(np.einsum("mni,mni->mn", relative, relative))
+    radius = distance[row, carriers].max(axis=1)
     with np.errstate(invalid="ignore", divide="ignore"):
         spread = (distance.max(axis=1) - distance.min(axis=1)) / (radius + np.linalg.norm(centre, axis=1))
         outer = distance.max(axis=1) / radius
-    xyz = (vertices[..., 0], vertices[..., 1], vertices[..., 2])
-    triangles = local[part.triangles]
-    signed, (nx, ny, nz) = _planes(xyz, triangles, centre)
+    # x, y and z each contiguous, all rows' vertices in one (3, m n) array (row k's vertex i in column
+    # k n + i): gathering a triangle corner of every row is one take.
+    about = np.ascontiguousarray(relative.transpose(2, 0, 1)).reshape(3, m * n)
+    corners = [np.take(about, parts.corners[k][part_of_row] + row * n, axis=1) for k in range(3)]  # (3, m, t)
+    signed, normal, length = _planes(*corners)
     outward, inward, nearest = _sides(signed)
-    checks = part.quad_checks
-    if len(checks):
-        rows, fourth, first = checks[:, 0], local[checks[:, 1]], triangles[checks[:, 0], 0]
-        off = sum(n[:, rows] * (c[:, fourth] - c[:, first]) for n, c in zip((nx, ny, nz), xyz))
-        with np.errstate(invalid="ignore", divide="ignore"):
-            bent = np.flatnonzero(np.where(np.isnan(off), 0.0, np.abs(off)).max(axis=1) / radius > NON_PLANAR_TOLERANCE)
-        if len(bent):
-            # Only the meshes with a quad off its plane: their planes and those of every other split.
-            more = _sides(_planes(tuple(c[bent] for c in xyz), local[part.other_triangles], centre[bent])[0])
-            outward[bent] &= more[0]
-            inward[bent] &= more[1]
-            nearest[bent] = np.minimum(nearest[bent], more[2])
+    if parts.quad_rows.shape[1]:
+        # A quad's fourth corner off the plane of its first three: n.(fourth - first) / |n|, over r.
+        quads = parts.quad_rows[part_of_row] + row * signed.shape[1]  # into the (m t) triangles of the block
+        triangle_corners = lambda array: np.take(array.reshape(len(array), -1), quads, axis=1)  # noqa: E731
+        off = np.take(about, parts.quad_fourth[part_of_row] + row * n, axis=1) - triangle_corners(corners[0])
+        off = np.abs(np.einsum("i...,i...->...", triangle_corners(normal), off))
+        with np.errstate(invalid="ignore"):
+            bent_mesh, bent_quad = np.nonzero(
+                off > NON_PLANAR_TOLERANCE * radius[:, None] * np.take(length, quads))
+        if len(bent_mesh):
+            # Only the quads off their plane: the planes of their other splits, the nearest per mesh.
+            bent_part = part_of_row[bent_mesh]
+            bent_rows = parts.quad_rows[bent_part, bent_quad]
+            quad = np.concatenate((parts.corners[:, bent_part, bent_rows], parts.quad_fourth[None, bent_part, bent_quad]))
+            other = quad[OTHER_SPLITS].transpose(1, 2, 0) + bent_mesh[:, None] * n  # (corner, bent quad, split)
+            more = _sides(_planes(*(np.take(about, other[k], axis=1) for k in range(3)))[0])
+            starts = np.flatnonzero(np.concatenate(([True], bent_mesh[1:] != bent_mesh[:-1])))
+            meshes = bent_mesh[starts]
+            outward[meshes] &= np.logical_and.reduceat(more[0], starts)
+            inward[meshes] &= np.logical_and.reduceat(more[1], starts)
+            nearest[meshes] = np.minimum(nearest[meshes], np.minimum.reduceat(more[2], starts))
     with np.errstate(invalid="ignore", divide="ignore"):
         inner = nearest / radius
     return centre, radius, inner, outer, spread, outward | inward
 
 
 def _sides(signed):
-    """Per mesh, of the signed plane distances (m, t) (nan: no plane): whether the centre is inside
-    every plane facing out, inside every plane facing in, and the nearest plane's distance."""
-    with np.errstate(invalid="ignore"):
-        missing = np.isnan(signed)
-        outward = np.where(missing, np.inf, signed).min(axis=1) > 0
-        inward = np.where(missing, -np.inf, signed).max(axis=1) < 0
-        nearest = np.where(missing, np.inf, np.abs(signed)).min(axis=1)
+    """Per row of the signed plane distances (rows, t) (nan: no plane): whether the centre is inside
+    every plane facing out, inside every plane facing in, and the nearest plane's distance (fmin and
+    fmax pass over the nan)."""
+    outward = np.fmin.reduce(signed, axis=1, initial=np.inf) > 0
+    inward = np.fmax.reduce(signed, axis=1, initial=-np.inf) < 0
+    nearest = np.fmin.reduce(np.abs(signed), axis=1, initial=np.inf)
     return outward, inward, nearest
 
 
@@ -353,54 +420,70 @@ def geometric_reason(radius, inner, spread, inside):
 
 
 def fit_meshes(meshes):
-    """fit_mesh for many meshes at once: meshes of one topology (once their vertices are numbered
-    alike: numbered_by_corners) are fitted in one numpy pass.
+    """fit_mesh for many meshes at once: the parts of all meshes of equal shapes (part_shape) are fitted
+    in one numpy pass, and meshes of one topology (once their vertices are numbered alike:
+    numbered_by_corners) share its computation.
 
     meshes: MeshArrays. Returns, per mesh, a list of SphereFit (one per part) or
     the NotASphere it raised (not raised here, so that one bad mesh costs no other).
     """
-    results = [None] * len(meshes)
-    groups = {}
     numberings = {}  # corner_vert's bytes -> (the order of the vertices, their numbers): one per numbering
     meshes = [numbered_by_corners(arrays, numberings) for arrays in meshes]
+    groups = {}
     for index, arrays in enumerate(meshes):
-        key = topology_key(arrays)
-        groups.setdefault(key, []).append(index)
+        groups.setdefault(topology_key(arrays), []).append(index)
+    failed = {}  # mesh -> a NotASphere of the whole mesh
+    verdicts = {}  # mesh -> per part: the structural or geometric reason, or the SphereFit
+    parts_of = {}  # mesh -> its Topology's parts
+    stacks = {}  # part_shape -> [(part, its number in its mesh, the meshes, their positions of its vertices)]
     for indices in groups.values():
         shape = topology(meshes[indices[0]])
-        positions = np.stack([meshes[i].positions for i in indices]).astype(np.float64)
-        fits = [[] for _ in indices]
-        errors = [None] * len(indices)
-        if not shape.parts:
-            for j in range(len(indices)):
-                errors[j] = NotASphere("it has no faces")
+        positions = np.stack([meshes[i].positions for i in indices])
         finite = np.isfinite(positions).all(axis=(1, 2))
-        for j in np.flatnonzero(~finite):
-            errors[j] = NotASphere("a vertex position is not finite (NaN or infinite)")
-        positions[~finite] = 0.0
-        for part in shape.parts:
-            local = np.full(shape.n_vertices, -1)
-            local[part.vertex_ids] = np.arange(len(part.vertex_ids))
-            reason = structural_reason(len(part.vertex_ids), part.closed and len(part.triangles) > 0)
-            if reason is not None:
-                verdicts = [reason] * len(indices)
-            else:
-                centre, radius, inner, outer, spread, inside = fit_positions(
-                    positions[:, part.vertex_ids], part, local)
-                verdicts = [geometric_reason(radius[j], inner[j], spread[j], inside[j]) for j in range(len(indices))]
-            for j, reason in enumerate(verdicts):
-                if errors[j] is not None:
-                    continue
-                if reason is not None:
-                    prefix = f"one of its {len(shape.parts)} parts: " if len(shape.parts) > 1 else ""
-                    errors[j] = NotASphere(prefix + reason)
-                    continue
-                material = meshes[indices[j]].face_material
-                fits[j].append(SphereFit(
-                    centre[j], float(radius[j]), float(inner[j]), float(outer[j]),
-                    int(material[part.faces[0]]) if material is not None else 0, part.faces))
         for j, index in enumerate(indices):
-            results[index] = errors[j] if errors[j] is not None else fits[j]
+            if not finite[j]:
+                failed[index] = NotASphere("a vertex position is not finite (NaN or infinite)")
+            elif not shape.parts:
+                failed[index] = NotASphere("it has no faces")
+            else:
+                verdicts[index], parts_of[index] = [None] * len(shape.parts), shape.parts
+        rows = np.flatnonzero(finite)
+        for number, part in enumerate(shape.parts):
+            reason = structural_reason(len(part.vertex_ids), part.closed and part.corners.shape[1] > 0)
+            if reason is not None:
+                for j in rows:
+                    verdicts[indices[j]][number] = reason
+            elif len(rows):
+                stacks.setdefault(part_shape(part), []).append(
+                    (part, number, [indices[j] for j in rows], positions[rows][:, part.vertex_ids]))
+    for jobs in stacks.values():
+        stacked = {}  # id(part) -> its row in the PartStack
+        for part, _, _, _ in jobs:
+            stacked.setdefault(id(part), (len(stacked), part))
+        parts = PartStack.of([part for _, part in stacked.values()])
+        part_of_row = np.concatenate([np.full(len(owners), stacked[id(part)][0]) for part, _, owners, _ in jobs])
+        centre, radius, inner, outer, spread, inside = fit_positions(
+            np.concatenate([vertices for _, _, _, vertices in jobs]).astype(np.float64), parts, part_of_row)
+        k = 0
+        for part, number, owners, _ in jobs:
+            for index in owners:
+                reason = geometric_reason(radius[k], inner[k], spread[k], inside[k])
+                material = meshes[index].face_material
+                verdicts[index][number] = reason if reason is not None else SphereFit(
+                    centre[k], float(radius[k]), float(inner[k]), float(outer[k]),
+                    int(material[part.faces[0]]) if material is not None else 0, part.faces)
+                k += 1
+    results = []
+    for index in range(len(meshes)):
+        if index in failed:
+            results.append(failed[index])
+            continue
+        reason = next((verdict for verdict in verdicts[index] if isinstance(verdict, str)), None)
+        if reason is None:
+            results.append(verdicts[index])
+        else:
+            count = len(parts_of[index])
+            results.append(NotASphere((f"one of its {count} parts: " if count > 1 else "") + reason))
     return results
 
 
@@ -420,12 +503,7 @@ def numbered_by_corners(arrays, numberings=None):
     key = (n, corner_vert.tobytes())
     known = None if numberings is None else numberings.get(key)
     if known is None:
-        used, first = np.unique(corner_vert, return_index=True)
-        unused = np.ones(n, dtype=bool)
-        unused[used] = False
-        order = np.concatenate((used[np.argsort(first)], np.flatnonzero(unused)))
-        number = np.empty(n, dtype=np.int64)
-        number[order] = np.arange(n)
+        order, number = first_use_numbering(corner_vert, n)
         if numberings is not None:
             numberings[key] = order, number
     else:
@@ -433,6 +511,29 @@ def numbered_by_corners(arrays, numberings=None):
     triangles = None if arrays.triangles is None else number[np.asarray(arrays.triangles, dtype=np.int64)]
     return MeshArrays(np.asarray(arrays.positions)[order], number[corner_vert], arrays.face_sizes, triangles,
                       arrays.triangle_faces, arrays.face_material)
+
+
+def first_use_numbering(corner_vert, n):
+    """(order, number) of n vertices named by corner_vert (int64): `order` lists the vertices in the order
+    the corners first name them, then those no corner names (in their own order); number[order[k]] = k.
+
+    A stable sort of the corners by vertex (stable_order) starts each vertex's run at its first corner;
+    the vertices sorted by their first corners (a vertex no corner names after every corner) are the
+    order. 500 UV spheres of 32 x 16: 18 ms against 30-35 ms for np.unique's first indices and their
+    argsort (numpy 1.24 and 1.26, load 4-7).
+    """
+    corners = len(corner_vert)
+    by_vertex = stable_order(corner_vert, n)
+    sorted_vertices = corner_vert[by_vertex]
+    run_starts = np.empty(corners, dtype=bool)
+    run_starts[:1] = True
+    np.not_equal(sorted_vertices[1:], sorted_vertices[:-1], out=run_starts[1:])
+    first = np.arange(corners, corners + n)  # each vertex's first corner; past the corners, in order, if none
+    first[sorted_vertices[run_starts]] = by_vertex[run_starts]
+    order = stable_order(first, corners + n)
+    number = np.empty(n, dtype=np.int64)
+    number[order] = np.arange(n)
+    return order, number
 
 
 def fit_mesh(arrays):

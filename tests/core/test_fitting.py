@@ -16,7 +16,7 @@ import pytest
 
 from raytrace_addon.blender.fitting import (
     MIN_INNER_RADIUS_FRACTION, PRISM_BOUND, MeshArrays, NotASphere, connected_parts, fit_mesh, fit_meshes,
-    lowest_neighbours_at, lowest_neighbours_sorted, world_shapes,
+    first_use_numbering, lowest_neighbours_at, lowest_neighbours_sorted, stable_order, world_shapes,
 )
 from raytrace_addon.blender import fitting
 from raytrace_addon.core.errors import UserError
@@ -283,19 +283,119 @@ def test_meshes_numbered_differently_are_one_topology_and_fit_as_before(monkeypa
         np.testing.assert_array_equal(fit.faces, fits[0][0].faces)
 
 
+def rule_inner_fraction(vertices, faces, centre, radius):
+    """d_min by the rule of docs/scene.md, face by face: a triangle's plane; a quad's first three corners'
+    plane, and the planes of all four of its triangles when its fourth corner lies more than
+    NON_PLANAR_TOLERANCE r off that plane. Also returns how many quads were so bent."""
+    def plane_distance(a, b, c):
+        normal = np.cross(b - a, c - a)
+        return abs(np.dot(normal / np.linalg.norm(normal), a - centre))
+    nearest, bent = math.inf, 0
+    for face in faces:
+        p = vertices[list(face)]
+        splits = [(0, 1, 2)]
+        if len(face) == 4:
+            normal = np.cross(p[1] - p[0], p[2] - p[0])
+            if abs(np.dot(normal / np.linalg.norm(normal), p[3] - p[0])) > fitting.NON_PLANAR_TOLERANCE * radius:
+                splits += [(0, 2, 3), (0, 1, 3), (1, 2, 3)]
+                bent += 1
+        nearest = min([nearest] + [plane_distance(*p[list(split)]) for split in splits])
+    return nearest / radius, bent
+
+
+def twisted_uv_sphere(segments, rings, moves):
+    """A UV sphere with some vertices moved radially: {vertex: factor} (1 + 5e-5 stays within the spread
+    tolerance and bends the quads around the vertex; 1 + 1e-7 bends none of them beyond 1e-6 r)."""
+    v, faces = uv_sphere(segments, rings)
+    v = v.copy()
+    for vertex, factor in moves.items():
+        v[vertex] *= factor
+    return v, faces
+
+
+# Vertex 20 (ring 1) and 45 (ring 2) of a 16 x 8 sphere are on 4 quads each, and on no quad together.
+@pytest.mark.parametrize("moves, bent_quads", [({20: 1 + 5e-5}, 4), ({20: 1 + 5e-5, 45: 1 - 4e-5, 60: 1 + 1e-7}, 8),
+                                               ({33: 1 + 1e-7}, 0)])
+def test_a_quad_off_its_plane_counts_its_other_splits_and_only_it(moves, bent_quads):
+    v, faces = twisted_uv_sphere(16, 8, moves)
+    fit = fit_of(v, faces)
+    expected, bent = rule_inner_fraction(v, faces, fit.centre, fit.radius)
+    # The same planes in another order of operations: a few float64 roundings of numbers of order 1 (EXACT).
+    assert fit.inner_radius_fraction == pytest.approx(expected, rel=EXACT)
+    assert bent == bent_quads
+
+
 def test_a_mesh_fits_alike_whatever_meshes_it_is_fitted_with(monkeypatch):
-    # Only a mesh with a quad off its plane counts that quad's other splits: its neighbour in the pass does not.
+    # Only a quad off its plane counts its other splits: neither the other quads of its mesh nor its
+    # neighbour in the pass do.
     v, faces = uv_sphere(16, 8)
-    twisted = v.copy()
-    twisted[20] *= 1.0 + 5e-5
+    twisted, _ = twisted_uv_sphere(16, 8, {20: 1 + 5e-5})
     plain, bent = mesh(v, faces), mesh(twisted, faces)
     (plain_alone,), (bent_alone,) = fit_mesh(plain), fit_mesh(bent)
-    meshes_of_each_plane_pass = []
+    corners_of_each_plane_pass = []
     original = fitting._planes
-    monkeypatch.setattr("raytrace_addon.blender.fitting._planes", lambda xyz, triangles, centre:
-                        meshes_of_each_plane_pass.append(len(xyz[0])) or original(xyz, triangles, centre))
+    monkeypatch.setattr("raytrace_addon.blender.fitting._planes", lambda a, b, c:
+                        corners_of_each_plane_pass.append(a.shape) or original(a, b, c))
     (plain_with,), (bent_with,) = fit_meshes([plain, bent])
-    assert meshes_of_each_plane_pass == [2, 1]  # the faces' planes of both; the other splits of the bent one
+    _, bent_quads = rule_inner_fraction(twisted, faces, bent_alone.centre, bent_alone.radius)
+    # The faces' planes of both meshes; then the other 3 splits of the bent quads alone.
+    assert corners_of_each_plane_pass == [(3, 2, len(faces)), (3, bent_quads, 3)] and bent_quads == 4
     for alone, together in ((plain_alone, plain_with), (bent_alone, bent_with)):
         assert together.inner_radius_fraction == alone.inner_radius_fraction
         assert together.radius == alone.radius and np.array_equal(together.centre, alone.centre)
+
+
+def test_parts_of_different_topologies_and_one_shape_fit_in_one_pass_as_alone(monkeypatch):
+    # Blender 3.4 orders a UV sphere's faces differently for different radii: other topologies, one shape
+    # (as many vertices, triangles, quads and radius carriers), fitted in one pass with each part's own indices.
+    v, faces = uv_sphere(24, 12)
+    rng = np.random.default_rng(3)
+    shuffled = [[faces[k] for k in rng.permutation(len(faces))] for _ in range(3)]
+    twisted, _ = twisted_uv_sphere(24, 12, {30: 1 + 5e-5})  # a bent part among them
+    meshes = [mesh(v * (1.0 + k), order) for k, order in enumerate(shuffled)] + [mesh(twisted, faces)]
+    meshes.append(mesh(*uv_sphere(16, 8)))  # another shape: a pass of its own
+    alone = [fit_mesh(arrays)[0] for arrays in meshes]
+    passes = []
+    monkeypatch.setattr("raytrace_addon.blender.fitting.fit_positions",
+                        lambda vertices, parts, part_of_row, original=fitting.fit_positions:
+                        passes.append((len(vertices), len(parts.carriers))) or original(vertices, parts, part_of_row))
+    together = fit_meshes(meshes)
+    assert sorted(passes) == [(1, 1), (4, 4)]  # four parts of four topologies in one pass; the 16 x 8 alone
+    for one, (fit,) in zip(alone, together):
+        # numpy's batched reductions may round a pass of 4 and a pass of 1 an ulp apart (EXACT).
+        assert fit.radius == pytest.approx(one.radius, rel=EXACT)
+        np.testing.assert_allclose(fit.centre, one.centre, rtol=0, atol=EXACT * (1.0 + fit.radius))
+        assert fit.inner_radius_fraction == pytest.approx(one.inner_radius_fraction, rel=EXACT)
+        assert fit.outer_radius_fraction == pytest.approx(one.outer_radius_fraction, rel=EXACT)
+        np.testing.assert_array_equal(fit.faces, one.faces)
+    expected, bent = rule_inner_fraction(twisted, faces, together[3][0].centre, together[3][0].radius)
+    assert bent == 4 and together[3][0].inner_radius_fraction == pytest.approx(expected, rel=EXACT)
+
+
+def plain_first_use_numbering(corner_vert, n):
+    """first_use_numbering by its definition, corner by corner."""
+    order, named = [], set()
+    for vertex in corner_vert.tolist():
+        if vertex not in named:
+            order.append(vertex)
+            named.add(vertex)
+    return np.array(order + [vertex for vertex in range(n) if vertex not in named])
+
+
+# Below 2^16 vertices the corners are sorted as uint16 (by radix); above, as int64.
+@pytest.mark.parametrize("n", [1, 5, 300, 1 << 16, (1 << 16) + 1, 70_000])
+def test_the_first_use_numbering_is_its_definition(n):
+    rng = np.random.default_rng(n)
+    corners = rng.integers(max(0, n - 400), n, size=min(3 * n, 900))  # vertices named again and again, others never
+    order, number = first_use_numbering(corners, n)
+    np.testing.assert_array_equal(order, plain_first_use_numbering(corners, n))
+    np.testing.assert_array_equal(number[order], np.arange(n))
+    np.testing.assert_array_equal(stable_order(corners, n), np.argsort(corners, kind="stable"))
+
+
+def test_connected_parts_beyond_the_uint16_sort():
+    # The edge ends of a graph of more than 2^16 vertices are sorted as int64: the same labels.
+    rng = np.random.default_rng(9)
+    n = 70_000
+    edges = np.concatenate((rng.integers(0, n, size=(3000, 2)), [[69_999, 2], [65_536, 69_999]]))
+    np.testing.assert_array_equal(connected_parts(n, edges, lowest_neighbours_sorted), scatter_minimum_parts(n, edges))
