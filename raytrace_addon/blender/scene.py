@@ -12,6 +12,7 @@ from collections import OrderedDict
 from dataclasses import dataclass, field
 
 import bpy
+import mathutils
 import numpy as np
 
 from ..core import Camera, Lights, Materials, SceneData, Shapes
@@ -44,6 +45,26 @@ class SceneReading:
     sources: tuple = ()
     notes: list = field(default_factory=list)
     light_names: tuple = ()
+
+
+def _matrix_has_buffer():
+    try:
+        memoryview(mathutils.Matrix())
+    except TypeError:
+        return False
+    return True
+
+
+MATRIX_HAS_BUFFER = _matrix_has_buffer()
+
+
+def matrix_array(matrix):
+    """A mathutils Matrix as a float64 array, as np.array(matrix) gives it. Blender 3.4's Matrix has no
+    buffer interface, and numpy reads it number by number: 9.5 us a 4 x 4 matrix, against 2.4 us by
+    rows (Blender 5.0's, a buffer: 0.9 us)."""
+    if MATRIX_HAS_BUFFER:
+        return np.array(matrix, dtype=np.float64)
+    return np.array([row[:] for row in matrix], dtype=np.float64)
 
 
 # --- camera -----------------------------------------------------------------
@@ -588,7 +609,7 @@ def read_scene(scene, depsgraph=None, camera=None):
             continue
         if not render_depsgraph and left_out_of_renders(instance, original, visible_objects):
             continue
-        matrix = np.array(instance.matrix_world, dtype=np.float64)
+        matrix = matrix_array(instance.matrix_world)
         if not np.isfinite(matrix).all():
             out.skip(name, "its transform is not finite (a NaN or infinite location, rotation or scale)")
             continue

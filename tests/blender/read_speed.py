@@ -2,14 +2,15 @@
 every object (none re-modelled). A measurement, not a test (timings on shared machines are
 not assertions):
 
-    python tests/blender/read_speed.py [--copies | --shared] [--root CHECKOUT]
-    blender -b --factory-startup --python tests/blender/read_speed.py -- [--copies | --shared] [--root CHECKOUT]
+    python tests/blender/read_speed.py [--copies | --shared] [--rounds N] [--root CHECKOUT]
+    blender -b --factory-startup --python tests/blender/read_speed.py -- [--copies | --shared] [--rounds N] [--root CHECKOUT]
 
 Each of the 500 objects is a 32 x 16 UV sphere with its own mesh, of its own radius, and its own
 material, a Principled BSDF, placed at random: 500 geometries to fit. --copies: the meshes are
 copies of one unit sphere (as Shift+D makes them: one geometry to fit); --shared: one mesh and one
-material for all. Prints the best of three rounds: the CPU time of the reading thread, beside the
-process's CPU time and the wall time (a loaded machine stretches the wall time, not the CPU time).
+material for all. Prints the best of N rounds (default 3; more on a loaded machine, where other
+processes on the same cores stretch even the CPU time of a run): the CPU time of the reading thread,
+beside the process's CPU time and the wall time (a loaded machine stretches the wall time most).
 A first read starts with nothing kept (scene.clear_caches).
 """
 
@@ -83,7 +84,7 @@ def main():
     shared, copies = "--shared" in args, "--copies" in args
     scene = build(shared, copies)
     first, second = [], []
-    for _ in range(3):
+    for _ in range(int(args[args.index("--rounds") + 1]) if "--rounds" in args else 3):
         # An older checkout (--root, to compare with) keeps only the fits.
         (reader.clear_caches if hasattr(reader, "clear_caches") else reader.FITS.clear)()
         move_all(scene, 0.01)

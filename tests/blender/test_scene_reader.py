@@ -13,11 +13,12 @@ from conftest import (
 
 import bmesh  # noqa: E402
 from integration_scenes import snapshot  # noqa: E402
-from mathutils import Vector  # noqa: E402
+from mathutils import Matrix, Vector  # noqa: E402
 
 from raytrace_addon import trace_scene
 from raytrace_addon.blender.convert import AREA_FACTOR, POINT_FACTOR, SUN_FACTOR, surface_terms
-from raytrace_addon.blender.scene import read_scene, render_notes
+from raytrace_addon.blender import scene as scene_module
+from raytrace_addon.blender.scene import matrix_array, read_scene, render_notes
 from raytrace_addon.core import Settings
 from raytrace_addon.core.shading import AREA
 
@@ -29,6 +30,21 @@ def reading(scene):
 def look_at_origin(scene, distance=10.0, **data):
     """A camera on -y looking at the origin, +z up."""
     return add_camera(scene, (0.0, -distance, 0.0), (math.pi / 2, 0.0, 0.0), **data)
+
+
+@pytest.mark.parametrize("has_buffer", (False, True))
+def test_matrices_are_read_as_numpy_reads_them(monkeypatch, has_buffer):
+    # By rows (Blender 3.4's Matrix has no buffer interface) and through the buffer where there is one:
+    # both the float32 entries, exactly.
+    if has_buffer and not scene_module.MATRIX_HAS_BUFFER:
+        pytest.skip("this Blender's Matrix has no buffer interface")
+    monkeypatch.setattr(scene_module, "MATRIX_HAS_BUFFER", has_buffer)
+    rng = np.random.default_rng(4)
+    for _ in range(20):
+        matrix = Matrix([list(row) for row in rng.normal(scale=1e3, size=(4, 4))])
+        got = matrix_array(matrix)
+        assert got.dtype == np.float64 and np.array_equal(got, np.array([list(row) for row in matrix]))
+        assert np.array_equal(got, np.array(matrix, dtype=np.float64))
 
 
 # --- sphere recognition -------------------------------------------------------
