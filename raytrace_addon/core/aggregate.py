@@ -189,8 +189,8 @@ class Aggregate:
         b = b[overlap]
         r0, r1 = (np.maximum(b[:, 2], batch.j0) - batch.j0) * k, (np.minimum(b[:, 3], batch.j1) - batch.j0) * k
         c0, c1 = (np.maximum(b[:, 0], batch.i0) - batch.i0) * k, (np.minimum(b[:, 1], batch.i1) - batch.i0) * k
-        for s, rows0, rows1, cols0, cols1 in zip(overlap.tolist(), r0.tolist(), r1.tolist(), c0.tolist(), c1.tolist()):
-            yield s, slice(rows0, rows1), slice(cols0, cols1)
+        for s, *ends in zip(overlap.tolist(), r0.tolist(), r1.tolist(), c0.tolist(), c1.tolist()):
+            yield s, slice(ends[0], ends[1]), slice(ends[2], ends[3])
 
     def _camera_hits(self, batch):
         camera, shapes = batch.camera, self.shapes
@@ -203,11 +203,19 @@ class Aggregate:
             rays = batch.rays(rows)
             k = index.ravel()[rows]
             t = camera_grid.hit_distances(frames, shapes, k, rays)
-            # A silhouette ray the grid counted as a hit and the per-ray formula not: a miss.
             met = np.isfinite(t)
             if not met.all():
-                rows, k, t = rows[met], k[met], t[met]
-                rays = rays.subset(met)
+                # A silhouette ray the grid counted as a hit on a shape and the per-ray formula not
+                # may meet what lies behind it: the general path traces it again.
+                again = rows[~met]
+                found = HitRecord.found(np.full(len(again), np.inf), np.full(len(again), MISS, dtype=np.int32))
+                self._nearest_shapes(batch.rays(again), None, found)
+                behind = np.flatnonzero(found.hit)
+                rows, k, t = (np.r_[rows[met], again[behind]], np.r_[k[met], found.object_index[behind]],
+                              np.r_[t[met], found.distance[behind]])
+                order = np.argsort(rows, kind="stable")
+                rows, k, t = rows[order], k[order], t[order]
+                rays = batch.rays(rows)
             offsets = vectors.rows(frames.offset, k)  # e - c of each ray's sphere, as complete_hits takes it
         else:
             rays = batch.rays()

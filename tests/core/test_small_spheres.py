@@ -12,7 +12,8 @@ the grid to them. Nothing looser than equality is justified.
 import numpy as np
 import pytest
 
-from raytrace_addon.core import Camera, Lights, Materials, SceneData, Settings, Shapes, look_at, render
+from raytrace_addon.bench import sweep
+from raytrace_addon.core import MISS, Camera, Lights, Materials, SceneData, Settings, Shapes, look_at, render
 from raytrace_addon.core.accel import camera_grid
 from raytrace_addon.core.camera import pixel_rays
 from raytrace_addon.core.integrator import shade
@@ -101,3 +102,32 @@ def test_spheres_smaller_than_a_sample_spacing_can_all_be_missed():
     expected = nearest_hit(tiny, rays).object_index.reshape(camera.ny, camera.nx)
     np.testing.assert_array_equal(result.object_index, expected)
     assert (expected >= 0).sum() < 20  # next to no sample meets them
+
+
+def test_a_silhouette_ray_the_grid_alone_counts_as_a_hit_sees_what_is_behind(monkeypatch):
+    """10,000 sub-pixel spheres over a ground, float32 textbook roots: the grid's rearranged
+    discriminant and the per-ray one disagree at many silhouettes. Where the grid picks a sphere the
+    per-ray formula misses, the ray is traced again by the general path and meets the ground behind
+    (it became a miss, the background, before), so no pixel the definitions see something on is
+    empty. (The grid picking one of two spheres the definitions order the other way is the coin
+    flip test_fast_paths leaves out.)"""
+    camera, scene = sweep.thin_sheet(40, 24)
+    settings = Settings(dtype="float32", method="textbook")
+    lost = []
+    per_ray = camera_grid.hit_distances
+
+    def counted(frames, shapes, k, rays):
+        t = per_ray(frames, shapes, k, rays)
+        lost.append(int((~np.isfinite(t)).sum()))
+        return t
+
+    monkeypatch.setattr(camera_grid, "hit_distances", counted)
+    result = render(camera, scene, settings, outputs=OUTPUTS)
+    rays = pixel_rays(camera, 0, camera.nx, 0, camera.ny, 1)
+    expected = nearest_hit(scene.shapes, rays, settings.method, settings.float_type)
+    seen = expected.object_index.reshape(camera.ny, camera.nx)
+    assert sum(lost) >= 5  # the grid chose spheres the per-ray formula misses
+    assert not ((result.object_index == MISS) & (seen != MISS)).any()
+    agree = result.object_index == seen
+    assert agree.mean() > 0.99
+    np.testing.assert_array_equal(result.distance[agree], expected.distance.reshape(camera.ny, camera.nx)[agree])
