@@ -260,6 +260,7 @@ KINDS = {
     "around camera": (around_the_camera, Settings()),
     "around camera 3x3": (around_the_camera, Settings(samples=3)),
     "sheet 10000": (thin_sheet, Settings()),
+    "sheet 10000 f32 textbook": (thin_sheet, Settings(dtype="float32", method="textbook")),
     "mirror hall 16": (mirror_hall, DEEP),
     "mirror hall 16 f32": (mirror_hall, replace(DEEP, dtype="float32")),
     "transparent 3x3": (around_the_camera, Settings(samples=3, transparent=True)),
