@@ -107,3 +107,34 @@ def test_packets_meet_what_every_shape_meets_for_small_spheres_far_off(method, d
     np.testing.assert_array_equal(aggregate.nearest_hit(rays).object_index,
                                   nearest_hit(shapes, rays, method, dtype).object_index)
     assert 0.01 * m < expected.sum() < 0.5 * m
+
+
+@pytest.mark.parametrize("dtype", [np.float64, np.float32])
+@pytest.mark.parametrize("method", ["robust", "textbook"])
+@pytest.mark.parametrize("light", ["sun", "point"])
+def test_the_lights_cells_block_as_any_hit_past_a_small_sphere_far_off(light, method, dtype):
+    """Shadow rays passing 0.5 .. 3 radii from a sphere of radius 0.01 some 80 from the origin, from
+    points 5 .. 60 before it, towards a sun along the line or a point light beyond: float32 textbook
+    roots meet it off its outline, and the cells (sun: the plane test, lamp: the cones) must meet
+    the same rays."""
+    rng = np.random.default_rng(5)
+    centre, R = np.array([60.0, 40.0, 30.0]), 0.01
+    shapes = Shapes.spheres(np.vstack((centre, rng.uniform(-80, 80, (40, 3)))), np.r_[R, rng.uniform(0.01, 0.05, 40)])
+    light_point = np.array([120.0, 80.0, 60.0])
+    axis = (light_point - centre) / np.linalg.norm(light_point - centre)
+    a = np.cross(axis, [0.0, 0.0, 1.0])
+    a /= np.linalg.norm(a)
+    b = np.cross(axis, a)
+    m = 6000
+    gap, angle = rng.uniform(0.5, 3.0, m) * R, rng.uniform(0.0, 2.0 * np.pi, m)
+    passing = centre + (gap * np.cos(angle))[:, None] * a + (gap * np.sin(angle))[:, None] * b
+    points = passing - rng.uniform(5.0, 60.0, (m, 1)) * axis
+    if light == "sun":
+        rays = ParallelRays(points, np.tile(axis, (m, 1)), np.zeros(m), np.full(m, np.inf))
+    else:
+        to_light = light_point - points
+        distance = np.linalg.norm(to_light, axis=1)
+        rays = RaysToPoint(points, to_light / distance[:, None], np.zeros(m), distance, light_point)
+    expected = any_hit(shapes, rays, method, dtype)
+    np.testing.assert_array_equal(Aggregate(shapes, method, dtype).occluded(rays), expected)
+    assert 0.1 * m < expected.sum() < 0.9 * m

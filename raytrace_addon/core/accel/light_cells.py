@@ -121,16 +121,17 @@ class ParallelBundle:
     l, the sphere's centre lies h = (c - p).l ahead. Robust: the ray meets the
     sphere when its gap to the centre is at most R and the far root
     h + sqrt(R^2 - gap^2) is at least t_min; the gap is the ray's perpendicular
-    distance, as in the robust roots. Textbook: the lecture's B = -2h,
-    C = gap^2 + h^2 - R^2 and D = B^2 - 4AC, with the cancellation that brings.
-    Coordinates are taken about one of the rays' points to keep them small.
+    distance, as in the robust roots. Textbook roots are decided by their own
+    arithmetic (spheres.own_shape_distances): in float32 the lecture's B and C
+    rearranged along l cancel differently (hundreds of rays of 6,000 past a
+    small far sphere). Coordinates are taken about one of the rays' points.
     The points are sorted into PlaneCells, so each sphere meets only the
     points near its disc.
     """
 
     def __init__(self, x, y, z, t_min, frame, origin, rays=None):
         self.x, self.y, self.z = x, y, z  # z: (p - origin).l
-        self.rays = rays  # the ParallelRays themselves, for the exact test of ellipsoids
+        self.rays = rays  # the ParallelRays themselves, for the exact test of ellipsoids and textbook roots
         self.t_min = np.broadcast_to(t_min, x.shape)
         self.frame, self.origin = frame, origin
         self.cells = PlaneCells(x, y)
@@ -162,34 +163,36 @@ class ParallelBundle:
         R64, h_size = R.astype(np.float64), np.abs(cz) + self.z_size
         reach = np.sqrt(R64 * R64 + 16.0 * self.eps * (R64 * R64 + h_size * h_size)) * (1.0 + 1e-3)
         reach += 8.0 * self.eps * (np.abs(cx) + np.abs(cy) + self.cells.size)
-        sphere = shapes.is_sphere[candidates]
-        if not sphere.all():
+        # Robust roots on a sphere: the plane test. Anything else (an ellipsoid, textbook roots,
+        # whose rearrangement along l would round differently): the exact test, a wider reach.
+        planar = shapes.is_sphere[candidates] & (method != TEXTBOOK)
+        if not planar.all():
             # A ray point's offset from the centre: at most the centre's coordinates and the points' spread.
             offset = np.abs(cx) + np.abs(cy) + h_size + self.cells.size
-            reach += np.where(sphere, 0.0, rounding_slack(self.eps, offset + R64, method, shapes.condition[candidates]))
+            reach += np.where(planar, 0.0, rounding_slack(self.eps, offset + R64, method, shapes.condition[candidates]))
             rays = self.rays
         def meet(points, disc):
             points, disc = _open_pairs(points, disc, candidates, skip, blocked)
-            on_sphere = sphere[disc]
-            if not on_sphere.all():
-                rest = np.flatnonzero(~on_sphere)
+            on_plane = planar[disc]
+            if not on_plane.all():
+                rest = np.flatnonzero(~on_plane)
                 ray = points[rest]
                 t = own_shape_distances(shapes, candidates[disc[rest]], vectors.rows(np.asarray(rays.origin), ray),
                                         vectors.rows(np.asarray(rays.direction), ray), rays.t_min[ray],
                                         rays.t_max[ray], method, dtype)
                 blocked[ray[np.isfinite(t)]] = True
-                keep = np.flatnonzero(on_sphere)
+                keep = np.flatnonzero(on_plane)
                 points, disc = points[keep], disc[keep]
-            kept = self._pair_test(points, cx[disc], cy[disc], cz[disc], R[disc], method)
+            kept = self._pair_test(points, cx[disc], cy[disc], cz[disc], R[disc])
             blocked[points[kept]] = True
 
         for points, disc in self.cells.pairs(cx, cy, reach, ignored=_skipped_discs(candidates, skip, len(shapes))):
             meet(points, disc)
 
-    def _pair_test(self, points, cx, cy, cz, R, method):
-        """Which (point, sphere) pairs meet: positions into the pair arrays.
+    def _pair_test(self, points, cx, cy, cz, R):
+        """Which (point, sphere) pairs meet by robust roots: positions into the pair arrays.
 
-        spheres.robust_roots / textbook_roots with d = l, f = p - c written in the frame along l:
+        spheres.robust_roots with d = l, f = p - c written in the frame along l:
         |f_perp|^2 = gap^2, b' = -h, so only the far root's sign against t_min is needed.
         """
         gap2 = self.x[points] - cx
@@ -197,12 +200,6 @@ class ParallelBundle:
         gy = self.y[points] - cy
         gy *= gy
         gap2 += gy
-        if method == TEXTBOOK:
-            h = cz - self.z[points]
-            C = gap2 + h * h - R * R
-            D = 4 * (h * h) - 4 * C
-            with np.errstate(invalid="ignore"):
-                return np.flatnonzero((D >= 0) & (h + np.sqrt(D) / 2 >= self.t_min[points]))
         near = np.flatnonzero(gap2 <= R * R)
         points, R = points[near], R[near]
         g = R * R - gap2[near]
@@ -250,8 +247,10 @@ class ConvergingBundle:
         offset = vectors.norm(centre) + R + self.point_size + float(np.sqrt(self.light @ self.light))
         reach = R + 16.0 * eps * offset
         sphere = shapes.is_sphere[spheres]
-        if not sphere.all():
-            reach += np.where(sphere, 0.0, rounding_slack(eps, offset, method, shapes.condition[spheres]))
+        if method == TEXTBOOK or not sphere.all():
+            # The cone's reach holds robust roots on spheres; textbook roots and ellipsoids round more.
+            reach += np.where(sphere & (method != TEXTBOOK), 0.0,
+                              rounding_slack(eps, offset, method, shapes.condition[spheres]))
         with np.errstate(invalid="ignore", divide="ignore"):
             angle = np.where(D > reach, np.arcsin(np.minimum(1.0, reach / D)), np.pi)
             s = to_centre / D[:, None]
