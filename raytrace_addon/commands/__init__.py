@@ -7,8 +7,10 @@ getting bpy, opening a .blend file and registering the add-on meanwhile.
 
 import contextlib
 import os
+import signal
 import sys
 import tempfile
+import threading
 
 from ..core.errors import UserError
 
@@ -52,12 +54,17 @@ def atomic_output(path):
     check_output(path)
     target = os.path.realpath(path)
     stem, extension = os.path.splitext(os.path.basename(target))
+    temp = None
     try:
-        handle, temp = tempfile.mkstemp(prefix=f".{stem}.", suffix=f".part{extension}", dir=os.path.dirname(target))
-        os.close(handle)
-    except OSError as error:
-        raise CommandError(f"cannot write {path}: {error.strerror}") from None
-    try:
+        # A Ctrl-C between the file's creation and `temp` naming it would leave it behind
+        # (seen once under load): the signal waits until the name is kept.
+        with interrupts_deferred():
+            try:
+                handle, temp = tempfile.mkstemp(prefix=f".{stem}.", suffix=f".part{extension}",
+                                                dir=os.path.dirname(target))
+                os.close(handle)
+            except OSError as error:
+                raise CommandError(f"cannot write {path}: {error.strerror}") from None
         yield temp
         try:
             mode = os.stat(target).st_mode & 0o7777 if os.path.exists(target) else _new_file_mode()
@@ -68,8 +75,32 @@ def atomic_output(path):
         except OSError as error:
             raise CommandError(f"cannot write {path}: {error.strerror}") from None
     finally:
-        if os.path.lexists(temp):
+        if temp is not None and os.path.lexists(temp):
             os.unlink(temp)
+
+
+@contextlib.contextmanager
+def interrupts_deferred():
+    """A Ctrl-C during the block is held back until it ends, then raised as usual. On the main
+    thread only (where Python handles signals), and only where Python's handler is in charge;
+    elsewhere the block runs as it is.
+
+    The Python-level handler is swapped, not the signal mask: a signal sent to the process goes
+    to any thread that does not block it (numpy's OpenBLAS threads), and Python then raises on
+    the main thread whatever that thread's mask.
+    """
+    # None: a handler set outside Python (Blender's own, inside Blender), which Python cannot restore.
+    if threading.current_thread() is not threading.main_thread() or signal.getsignal(signal.SIGINT) is None:
+        yield
+        return
+    caught = []
+    previous = signal.signal(signal.SIGINT, lambda *_: caught.append(True))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    if caught:
+        signal.raise_signal(signal.SIGINT)  # to the handler there was: KeyboardInterrupt, as a rule
 
 
 def require_bpy(purpose):
