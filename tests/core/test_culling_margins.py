@@ -138,3 +138,27 @@ def test_the_lights_cells_block_as_any_hit_past_a_small_sphere_far_off(light, me
     expected = any_hit(shapes, rays, method, dtype)
     np.testing.assert_array_equal(Aggregate(shapes, method, dtype).occluded(rays), expected)
     assert 0.1 * m < expected.sum() < 0.9 * m
+
+
+@pytest.mark.parametrize("dtype", [np.float64, np.float32])
+def test_the_suns_plane_test_leaves_rays_grazing_an_outline_to_the_exact_test(dtype):
+    """Sun rays passing a sphere within 64 ulps of its outline: the plane test's gap (in the frame
+    along l) and the robust roots' (f_perp in world space) round differently there, so such pairs
+    go to the exact test; before, 0.5-3% of them (float64) and half (float32) differed from any_hit."""
+    rng = np.random.default_rng(9)
+    centre, R = rng.uniform(-20, 20, 3), 1.7
+    shapes = Shapes.spheres(np.vstack((centre, rng.uniform(-30, 30, (5, 3)))), np.r_[R, rng.uniform(0.1, 1, 5)])
+    l = rng.normal(size=3)
+    l /= np.linalg.norm(l)
+    a = np.cross(l, [0.0, 0.0, 1.0])
+    a /= np.linalg.norm(a)
+    b = np.cross(l, a)
+    m = 20000
+    angle = rng.uniform(0.0, 2.0 * np.pi, m)
+    r = R * (1.0 + rng.integers(-64, 65, m) * np.finfo(np.float64).eps)
+    outline = centre + (r * np.cos(angle))[:, None] * a + (r * np.sin(angle))[:, None] * b
+    points = outline - rng.uniform(1, 10, (m, 1)) * l
+    rays = ParallelRays(points, np.tile(l, (m, 1)), np.zeros(m), np.full(m, np.inf))
+    expected = any_hit(shapes, rays, "robust", dtype)
+    np.testing.assert_array_equal(Aggregate(shapes, "robust", dtype).occluded(rays), expected)
+    assert 0.2 * m < expected.sum() < 0.8 * m

@@ -166,11 +166,16 @@ class ParallelBundle:
         # Robust roots on a sphere: the plane test. Anything else (an ellipsoid, textbook roots,
         # whose rearrangement along l would round differently): the exact test, a wider reach.
         planar = shapes.is_sphere[candidates] & (method != TEXTBOOK)
+        # A ray point's offset from the centre: at most the centre's coordinates and the points' spread.
+        offset = np.abs(cx) + np.abs(cy) + h_size + self.cells.size
         if not planar.all():
-            # A ray point's offset from the centre: at most the centre's coordinates and the points' spread.
-            offset = np.abs(cx) + np.abs(cy) + h_size + self.cells.size
             reach += np.where(planar, 0.0, rounding_slack(self.eps, offset + R64, method, shapes.condition[candidates]))
-            rays = self.rays
+        # The plane test and the robust roots round differently: within this much of the outline (in
+        # gap^2) or of the far root meeting t_min, the exact test decides (twice 16 eps of the squares).
+        band64 = 32.0 * self.eps * (R64 * R64 + offset * offset)
+        reach = np.maximum(reach, np.sqrt(R64 * R64 + band64))  # the cells pair every pair in the band
+        band = band64.astype(dtype)
+        rays = self.rays
         def meet(points, disc):
             points, disc = _open_pairs(points, disc, candidates, skip, blocked)
             on_plane = planar[disc]
@@ -183,28 +188,38 @@ class ParallelBundle:
                 blocked[ray[np.isfinite(t)]] = True
                 keep = np.flatnonzero(on_plane)
                 points, disc = points[keep], disc[keep]
-            kept = self._pair_test(points, cx[disc], cy[disc], cz[disc], R[disc])
+            kept, unsure = self._pair_test(points, cx[disc], cy[disc], cz[disc], R[disc], band[disc])
             blocked[points[kept]] = True
+            if len(unsure):
+                ray = points[unsure]
+                t = own_shape_distances(shapes, candidates[disc[unsure]], vectors.rows(np.asarray(rays.origin), ray),
+                                        vectors.rows(np.asarray(rays.direction), ray), rays.t_min[ray],
+                                        rays.t_max[ray], method, dtype)
+                blocked[ray[np.isfinite(t)]] = True
 
         for points, disc in self.cells.pairs(cx, cy, reach, ignored=_skipped_discs(candidates, skip, len(shapes))):
             meet(points, disc)
 
-    def _pair_test(self, points, cx, cy, cz, R):
-        """Which (point, sphere) pairs meet by robust roots: positions into the pair arrays.
+    def _pair_test(self, points, cx, cy, cz, R, band):
+        """(pairs that meet, pairs to decide by the exact test): positions into the pair arrays.
 
         spheres.robust_roots with d = l, f = p - c written in the frame along l:
-        |f_perp|^2 = gap^2, b' = -h, so only the far root's sign against t_min is needed.
+        |f_perp|^2 = gap^2, b' = -h, so only the far root's sign against t_min is needed. A pair
+        within `band` of either decision's edge is left to the exact test.
         """
         gap2 = self.x[points] - cx
         gap2 *= gap2
         gy = self.y[points] - cy
         gy *= gy
         gap2 += gy
-        near = np.flatnonzero(gap2 <= R * R)
-        points, R = points[near], R[near]
-        g = R * R - gap2[near]
+        R2 = R * R
+        near = np.flatnonzero(gap2 <= R2 + band)
+        points, band = points[near], band[near]
+        g = R2[near] - gap2[near]
         h = (cz[near] - self.z[points]) - self.t_min[points]  # along - t_min
-        return near[(h >= 0) | (g >= h * h)]
+        unsure = (np.abs(g) <= band) | ((h < 0) & (np.abs(g - h * h) <= band))
+        meets = ~unsure & (g > 0) & ((h >= 0) | (g >= h * h))
+        return near[meets], near[unsure]
 
 
 class ConvergingBundle:
