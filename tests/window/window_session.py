@@ -279,12 +279,17 @@ def panels(scene):
     scene.raytrace.view_mode = "NORMALS"
     before = len(windows)
     notes.forget(scene) if hasattr(notes, "forget") else notes._last.pop(scene.name_full, None)
+    # 2 x 2 samples: a render of a few seconds, over which the window's own timer calls (one a
+    # redraw, 0.2 to 1.6 s here) look for tile threads several times (at 1 sample it was over
+    # within 2 of them once).
+    samples, scene.raytrace.samples = scene.raytrace.samples, 2
     with bpy.context.temp_override(window=window, area=properties):
         bpy.ops.raytrace.render_image("INVOKE_DEFAULT")
     image = bpy.data.images.get("Raytrace")
     # The modal render remembers the render's notes when its last tile is in.
     alive = []  # tile threads found alive at each of the session's timer calls (the window's own time)
     took = yield from wait_until(lambda: sampled(alive) and notes.recall(scene) is not None, 60.0)
+    scene.raytrace.samples = samples
     yield 0.5
     editors = [(w, a) for w in windows for a in w.screen.areas if a.type == "IMAGE_EDITOR"
                and a.spaces.active.image is not None and a.spaces.active.image.name == "Raytrace"]
