@@ -181,17 +181,15 @@ def grid_hits(camera, shapes, frames, U, V, rectangles):
     # The robust roots of a clear sphere never need A = |D|^2.
     A = grid_A(Ud, Vd, frames.delta) if textbook or not frames.clear.all() else None
     kernel = textbook_tau if textbook else robust_tau
-    rectangles = list(rectangles)
-    small = [r for r in rectangles
-             if shapes.is_sphere[r[0]] and (r[1].stop - r[1].start) * (r[2].stop - r[2].start) <= SMALL_RECTANGLE]
+    small, large = [], []
+    for r in rectangles:
+        is_small = shapes.is_sphere[r[0]] and (r[1].stop - r[1].start) * (r[2].stop - r[2].start) <= SMALL_RECTANGLE
+        (small if is_small else large).append(r)
     drawn = -1  # the largest shape index drawn so far
     if small:
         small_sphere_hits(frames, kernel, Ud, Vd, small, best, index)
         drawn = max(r[0] for r in small)
-        rectangles = [r for r in rectangles
-                      if not (shapes.is_sphere[r[0]]
-                              and (r[1].stop - r[1].start) * (r[2].stop - r[2].start) <= SMALL_RECTANGLE)]
-    rectangles = sorted(rectangles, key=lambda r: frames.near[r[0]])
+    rectangles = sorted(large, key=lambda r: frames.near[r[0]])
     U2, V2 = U * U, V * V
     with np.errstate(invalid="ignore", divide="ignore"):
         for k, rows, cols in rectangles:
