@@ -176,26 +176,25 @@ class ParallelBundle:
         reach = np.maximum(reach, np.sqrt(R64 * R64 + band64))  # the cells pair every pair in the band
         band = band64.astype(dtype)
         rays = self.rays
+        origin, direction = np.asarray(rays.origin), np.asarray(rays.direction)
+
+        def decide_exactly(ray, shape):
+            t = own_shape_distances(shapes, shape, vectors.rows(origin, ray), vectors.rows(direction, ray),
+                                    rays.t_min[ray], rays.t_max[ray], method, dtype)
+            blocked[ray[np.isfinite(t)]] = True
+
         def meet(points, disc):
             points, disc = _open_pairs(points, disc, candidates, skip, blocked)
             on_plane = planar[disc]
             if not on_plane.all():
                 rest = np.flatnonzero(~on_plane)
-                ray = points[rest]
-                t = own_shape_distances(shapes, candidates[disc[rest]], vectors.rows(np.asarray(rays.origin), ray),
-                                        vectors.rows(np.asarray(rays.direction), ray), rays.t_min[ray],
-                                        rays.t_max[ray], method, dtype)
-                blocked[ray[np.isfinite(t)]] = True
+                decide_exactly(points[rest], candidates[disc[rest]])
                 keep = np.flatnonzero(on_plane)
                 points, disc = points[keep], disc[keep]
             kept, unsure = self._pair_test(points, cx[disc], cy[disc], cz[disc], R[disc], band[disc])
             blocked[points[kept]] = True
             if len(unsure):
-                ray = points[unsure]
-                t = own_shape_distances(shapes, candidates[disc[unsure]], vectors.rows(np.asarray(rays.origin), ray),
-                                        vectors.rows(np.asarray(rays.direction), ray), rays.t_min[ray],
-                                        rays.t_max[ray], method, dtype)
-                blocked[ray[np.isfinite(t)]] = True
+                decide_exactly(points[unsure], candidates[disc[unsure]])
 
         for points, disc in self.cells.pairs(cx, cy, reach, ignored=_skipped_discs(candidates, skip, len(shapes))):
             meet(points, disc)
