@@ -6,9 +6,8 @@ import os
 import sys
 
 from ..core.errors import UserError
+from ..core.practice import PRACTICE_NAMES as DEMOS
 from . import CommandError, atomic_output, blender_quiet, check_output, open_blend, require_bpy
-
-DEMOS = ("practice1", "practice2", "practice3")
 
 
 def add_arguments(parser):
@@ -17,7 +16,7 @@ def add_arguments(parser):
                         help="the pixel to explain: column I from the left, row J from the bottom")
     parser.add_argument("--ray", type=float, nargs=6, metavar=("OX", "OY", "OZ", "SX", "SY", "SZ"),
                         help="a ray given by its origin e and end point s, p = e + t (s - e)")
-    parser.add_argument("--demo", choices=DEMOS, help="one of the lecture's practice problems")
+    parser.add_argument("--demo", choices=DEMOS, help="one of the lecture's practice problems or the textbook's exercises")
     parser.add_argument("--save", metavar="FILE.blend",
                         help="with --demo: also write the problem as a .blend file, construction drawn (needs bpy)")
     parser.add_argument("--resolution", type=int, nargs=2, metavar=("NX", "NY"),

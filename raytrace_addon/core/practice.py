@@ -15,20 +15,23 @@ a raster. What a problem leaves out is filled in here, and said so in its notes:
 - Practice 3's window is 30 x 20 and its raster 13 x 11, so its pixels are
   30/13 x 20/11 (not square). Its ray has length 25: s = e + 25 (-w), and the
   camera clips at 25.
+- The textbook's exercise 1 (chapter 4) gives a ray and a sphere only: the ray
+  (1, 1, 1) + t(-1, -1, -1), so e = [1, 1, 1], s = e + d = [0, 0, 0], against the
+  unit sphere at the origin. Its camera looks from e at the origin (w = e / |e|,
+  up z, perspective, d = 1, l = b = -1, r = t = 1, 11 x 11 pixels): the centre
+  pixel's viewing ray is the exercise's ray at unit length.
 """
 
 from dataclasses import dataclass
 
 import numpy as np
 
-from .camera import ORTHOGRAPHIC, Camera, CameraError
+from .camera import ORTHOGRAPHIC, Camera, CameraError, look_at
 from .errors import SettingError
 from .explain import explain_pixel, explain_ray
 from .scene import SceneData
 from .shading import Lights, Materials
 from .spheres import Shapes
-
-PRACTICE_NAMES = ("practice1", "practice2", "practice3")
 
 
 @dataclass(frozen=True)
@@ -150,7 +153,35 @@ def practice3():
     )
 
 
-PRACTICES = {"practice1": practice1, "practice2": practice2, "practice3": practice3}
+def exercise1():
+    e = np.array([1.0, 1.0, 1.0])
+    d = np.array([-1.0, -1.0, -1.0])
+    u, v, w = look_at(e, (0.0, 0.0, 0.0))
+    camera = Camera(e, u, v, w, -1.0, 1.0, -1.0, 1.0, 11, 11)
+    return Practice(
+        name="exercise1",
+        statement=(
+            "Textbook exercise 1 (FCG ch. 4): what are the ray parameters t of the intersection points "
+            "of the ray (1, 1, 1) + t(-1, -1, -1) and the sphere of radius 1 centred at the origin? "
+            "What are the points?"
+        ),
+        camera=camera,
+        scene=_scene((0.0, 0.0, 0.0), 1.0, w),
+        queries=(("ray", e, e + d),),
+        notes=(
+            "the ray p = e + t d with e = [1, 1, 1], d = [-1, -1, -1] is given by e and s = e + d = [0, 0, 0]; "
+            "its two points are (1 - t)(1, 1, 1) = +-(1/sqrt(3))(1, 1, 1)",
+            "the exercise gives no camera: one at e looking at the origin (up z, perspective, "
+            "l = b = -1, r = t = 1, d = 1, 11 x 11 pixels), whose centre pixel (5, 5) sees along d",
+            _LIGHT_NOTE,
+        ),
+    )
+
+
+# The demos of `explain --demo NAME`: the lecture's practice problems and the textbook's
+# exercises, each a function returning a Practice; add new ones here.
+PRACTICES = {"practice1": practice1, "practice2": practice2, "practice3": practice3, "exercise1": exercise1}
+PRACTICE_NAMES = tuple(PRACTICES)
 
 
 def practice(name):

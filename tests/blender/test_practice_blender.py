@@ -44,8 +44,10 @@ def test_the_reader_gives_back_the_problem(name):
     for axis in ("e", "u", "v", "w"):
         a, b = getattr(got, axis), getattr(want, axis)
         assert np.abs(a - b).max() <= 2 * EPS32 * max(1.0, np.abs(b).max()), axis
+    # A perspective window is read at the distance d Blender's lens gives: the same frustum, l / d.
+    got_d, want_d = (got.d, want.d) if want.projection == "PERSPECTIVE" else (1.0, 1.0)
     for side in ("l", "r", "b", "t"):
-        a, b = getattr(got, side), getattr(want, side)
+        a, b = getattr(got, side) / got_d, getattr(want, side) / want_d
         assert abs(a - b) <= 2 * EPS32 * max(1.0, abs(b)), side
     shapes, expected = reading.data.shapes, problem.scene.shapes
     assert len(shapes) == 1 and reading.skipped == []
@@ -71,6 +73,17 @@ def test_practice3_in_blender_gives_the_lecture_answer():
     parts = {obj[construction.PART_KEY]: obj for obj in construction.find_collection(scene).objects}
     assert np.abs(np.array(parts["s"].location) - (-2, 7, -8)).max() == 0.0
     assert np.abs(np.array(parts["first_hit"].location) - core_ex["nearest"]["p"]).max() <= EPS32 * 17
+
+
+def test_exercise1_in_blender_the_centre_pixel_meets_the_textbook_points():
+    """The camera looks along the exercise's ray: pixel (5, 5) of 11 x 11 hits (1/sqrt(3))(1, 1, 1)
+    and leaves at its opposite (8 EPS32 of the scene's size, 2: the reader's fit of c and R)."""
+    scene, _, _ = practice_scene("exercise1")
+    ex = raytrace_addon.explain_pixel(scene, 5, 5)
+    point = np.full(3, 1.0 / math.sqrt(3.0))
+    assert ex["nearest"]["root"] == "t2"
+    assert np.abs(np.array(ex["nearest"]["p"]) - point).max() <= 8 * EPS32 * 2
+    assert np.abs(np.array(ex["spheres"][0]["P1"]) + point).max() <= 8 * EPS32 * 2
 
 
 @pytest.mark.skipif(os.environ.get("RAYTRACE_INSIDE_BLENDER") == "1",

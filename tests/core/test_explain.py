@@ -79,6 +79,25 @@ def test_practice1_rays_by_origin_and_end_point_both_miss():
     assert list(lecture_pixel_ray(problem.camera, 2, 4)[2]) == second["origin"]
 
 
+def test_exercise1_the_textbook_exercise_gives_its_roots_and_points(capsys):
+    """FCG ch. 4 exercise 1: (1, 1, 1) + t(-1, -1, -1) and the unit sphere: A = 3, B = -6, C = 2,
+    D = 12 exactly; t = 1 -+ 1/sqrt(3) and p = (1 - t)(1, 1, 1) to 4 ulps (one sqrt, one division)."""
+    problem = practice("exercise1")
+    (ex,) = explain_practice(problem)
+    assert ex["origin"] == [1.0, 1.0, 1.0] and ex["d"] == [-1.0, -1.0, -1.0]
+    (s,) = ex["spheres"]
+    assert (s["A"], s["B"], s["C"], s["D"]) == (3.0, -6.0, 2.0, 12.0)
+    assert close(s["t1"], 1 + 1 / math.sqrt(3)) and close(s["t2"], 1 - 1 / math.sqrt(3))
+    assert close(s["P2"], [1 / math.sqrt(3)] * 3) and close(s["P1"], [-1 / math.sqrt(3)] * 3)
+    assert ex["nearest"]["root"] == "t2" and close(ex["nearest"]["p"], s["P2"])
+    # Its camera's centre pixel sees along the exercise's ray.
+    assert close(lecture_pixel_ray(problem.camera, 5, 5)[4], np.array(ex["d"]) / math.sqrt(3))
+    assert main(["explain", "--demo", "exercise1"]) == 0
+    out = capsys.readouterr().out
+    assert "t1 = 1.57735, t2 = 0.42265" in out
+    assert "P1 = [-0.57735, -0.57735, -0.57735], P2 = [0.57735, 0.57735, 0.57735]" in out
+
+
 def demo_pixels(camera, scene, result):
     """One pixel per object seen, a background pixel, and corners."""
     index = result.object_index
