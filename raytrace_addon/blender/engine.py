@@ -15,7 +15,7 @@ from ..core import TileTracer
 from ..core.errors import UserError, internal_error_message
 from . import images, notes, render_gate, viewport
 from .api import scene_settings, skipped_message
-from .scene import read_scene, render_notes
+from .scene import read_scene
 
 ENGINE_ID = "RAYTRACE_EUVW"
 
@@ -154,12 +154,7 @@ class RaytraceRenderEngine(bpy.types.RenderEngine):
             self.report({"ERROR"}, f"raster {camera.nx} x {camera.ny} differs from the render size "
                         f"{self.resolution_x} x {self.resolution_y} (border renders are not supported)")
             return
-        if reading.skipped:
-            self.report({"WARNING"}, skipped_message(reading.skipped))
-        frame_notes = render_notes(reading, settings)
-        notes.remember(scene, frame_notes)
-        for note in frame_notes:
-            self.report({"INFO"}, note)
+        notes.report_render(self.report, scene, reading, settings)
         # One entry per shape, and a last 0 that object index -1 (a miss) picks.
         pass_index = np.array([source["object"].pass_index for source in reading.sources] + [0])
         total = len(tracer.tiles)

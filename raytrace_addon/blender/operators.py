@@ -16,10 +16,10 @@ from bpy.props import EnumProperty, StringProperty
 from ..core import TileTracer
 from . import images, notes, verify
 from ..core.errors import UserError, internal_error_message
-from .api import require_spheres, skipped_message
+from .api import require_spheres
 from .engine import engine_settings
 from .properties import VIEW_MODES
-from .scene import read_scene, render_notes
+from .scene import read_scene
 
 # Aux outputs each view mode needs from the core.
 _OUTPUTS = {
@@ -196,16 +196,12 @@ class RAYTRACE_OT_render_image(bpy.types.Operator):
         wm.progress_end()
 
     def finish_report(self, job, image, context):
-        if job.reading.skipped:
-            self.report({"WARNING"}, skipped_message(job.reading.skipped))
-        job_notes = render_notes(job.reading, job.tracer.settings)
-        notes.remember(context.scene, job_notes)
-        for note in job_notes:  # what the tracer ignores or approximates, such as rough glass
-            self.report({"INFO"}, note)
         if context.window_manager is not None:
             images.show_in_image_editor(image, context.window_manager)
         nx, ny = image.size
         self.report({"INFO"}, f"Rendered {len(job.reading.data.shapes)} spheres into '{image.name}' ({nx} x {ny})")
+        # After it: the status bar shows the last report, the skipped objects' if any.
+        notes.report_render(self.report, context.scene, job.reading, job.tracer.settings)
 
     def internal_error(self, error):
         traceback.print_exc()

@@ -158,8 +158,9 @@ class ConstructionSection:
 
 
 class NotesSection:
+    """Open by default: an object the render left out is named here first, with the reason."""
+
     bl_label = "Render Notes"
-    bl_options = {"DEFAULT_CLOSED"}
 
     def draw(self, context):
         if notes.recall(context.scene) is None:

@@ -494,14 +494,25 @@ class VerifyReport:
     skipped: list = field(default_factory=list)
     image_name: str = None
     notes: list = field(default_factory=list)
+    shapes_traced: int = 0  # the shapes our trace modelled (reading.sources): with none, nothing was verified
 
     @property
     def genuine(self):
         return self.primary_counts["genuine"] + self.shadow_counts["genuine"]
 
     @property
+    def traced_nothing(self):
+        return self.shapes_traced == 0
+
+    @property
     def ok(self):
-        return self.genuine == 0
+        """No genuine mismatch, and something traced: a scene of skipped objects only does not pass."""
+        return self.genuine == 0 and not self.traced_nothing
+
+    def verdict(self):
+        if self.traced_nothing:
+            return "NOTHING TRACED: no object in the scene is one our tracer renders"
+        return "OK" if self.ok else f"{self.genuine} GENUINE MISMATCHES"
 
     @property
     def rays_per_second_blender(self):
@@ -522,7 +533,7 @@ class VerifyReport:
             return ", ".join(f"{name} {c[name]}" for name in CLASSES)
 
         lines = [
-            f"Verify '{self.scene}' ({self.nx} x {self.ny}): {'OK' if self.ok else f'{self.genuine} GENUINE MISMATCHES'}",
+            f"Verify '{self.scene}' ({self.nx} x {self.ny}): {self.verdict()}",
             f"  primary rays {self.primary_rays}: {counts(self.primary_counts)}",
             f"  shadow rays {self.shadow_rays}: {counts(self.shadow_counts)}",
         ]
@@ -544,6 +555,7 @@ class VerifyReport:
     def to_dict(self):
         return {
             "scene": self.scene, "nx": self.nx, "ny": self.ny, "ok": self.ok, "genuine": self.genuine,
+            "shapes_traced": self.shapes_traced,
             "primary_rays": self.primary_rays, "shadow_rays": self.shadow_rays,
             "primary": dict(self.primary_counts), "shadow": dict(self.shadow_counts),
             "worst_fraction": self.worst_fraction,
@@ -897,7 +909,7 @@ def verify_result_steps(result, scene, depsgraph, settings=None, max_rays=None, 
         fraction=frac.reshape(ny, nx), primary_counts=counts_of(cls), shadow_counts=counts_of(shadow_cls),
         primary_rays=len(pixels), shadow_rays=len(shadow_cls), time_blender=seconds + shadow_seconds,
         skipped=list(reading.skipped), unknown_objects=sorted(bl.unknown_objects),
-        camera_mismatches=int(np.count_nonzero(~camera_ok)),
+        camera_mismatches=int(np.count_nonzero(~camera_ok)), shapes_traced=len(reading.sources),
     )
     for name, problem in model.off_mesh:
         report.notes.append(f"'{name}': {problem}, so no silhouette band is allowed for it")
