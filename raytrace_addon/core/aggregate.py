@@ -30,6 +30,10 @@ by the same arithmetic. Tests hold each path to the definitions
 through their bounding spheres (centre, radius), which is all the culling
 uses; the exact test of a pair is the shape's own (a sphere's roots, an
 ellipsoid's in its unit-sphere space).
+
+solids: the scene's flat and convex meshes (core.solids), objects
+len(shapes) + s; with any, core.solid_paths adds them to every answer, and
+without, none of its code runs.
 """
 
 import threading
@@ -41,6 +45,7 @@ from .accel import camera_grid, inside, light_cells, packets
 from .camera import CameraRays, sphere_raster_bounds
 from .hit import MISS, HitRecord
 from .rays import ParallelRays, RaysToPoint, SurfaceRays
+from .solid_paths import SolidPaths
 from .spheres import ROBUST, candidates_in_sweep, complete_hits, nearest_shapes, shape_distances
 
 # Up to this many shapes, testing every shape in turn for nearest hits costs less than sorting
@@ -55,11 +60,15 @@ DENSE_PAIRS = 1 << 15
 class Aggregate:
     """All shapes of a scene, traced in one float type by one root method."""
 
-    def __init__(self, shapes, method=ROBUST, dtype=np.float64, shadow_casters=None):
+    def __init__(self, shapes, method=ROBUST, dtype=np.float64, shadow_casters=None, solids=None):
         self.shapes = shapes
         self.method = method
         self.dtype = dtype
-        casts = np.ones(len(shapes), dtype=bool) if shadow_casters is None else np.asarray(shadow_casters, dtype=bool)
+        n_solids = 0 if solids is None else len(solids)
+        casts = (np.ones(len(shapes) + n_solids, dtype=bool) if shadow_casters is None
+                 else np.asarray(shadow_casters, dtype=bool))
+        self.solid_paths = SolidPaths(self, solids, casts[len(shapes):]) if n_solids else None
+        casts = casts[:len(shapes)]
         self.casters = np.flatnonzero(casts)
         self.all_cast = bool(casts.all())
         self._casts = casts
@@ -98,6 +107,11 @@ class Aggregate:
         For camera rays only the rays that hit are ever built; for the others only
         the hits get a position and a normal.
         """
+        if self.solid_paths is not None:
+            return self.solid_paths.hits_only(rays, skip)
+        return self._sphere_hits_only(rays, skip)
+
+    def _sphere_hits_only(self, rays, skip):
         if isinstance(rays, CameraRays):
             if skip is not None:
                 raise ValueError("camera rays skip no shape")
@@ -137,6 +151,11 @@ class Aggregate:
         """True for each ray that meets a shape within [t_min, t_max] (a shadow ray's question)."""
         if isinstance(rays, CameraRays):
             raise TypeError("occluded() answers for shadow rays, not camera rays")
+        if self.solid_paths is not None:
+            return self.solid_paths.occluded(rays, skip)
+        return self._sphere_occluded(rays, skip)
+
+    def _sphere_occluded(self, rays, skip):
         n = len(rays)
         if n == 0 or len(self.casters) == 0:
             return np.zeros(n, dtype=bool)

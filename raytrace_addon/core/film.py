@@ -27,7 +27,7 @@ from .errors import SettingError
 from .hit import MISS, HitRecord
 from .image import to_8bit
 from .limits import PASS_BYTES, check_memory, check_render_size
-from .spheres import complete_hits
+from .solid_hits import PLANES, complete_scene_hits
 
 # What a render can hand back besides colour; each is (ny, nx[, 3]) and
 # describes the ray through the pixel centre.
@@ -128,7 +128,7 @@ class FramePasses:
     """The pixel-centre passes `outputs` of a finished render, each made on first access, then kept.
 
     Built from the render's hit record (result: a RenderResult of record_outputs(outputs)),
-    its camera and its shapes: position and normal by spheres.complete_hits and
+    its camera and its shapes (and solids): position and normal by solid_hits.complete_scene_hits and
     direction and origin by CameraRays, as the render computes them (bit for bit), a
     band of rows at a time. A pass not in `outputs` is None. Each array handed out is
     the caller's to change: while position or normal are still to be made from the
@@ -137,8 +137,8 @@ class FramePasses:
     already made.
     """
 
-    def __init__(self, camera, shapes, outputs, result, made=None):
-        self.camera, self.shapes = camera, shapes
+    def __init__(self, camera, shapes, outputs, result, made=None, solids=None):
+        self.camera, self.shapes, self.solids = camera, shapes, solids
         self.outputs = tuple(outputs)
         record_outputs(self.outputs)  # unknown names refused now, not on first access
         self.record = None if result is None else (result.distance, result.object_index)
@@ -179,7 +179,7 @@ class FramePasses:
             distance, object_index = (a[j0:j1].ravel() for a in self.record)
             rows = np.flatnonzero(object_index != MISS)
             hits = rays.subset(rows)
-            hit = complete_hits(self.shapes, np.asarray(hits.origin), hits.direction,
-                                HitRecord.found(distance[rows], object_index[rows]))
+            hit = complete_scene_hits(self.shapes, self.solids, PLANES, np.asarray(hits.origin), hits.direction,
+                                      HitRecord.found(distance[rows], object_index[rows]))
             out[j0:j1].reshape(-1, 3)[rows] = getattr(hit, name)
         return out

@@ -8,7 +8,8 @@
 Here it is with every step the plainest one: the viewing rays of all pixels'
 samples (camera.pixel_rays: e, u, v, w, l, r, b, t, d), the first hit of
 each by testing every shape (spheres.nearest_hit: A, B, C, D, t1, t2 and the
-nearest-root rule), and the colour by the integrator (Lambert, ambient,
+nearest-root rule; every triangle of every flat and convex mesh by Cramer's
+rule, triangles.cramer: beta, gamma, t), and the colour by the integrator (Lambert, ambient,
 Blinn-Phong, shadows, mirrors, glass), whose shadow and reflected rays also
 test every shape. With k x k > 1 samples, each sample sees one point of each
 light with an extent (shading.light_strata: soft shadows), as in the renderer.
@@ -21,19 +22,26 @@ import numpy as np
 from .camera import pixel_rays
 from .integrator import Integrator
 from .shading import light_strata
-from .spheres import any_hit, nearest_hit
+from .hit import HitRecord
+from .solid_hits import TRIANGLES, any_solid, complete_scene_hits, nearest_solids
+from .spheres import any_hit, nearest_hit, nearest_shapes
 
 
 class EveryShape:
     """The aggregate's two questions answered by their definitions: every shape against every ray
-    (every shape that casts shadows, for a shadow ray)."""
+    (every shape that casts shadows, for a shadow ray), and every triangle of every solid."""
 
     def __init__(self, scene, method, dtype):
-        self.shapes, self.method, self.dtype = scene.shapes, method, dtype
+        self.shapes, self.solids, self.method, self.dtype = scene.shapes, scene.solids, method, dtype
         self.casters = np.flatnonzero(scene.casts_shadow)
 
     def nearest_hit(self, rays, skip=None):
-        return nearest_hit(self.shapes, rays, self.method, self.dtype, skip)
+        if not len(self.solids):
+            return nearest_hit(self.shapes, rays, self.method, self.dtype, skip)
+        hit = nearest_shapes(self.shapes, rays, self.method, self.dtype, skip, HitRecord.empty(len(rays)))
+        nearest_solids(self.solids, TRIANGLES, rays, skip, hit, len(self.shapes), screen=False)
+        return complete_scene_hits(self.shapes, self.solids, TRIANGLES, np.asarray(rays.origin),
+                                   np.asarray(rays.direction), hit)
 
     def hits_only(self, rays, skip=None):
         hit = self.nearest_hit(rays, skip)
@@ -41,7 +49,12 @@ class EveryShape:
         return rows, rays.subset(rows), hit.take(rows)
 
     def occluded(self, rays, skip=None):
-        return any_hit(self.shapes, rays, self.method, self.dtype, skip, self.casters)
+        n = len(self.shapes)
+        blocked = any_hit(self.shapes, rays, self.method, self.dtype, skip, self.casters[self.casters < n])
+        if len(self.solids):
+            any_solid(self.solids, TRIANGLES, rays, skip, self.casters[self.casters >= n] - n, n, blocked,
+                      screen=False)
+        return blocked
 
 
 def reference_render(camera, scene, settings):

@@ -64,7 +64,8 @@ def tile_costs(camera, scene, tiles):
     cost = np.prod(hi - lo, axis=1).astype(np.float64)
     m = scene.materials
     bouncing = np.flatnonzero((m.km > 0).any(axis=1) | (m.transmission > 0))
-    bounds = sphere_raster_bounds(camera, scene.shapes.centre[bouncing], scene.shapes.radius[bouncing])
+    centres, radii = scene.bounding_spheres()
+    bounds = sphere_raster_bounds(camera, centres[bouncing], radii[bouncing])
     covered = np.zeros(len(tiles))
     step = max(1, (1 << 20) // len(tiles))  # (tile, shape) rectangle pairs at a time: bounded memory
     for first in range(0, len(bounds), step):
@@ -90,7 +91,7 @@ class TileTracer:
         self.outputs = tuple(outputs)
         self.samples_per_axis = int(settings.samples)
         self.aggregate = Aggregate(scene.shapes, settings.method, settings.float_type,
-                                   shadow_casters=scene.casts_shadow)
+                                   shadow_casters=scene.casts_shadow, solids=scene.solids)
         self.integrator = Integrator(scene, settings, self.aggregate)
         lights = scene.lights
         # Lights with an extent are sampled, one point per sample, only when there are k x k > 1 samples.

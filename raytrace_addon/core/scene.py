@@ -11,29 +11,47 @@ import numpy as np
 from .errors import check_choice, check_count, check_flag
 from .limits import MAX_REFLECTION_DEPTH, MAX_SAMPLES, MAX_TRANSMISSION_DEPTH
 from .shading import Lights, Materials
+from .solids import KIND_NAMES, Solids
 from .spheres import METHODS, ROBUST, Shapes
 
 
 @dataclass
 class SceneData:
+    """The scene's objects: the spheres and ellipsoids (shapes) first, then the flat and convex
+    solids (solids: object len(shapes) + s); materials, names and casts_shadow have a row per object."""
+
     shapes: Shapes
     materials: Materials
     lights: Lights = field(default_factory=Lights)
     ambient: np.ndarray = field(default_factory=lambda: np.zeros(3))  # Ia
     background: np.ndarray = field(default_factory=lambda: np.zeros(3))
     names: tuple = ()
-    casts_shadow: np.ndarray = None  # (n,) bool per shape; None: every shape casts shadows
+    casts_shadow: np.ndarray = None  # (n,) bool per object; None: every object casts shadows
+    solids: Solids = None  # None: none
 
     def __post_init__(self):
-        n = len(self.shapes)
+        if self.solids is None:
+            self.solids = Solids.empty()
+        n = self.n_objects
         self.casts_shadow = (np.ones(n, dtype=bool) if self.casts_shadow is None
                              else np.broadcast_to(np.asarray(self.casts_shadow, dtype=bool), (n,)).copy())
         self.ambient = np.asarray(self.ambient, dtype=np.float64).reshape(3)
         self.background = np.asarray(self.background, dtype=np.float64).reshape(3)
-        if len(self.materials.kd) != len(self.shapes):
-            raise ValueError("one material per shape is needed")
+        if len(self.materials.kd) != n:
+            raise ValueError("one material per object (shape or solid) is needed")
         if not self.names:
-            self.names = tuple(f"sphere_{k}" for k in range(len(self.shapes)))
+            self.names = tuple(f"sphere_{k}" for k in range(len(self.shapes))) + tuple(
+                f"{KIND_NAMES[int(kind)]}_{s}" for s, kind in enumerate(self.solids.kind))
+
+    @property
+    def n_objects(self):
+        """Spheres and solids: the rows of materials, names and casts_shadow."""
+        return len(self.shapes) + len(self.solids)
+
+    def bounding_spheres(self):
+        """(centres (n, 3), radii (n,)) of every object: the spheres' own, the solids' bounding ones."""
+        return (np.concatenate((self.shapes.centre, self.solids.centre)),
+                np.concatenate((self.shapes.radius, self.solids.radius)))
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,76 @@
+"""A ray against a flat polygon: the plane equation, then the point-in-polygon test (FCG 4.4.3).
+
+The plane n . x = h meets the ray e + t d at
+
+    t = (h - n . e) / (n . d)
+
+(no hit where n . d = 0: the ray runs along the plane). The hit point p is
+then written in the plane's 2-D frame (origin o, axes u and v: x = (p - o) . u,
+y = (p - o) . v) and tested against the mesh's outline by the even-odd rule: a
+ray from p along +x crosses the outline's edges an odd number of times just
+when p is inside. The outline is every edge that only one face uses, so a hole
+(a Grid with faces deleted, a filled ring) is outside, and a polygon needs not
+be convex.
+"""
+
+import numpy as np
+
+from .vectors import dot
+
+# (ray, edge) pairs tested at once: bounded memory whatever the outline.
+PAIRS = 1 << 20
+
+
+def plane_t(normal, h, origin, direction):
+    """t = (h - n . e) / (n . d) for each ray (nan or inf where the ray runs along the plane)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return (h - dot(origin, normal)) / dot(direction, normal)
+
+
+def frame_coordinates(frame, points):
+    """(x, y) of points (n, 3) in a plane's frame (origin, u, v)."""
+    relative = points - frame[0]
+    return dot(relative, frame[1]), dot(relative, frame[2])
+
+
+def inside_outline(edges, x, y):
+    """True where (x, y) lies inside the outline (E, 4: ax, ay, bx, by) by the even-odd rule.
+
+    An edge is crossed when it straddles the line through the point (one end
+    above, one not: each vertex counts on one side only, so a vertex is never
+    counted twice) and meets that line right of the point.
+    """
+    inside = np.zeros(len(x), dtype=bool)
+    if len(edges) == 0:
+        return inside
+    step = max(1, PAIRS // len(edges))
+    ax, ay, bx, by = (edges[:, i] for i in range(4))
+    for first in range(0, len(x), step):
+        px, py = x[first:first + step, None], y[first:first + step, None]
+        straddles = (ay > py) != (by > py)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            crossing = ax + (py - ay) * (bx - ax) / (by - ay)
+        crossed = straddles & (px < crossing)
+        inside[first:first + step] = np.count_nonzero(crossed, axis=1) % 2 == 1
+    return inside
+
+
+def flat_distances(normal, h, frame, edges, origin, direction, t_min, t_max):
+    """Distance along each ray to the polygon (inf where it is missed or out of [t_min, t_max])."""
+    n = len(direction)
+    origin = np.broadcast_to(origin, (n, 3))
+    t = plane_t(normal, h, origin, direction)
+    in_range = np.flatnonzero((t >= t_min) & (t <= t_max))
+    out = np.full(n, np.inf)
+    if len(in_range) == 0:
+        return out
+    t_in = t[in_range]
+    points = origin[in_range] + t_in[:, None] * direction[in_range]
+    met = inside_outline(edges, *frame_coordinates(frame, points))
+    out[in_range[met]] = t_in[met]
+    return out
+
+
+def facing_normal(normal, direction):
+    """The plane's normal on the side each ray comes from (a flat shape is two-sided)."""
+    return np.where((dot(direction, normal) > 0)[:, None], -normal, normal)

@@ -1,0 +1,139 @@
+"""The solids' exact tests behind one interface, and their part of a hit record.
+
+Two ways to decide a (ray, solid) pair, each with its distance and its normal:
+
+- PLANES, the renderer's: a flat solid's plane equation and outline
+  (core.polygons), a convex one's half-spaces (core.polyhedra);
+- TRIANGLES, the reference's: every triangle of the mesh by Cramer's rule
+  (core.triangles), the nearest one's normal (outward for a convex solid).
+
+nearest_solids and any_solid are the definitions over every solid (screened
+by the bounding sphere, which drops no pair that could meet); complete_scene_hits
+fills position and normal of a record whose objects are spheres and solids
+(solid s is object n_spheres + s). The normal of a solid's hit is found again
+from the ray and its distance by the same test, so every path that found the
+distance reports the same normal.
+"""
+
+import numpy as np
+
+from . import vectors
+from .hit import MISS
+from .polygons import facing_normal, flat_distances
+from .polyhedra import convex_distances, hit_faces
+from .solids import FLAT
+from .spheres import complete_hits, may_meet
+from .triangles import triangle_hits, triangle_normals
+
+# How often the solids' code has run in this process (tests count it: a scene of spheres only runs none).
+CALLS = {"solid": 0}
+
+
+class PlaneTests:
+    """The renderer's exact test of a solid: planes and outlines."""
+
+    @staticmethod
+    def distances(solids, s, origin, direction, t_min, t_max):
+        CALLS["solid"] += 1
+        normals, h = solids.planes(s)
+        if solids.kind[s] == FLAT:
+            return flat_distances(normals[0], h[0], solids.frame[s], solids.outline(s), origin, direction,
+                                  t_min, t_max)
+        return convex_distances(normals, h, origin, direction, t_min, t_max)
+
+    @staticmethod
+    def normals(solids, s, origin, direction, t):
+        normals, h = solids.planes(s)
+        if solids.kind[s] == FLAT:
+            return facing_normal(normals[0], direction)
+        return normals[hit_faces(normals, h, origin, direction, t)]
+
+
+class TriangleTests:
+    """The reference's exact test of a solid: every triangle by Cramer's rule."""
+
+    @staticmethod
+    def distances(solids, s, origin, direction, t_min, t_max):
+        CALLS["solid"] += 1
+        return triangle_hits(solids.triangles_of(s), origin, direction, t_min, t_max)[0]
+
+    @staticmethod
+    def normals(solids, s, origin, direction, t):
+        triangles = solids.triangles_of(s)
+        _, which = triangle_hits(triangles, origin, direction, t, t)
+        normal = triangle_normals(triangles)[np.maximum(which, 0)]
+        if solids.kind[s] == FLAT:
+            return facing_normal(normal, direction)
+        outward = vectors.dot(normal, triangles[np.maximum(which, 0), 0] - solids.centre[s]) >= 0
+        return np.where(outward[:, None], normal, -normal)
+
+
+PLANES, TRIANGLES = PlaneTests(), TriangleTests()
+
+
+def solid_candidates(solids, s, origin, direction, rows):
+    """The rows (of `rows`) whose rays (origin and direction (n, 3)) may meet solid s's bounding sphere."""
+    near = may_meet(vectors.rows(origin, rows), vectors.rows(direction, rows), solids.centre[s], solids.radius[s],
+                    np.float64)
+    return rows[near]
+
+
+def nearest_solids(solids, tests, rays, skip, found, first_index, screen=True):
+    """Each ray's nearest solid where it is nearer than found.distance: into found.distance and
+    found.object_index (solid s as object first_index + s)."""
+    n = len(rays)
+    origin = np.broadcast_to(np.asarray(rays.origin), (n, 3))
+    direction = np.asarray(rays.direction)
+    every = np.arange(n)
+    for s in range(len(solids)):
+        rows = every if skip is None else every[skip != first_index + s]
+        if screen:
+            rows = solid_candidates(solids, s, origin, direction, rows)
+        if len(rows) == 0:
+            continue
+        t = tests.distances(solids, s, vectors.rows(origin, rows), vectors.rows(direction, rows),
+                            rays.t_min[rows], rays.t_max[rows])
+        closer = t < found.distance[rows]
+        found.distance[rows[closer]] = t[closer]
+        found.object_index[rows[closer]] = first_index + s
+    return found
+
+
+def any_solid(solids, tests, rays, skip, casters, first_index, blocked, screen=True):
+    """blocked |= meets one of the solids `casters` (indices into solids) within [t_min, t_max]."""
+    n = len(rays)
+    origin = np.broadcast_to(np.asarray(rays.origin), (n, 3))
+    direction = np.asarray(rays.direction)
+    for s in casters:
+        rows = np.flatnonzero(~blocked if skip is None else ~blocked & (skip != first_index + s))
+        if screen and len(rows):
+            rows = solid_candidates(solids, s, origin, direction, rows)
+        if len(rows) == 0:
+            continue
+        t = tests.distances(solids, s, vectors.rows(origin, rows), vectors.rows(direction, rows),
+                            rays.t_min[rows], rays.t_max[rows])
+        blocked[rows[np.isfinite(t)]] = True
+    return blocked
+
+
+def complete_scene_hits(shapes, solids, tests, origin, direction, hit, offsets=None):
+    """spheres.complete_hits for a record of spheres and solids (in place): the solids' rows by
+    their own test's normal, the hit point o + t d as for spheres."""
+    n_spheres = len(shapes)
+    k = hit.object_index
+    solid_rows = np.flatnonzero(k >= n_spheres)
+    if len(solid_rows) == 0:
+        return complete_hits(shapes, origin, direction, hit, offsets)
+    kept = k[solid_rows].copy()
+    k[solid_rows] = MISS
+    complete_hits(shapes, origin, direction, hit, offsets)
+    k[solid_rows] = kept
+    o = origin if np.ndim(origin) == 1 or len(origin) != len(hit) else vectors.rows(origin, solid_rows)
+    d = vectors.rows(direction, solid_rows)
+    t = hit.distance[solid_rows]
+    hit.position[solid_rows] = o + t[:, None] * d
+    for s in np.unique(kept - n_spheres):
+        mine = np.flatnonzero(kept == n_spheres + s)
+        o_s = o if np.ndim(o) == 1 else o[mine]
+        hit.normal[solid_rows[mine]] = tests.normals(solids, s, o_s, d[mine], t[mine])
+    return hit

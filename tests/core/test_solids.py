@@ -1,0 +1,202 @@
+"""Flat polygons and convex polyhedra (core.solids) against their definitions and the reference.
+
+The renderer decides a (ray, solid) pair by planes (a polygon's plane equation
+and outline, a polyhedron's half-spaces); the reference renderer by every
+triangle of the mesh with Cramer's rule. Both are exact up to float64 rounding:
+for rays drawn at random (none within 1e-9 of an edge, but with probability
+about 1e-7) they name the same object, and their distances agree to a few
+float64 ulps of the scene's scale (|e| + the distance: 1e-12 of it is over a
+thousand ulps).
+"""
+
+import numpy as np
+import pytest
+
+from raytrace_addon.core import Settings, render, solid_hits
+from raytrace_addon.core.aggregate import Aggregate
+from raytrace_addon.core.camera import CameraRays, pixel_rays
+from raytrace_addon.core.demo import demo_camera, demo_scene
+from raytrace_addon.core.integrator import secondary_rays
+from raytrace_addon.core.rays import ParallelRays, Rays, RaysToPoint
+from raytrace_addon.core.reference import EveryShape, reference_render
+from raytrace_addon.core.scene import SceneData
+from raytrace_addon.core.shading import Lights, Materials
+from raytrace_addon.core.solids import CONVEX, FLAT, SolidError, Solids, box_part, faces_part, prism_part, rectangle_part
+from raytrace_addon.core.spheres import Shapes
+from raytrace_addon.core.triangles import cramer
+
+SCALE_TOLERANCE = 1e-12
+
+
+def unit(v):
+    v = np.asarray(v, dtype=np.float64)
+    return v / np.linalg.norm(v, axis=-1, keepdims=True)
+
+
+def mixed_scene():
+    """Spheres on a ground plane with a cube, a rotated box, a 16-sided prism and a flat ring (each
+    a little above the ground: faces in one plane are a tie either test may break its own way)."""
+    turn = np.array([[np.cos(0.5), -np.sin(0.5), 0], [np.sin(0.5), np.cos(0.5), 0], [0, 0, 1]])
+    ring = [(-3, -3, 0.01), (-1, -3, 0.01), (-1, -1, 0.01), (-3, -1, 0.01),
+            (-2.5, -2.5, 0.01), (-1.5, -2.5, 0.01), (-1.5, -1.5, 0.01), (-2.5, -1.5, 0.01)]
+    ring_faces = [(0, 1, 5, 4), (1, 2, 6, 5), (2, 3, 7, 6), (3, 0, 4, 7)]  # a square with a square hole
+    solids = Solids.of([rectangle_part((0, 0, 0), (10, 0, 0), (0, 10, 0)), box_part((1.5, 1.5, 0.51), (0.5, 0.5, 0.5)),
+                        box_part((-1.5, 2.0, 0.61), (0.3, 0.6, 0.6), turn), prism_part(16, 0.5, 1.0, (2.5, -1.0, 0.52)),
+                        faces_part(FLAT, ring, ring_faces)])
+    shapes = Shapes.spheres([(0, 0, 1), (-2.2, 0.8, 0.7), (0.5, -2.0, 0.4)], [1.0, 0.7, 0.4])
+    n = len(shapes) + len(solids)
+    kd = np.tile((0.6, 0.5, 0.4), (n, 1))
+    km = np.zeros((n, 3))
+    km[1] = 0.8  # a mirror sphere
+    transmission = np.zeros(n)
+    transmission[len(shapes) + 1] = 1.0  # a glass cube
+    materials = Materials(kd=kd, ks=np.full((n, 3), 0.3), p=np.full(n, 32.0), km=km, transmission=transmission)
+    lights = Lights.from_list([{"kind": "SUN", "P": (1.0, 1.0, 1.0), "direction": (-0.4, 0.5, -0.75)},
+                               {"kind": "POINT", "P": (12.0, 12.0, 14.0), "position": (3.0, -4.0, 4.0)}])
+    return SceneData(shapes, materials, lights, ambient=(0.2, 0.2, 0.3), background=(0.2, 0.2, 0.3), solids=solids)
+
+
+# --- the exact tests ----------------------------------------------------------
+
+
+def test_cramer_solves_the_lectures_exercise():
+    """FCG ch. 4's exercise: (1, 1, 1) + t (-1, -1, -1) against (1, 0, 0), (0, 1, 0), (0, 0, 1)."""
+    beta, gamma, t, _ = cramer(np.eye(3)[None], np.ones((1, 3)), -np.ones((1, 3)))
+    np.testing.assert_allclose([beta[0, 0], gamma[0, 0], t[0, 0]], [1 / 3, 1 / 3, 2 / 3], rtol=1e-15)
+
+
+def test_a_box_is_met_at_its_faces_from_outside_and_inside():
+    solids = Solids.of([box_part((0, 0, 0), (1, 2, 3))])
+    origin = np.array([(-5, 0, 0), (0, 0, 0), (0, 5, 0), (0, 5, 0), (0, 0, 10)], dtype=float)
+    direction = unit([(1, 0, 0), (0, 0, 1), (0, -1, 0), (1, 0, 0), (0, 0, -1)])
+    t = solid_hits.PLANES.distances(solids, 0, origin, direction, np.zeros(5), np.full(5, np.inf))
+    np.testing.assert_array_equal(t, [4.0, 3.0, 3.0, np.inf, 7.0])
+    normal = solid_hits.PLANES.normals(solids, 0, origin[[0, 1, 4]], direction[[0, 1, 4]], t[[0, 1, 4]])
+    np.testing.assert_array_equal(normal, [(-1, 0, 0), (0, 0, 1), (0, 0, 1)])
+
+
+def test_a_flat_ring_has_a_hole_and_two_sides():
+    scene = mixed_scene()
+    s = 4
+    origin = np.array([(-2, -2, 1), (-2.75, -2, 1), (-2.75, -2, -1), (-0.5, -2, 1)], dtype=float)
+    direction = unit([(0, 0, -1), (0, 0, -1), (0, 0, 1), (0, 0, -1)])
+    for tests in (solid_hits.PLANES, solid_hits.TRIANGLES):
+        t = tests.distances(scene.solids, s, origin, direction, np.zeros(4), np.full(4, np.inf))
+        np.testing.assert_allclose(t, [np.inf, 0.99, 1.01, np.inf], rtol=1e-15)
+        normal = tests.normals(scene.solids, s, origin[1:3], direction[1:3], t[1:3])
+        np.testing.assert_allclose(normal, [(0, 0, 1), (0, 0, -1)], atol=1e-15)
+
+
+def test_bad_solid_data_is_refused():
+    with pytest.raises(SolidError):
+        Solids.of([box_part((np.nan, 0, 0), (1, 1, 1))])
+
+
+# --- the fast paths against the reference ---------------------------------------
+
+
+def random_rays(rng, n):
+    origin = rng.uniform(-4, 4, (n, 3)) + (0, 0, 2)
+    return origin, unit(rng.normal(size=(n, 3)))
+
+
+def assert_same_hits(fast, reference, scale):
+    np.testing.assert_array_equal(fast.object_index, reference.object_index)
+    met = reference.hit
+    assert np.abs(fast.distance[met] - reference.distance[met]).max() <= SCALE_TOLERANCE * scale
+    np.testing.assert_allclose(fast.normal[met], reference.normal[met], atol=1e-12)
+
+
+def test_general_and_surface_rays_meet_what_every_triangle_meets():
+    scene = mixed_scene()
+    rng = np.random.default_rng(5)
+    origin, direction = random_rays(rng, 6000)
+    t_min = rng.uniform(0, 1, len(origin)) * (rng.random(len(origin)) < 0.5)
+    rays = Rays(origin, direction, t_min, np.full(len(origin), np.inf))
+    skip = rng.integers(-1, scene.n_objects, len(origin))
+    aggregate = Aggregate(scene.shapes, solids=scene.solids, shadow_casters=scene.casts_shadow)
+    reference = EveryShape(scene, "robust", np.float64)
+    expected = reference.nearest_hit(rays, skip)
+    assert 0.3 < (expected.object_index >= len(scene.shapes)).mean() < 0.95
+    assert_same_hits(aggregate.nearest_hit(rays, skip), expected, 20.0)
+    # Rays leaving hit points (the integrator's secondary rays), some into the glass cube.
+    met = np.flatnonzero(expected.hit)
+    bounce = unit(rng.normal(size=(len(met), 3)))
+    surface, bounce_skip = secondary_rays(expected.position[met], bounce, expected.normal[met],
+                                          expected.object_index[met], np.inf, np.float64)
+    assert (surface.inside >= len(scene.shapes)).any()
+    assert_same_hits(aggregate.nearest_hit(surface, bounce_skip), reference.nearest_hit(surface, bounce_skip), 20.0)
+
+
+@pytest.mark.parametrize("kind", ["sun", "lamp", "general"])
+def test_shadow_rays_are_blocked_as_every_triangle_blocks_them(kind):
+    scene = mixed_scene()
+    rng = np.random.default_rng(6)
+    n = 5000
+    points = rng.uniform(-4, 4, (n, 3)) + (0, 0, 1)
+    light = np.array([0.5, 0.4, 3.0])
+    if kind == "sun":
+        rays = ParallelRays.along(points, unit([0.4, -0.5, 0.75]), np.zeros(n))
+    else:
+        to_light = light - points
+        distance = np.linalg.norm(to_light, axis=1)
+        rays = (RaysToPoint(points, to_light / distance[:, None], np.zeros(n), distance, light) if kind == "lamp"
+                else Rays(points, to_light / distance[:, None], np.zeros(n), distance))
+    skip = rng.integers(-1, scene.n_objects, n)
+    casts = rng.random(scene.n_objects) < 0.7
+    casts[len(scene.shapes):len(scene.shapes) + 2] = True
+    shadowed = SceneData(scene.shapes, scene.materials, scene.lights, casts_shadow=casts, solids=scene.solids)
+    blocked = Aggregate(scene.shapes, solids=scene.solids, shadow_casters=casts).occluded(rays, skip)
+    expected = EveryShape(shadowed, "robust", np.float64).occluded(rays, skip)
+    assert 0.1 * n < expected.sum() < 0.9 * n
+    np.testing.assert_array_equal(blocked, expected)
+
+
+@pytest.mark.parametrize("settings", [Settings(), Settings(samples=2), Settings(dtype="float32", tile_size=16)],
+                         ids=["float64", "2x2", "float32-small-tiles"])
+def test_the_renderer_draws_what_the_reference_draws(settings):
+    """Camera rays, shadows, a mirror and a glass cube: the reference's triangles and the
+    renderer's planes give one picture, to the float32 film's rounding (2^-23 of a pixel's value)."""
+    scene, camera = mixed_scene(), demo_camera(96, 54)
+    result = render(camera, scene, settings, outputs=("object_index", "normal", "distance"))
+    expected = reference_render(camera, scene, settings)
+    np.testing.assert_allclose(result.rgba[..., :3], expected, rtol=2.0 ** -22, atol=1e-7)
+    if settings.samples == 1:
+        rays = pixel_rays(camera, 0, camera.nx, 0, camera.ny, 1)
+        hit = EveryShape(scene, settings.method, settings.float_type).nearest_hit(rays)
+        np.testing.assert_array_equal(result.object_index.ravel(), hit.object_index)
+        met = hit.hit
+        np.testing.assert_allclose(result.normal.reshape(-1, 3)[met], hit.normal[met], atol=1e-12)
+        assert (result.object_index >= len(scene.shapes)).mean() > 0.3
+
+
+def test_a_scene_of_solids_alone_renders():
+    scene = mixed_scene()
+    n = len(scene.shapes)
+    materials = Materials(kd=scene.materials.kd[n:])
+    solids_only = SceneData(Shapes.spheres(np.zeros((0, 3)), np.zeros(0)), materials, scene.lights, solids=scene.solids)
+    camera = demo_camera(48, 27)
+    result = render(camera, solids_only, Settings(), outputs=("object_index",))
+    np.testing.assert_allclose(result.rgba[..., :3], reference_render(camera, solids_only, Settings()), rtol=2.0 ** -22)
+    assert set(np.unique(result.object_index)) >= {0, 1}
+
+
+def test_a_scene_of_spheres_runs_no_solid_code():
+    before = solid_hits.CALLS["solid"]
+    scene = demo_scene()
+    render(demo_camera(64, 36), scene, Settings(samples=2), outputs=("normal",))
+    assert Aggregate(scene.shapes).solid_paths is None
+    assert solid_hits.CALLS["solid"] == before
+    render(demo_camera(16, 9), mixed_scene(), Settings())
+    assert solid_hits.CALLS["solid"] > before  # the counter counts
+
+
+def test_orthographic_camera_rays_meet_the_solids():
+    from raytrace_addon.core.camera import ORTHOGRAPHIC, Camera, look_at
+    scene = mixed_scene()
+    e = np.array([0.0, -8.0, 4.0])
+    u, v, w = look_at(e, (0, 0, 0.5))
+    camera = Camera(e, u, v, w, -4, 4, -2.25, 2.25, 64, 36, projection=ORTHOGRAPHIC)
+    fast = Aggregate(scene.shapes, solids=scene.solids).nearest_hit(CameraRays(camera, 0, 64, 0, 36, 1))
+    reference = EveryShape(scene, "robust", np.float64).nearest_hit(CameraRays(camera, 0, 64, 0, 36, 1).rays())
+    assert_same_hits(fast, reference, 20.0)
