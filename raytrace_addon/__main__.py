@@ -1,8 +1,8 @@
-"""python -m raytrace_addon [--debug] render | verify | bench | explain
+"""python -m raytrace_addon [--debug] render | verify | bench | explain | exercise
 
 Every failure is one line on stderr. Exit status: 0 done; 1 the input or a
 setting cannot be used (the line says why); 2 the command line itself is wrong;
-3 verify found a genuine mismatch; 70 a bug in raytrace_addon (the line says
+3 verify found a genuine mismatch; 4 exercise check found an answer wrong or missing; 70 a bug in raytrace_addon (the line says
 "internal error"; --debug, or RAYTRACE_DEBUG=1, adds the traceback to report);
 130 interrupted (Ctrl-C).
 """
@@ -21,6 +21,7 @@ COMMANDS = {
     "explain": "The lecture's solution steps for one pixel or ray, with the scene's numbers.",
     "verify": "Check every ray of a .blend file's scene (or the demo) against Blender's own ray_cast.",
     "bench": "Time our tracer against Blender's renderers and measure its error (needs bpy).",
+    "exercise": "New problems in the lecture's format, a student's answers checked, a student's code graded.",
 }
 
 USAGE_EXIT = 2

@@ -96,10 +96,12 @@ def add_object(scene, name, data, matrix=None):
 
 def clip_range(camera, shapes):
     """Blender's clip_start and clip_end for the camera: its own where it clips, else
-    a range that leaves every shape whole (half the nearest surface's distance, the
-    farthest surface), since a core camera without clipping shows everything."""
+    a range that leaves every shape whole (half the nearest surface's depth along -w, the
+    farthest surface), since a core camera without clipping shows everything. Depth, not
+    distance: Blender clips by depth, and a wide-angle pixel meets a sphere at a depth
+    well below its distance."""
     reach = np.linalg.norm(shapes.centre - camera.e, axis=1)
-    near, far = reach - shapes.radius, reach + shapes.radius
+    near, far = (shapes.centre - camera.e) @ -camera.w - shapes.radius, reach + shapes.radius
     start = camera.clip_start
     if start <= 0.0:
         start = 0.5 * float(near.min()) if len(near) and near.min() > 0.0 else MIN_CLIP_START

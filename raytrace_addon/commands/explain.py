@@ -67,16 +67,24 @@ def demo_explanations(args, settings):
 
 def save_practice(name, path):
     """Write practice problem `name` as a .blend file with its construction."""
-    check_output(path)
-    bpy = require_bpy("saving a practice problem")
-    from ..blender.practice import build_practice
     from ..core.practice import practice
 
+    def build(scene):
+        from ..blender.practice import build_practice
+
+        scene.name = name
+        build_practice(practice(name), scene)
+
+    write_blend(path, "saving a practice problem", build)
+
+
+def write_blend(path, purpose, build):
+    """A new .blend file at `path` whose empty scene build(scene) fills (needs bpy)."""
+    check_output(path)
+    bpy = require_bpy(purpose)
     with blender_quiet():
         bpy.ops.wm.read_homefile(use_empty=True)
-    scene = bpy.context.scene
-    scene.name = name
-    build_practice(practice(name), scene)
+    build(bpy.context.scene)
     with atomic_output(path) as temp:
         try:
             with blender_quiet():

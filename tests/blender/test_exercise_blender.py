@@ -1,0 +1,68 @@
+"""A generated exercise as Blender scenes: the reader gives back the problem's camera and
+sphere, and explaining the scene's pixel gives the problem's answers.
+
+Tolerances as test_practice_blender: a camera quantity within 4 EPS32 of its size
+(at least 1: a general frame's matrix is stored to half an ulp a component and the reader
+orthonormalises it, 2 EPS32 for the axis-aligned frames there); c and R within 8 EPS32 of |c| + R, and a hit point with them; to the
+answers' 4 significant digits that is far inside.
+"""
+
+import os
+
+import numpy as np
+import pytest
+
+bpy = pytest.importorskip("bpy")
+
+import raytrace_addon  # noqa: E402
+from raytrace_addon.__main__ import main  # noqa: E402
+from raytrace_addon.blender.exercise import EXERCISE_KEY, build_exercise  # noqa: E402
+from raytrace_addon.blender.scene import read_scene  # noqa: E402
+from raytrace_addon.core.exercises import generate  # noqa: E402
+
+EPS32 = float(np.finfo(np.float32).eps)
+
+
+def exercise_scenes(kind, seed):
+    bpy.ops.wm.read_homefile(use_empty=True)
+    exercise = generate(kind, seed)
+    scenes = build_exercise(exercise, bpy.context.scene)
+    bpy.context.view_layer.update()
+    return exercise, scenes
+
+
+@pytest.mark.parametrize("kind, seed", [("projection", 0), ("plane", 0), ("sphere", 0), ("frame", 0)])
+def test_the_reader_gives_back_each_camera_and_sphere(kind, seed):
+    exercise, scenes = exercise_scenes(kind, seed)
+    assert [s.name for s in scenes] == [p.name for p in exercise.practices]
+    for scene, practice in zip(scenes, exercise.practices):
+        assert scene[EXERCISE_KEY] == exercise.name
+        reading = read_scene(scene)
+        got, want = reading.camera, practice.camera
+        assert (got.projection, got.nx, got.ny) == (want.projection, want.nx, want.ny)
+        for axis in ("e", "u", "v", "w"):
+            assert np.abs(getattr(got, axis) - getattr(want, axis)).max() <= 4 * EPS32 * max(
+                1.0, np.abs(getattr(want, axis)).max()), axis
+        size = np.abs(practice.scene.shapes.centre[0]).max() + practice.scene.shapes.radius[0]
+        assert np.abs(reading.data.shapes.centre[0] - practice.scene.shapes.centre[0]).max() <= 8 * EPS32 * size
+        assert abs(reading.data.shapes.radius[0] - practice.scene.shapes.radius[0]) <= 8 * EPS32 * size
+
+
+def test_the_perspective_scene_explains_the_problem_answer():
+    exercise, scenes = exercise_scenes("projection", 0)
+    i, j = exercise.inputs["i"], exercise.inputs["j"]
+    ex = raytrace_addon.explain_pixel(scenes[1], i, j)
+    p = exercise.step("perspective.p").value
+    size = np.abs(exercise.inputs["c"]).max() + exercise.inputs["R"] + np.abs(exercise.inputs["E"]).max()
+    assert np.abs(np.array(ex["nearest"]["p"]) - p).max() <= 8 * EPS32 * size
+
+
+@pytest.mark.skipif(os.environ.get("RAYTRACE_INSIDE_BLENDER") == "1",
+                    reason="opens a .blend file over the running test session's file")
+def test_cli_saves_the_exercise_to_open(tmp_path, capsys):
+    path = str(tmp_path / "sphere-2.blend")
+    assert main(["exercise", "new", "sphere", "--seed", "2", "--blend", path]) == 0
+    assert "# Exercise sphere-2" in capsys.readouterr().out
+    bpy.ops.wm.open_mainfile(filepath=path, load_ui=False)
+    assert [s.name for s in bpy.data.scenes] == ["sphere-2"]
+    assert bpy.data.scenes[0][EXERCISE_KEY] == "sphere-2"
