@@ -10,6 +10,7 @@ from contextlib import redirect_stdout
 import numpy as np
 
 from ..blender.convert import note_subject, summarised_notes  # bpy-free
+from ..commands.outputs import JSON_FORMATS, write_text
 from .scenes import WEEKEND_SPAN
 
 # Runs of one measurement spreading wider than this (max / min) get a warning.
@@ -420,8 +421,7 @@ def _finite(value):
 
 
 def write_json(path, results):
-    with open(path, "w") as out:
-        json.dump(_finite(results), out, indent=1)
+    write_text(path, json.dumps(_finite(results), indent=1), JSON_FORMATS)
 
 
 DOCS_INTRO = """# Benchmark: speed against error

@@ -6,7 +6,6 @@ comes from the same process, the same scenes and the same machine.
 
 import json
 import os
-import shutil
 import subprocess
 import sys
 import time
@@ -14,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..commands.outputs import atomic_output, write_text
 from ..core import Materials, SceneData, Settings, render
 from . import report
 from .reference import exact_distance, hard_case_errors, hard_cases
@@ -512,38 +512,33 @@ def run(plan, out_dir, docs_dir=None, readme=None):
 def write_outputs(results, out_dir, docs_dir=None, readme=None):
     """results.json, results.md and chart.png in out_dir; bench.md and bench.png in docs_dir;
     the summary section of the readme. Without matplotlib the tables are written all the
-    same, without the chart, and one line says so."""
-    os.makedirs(out_dir, exist_ok=True)
-    report.write_json(os.path.join(out_dir, "results.json"), results)
+    same, without the chart, and one line says so. Every text is made before anything is
+    written; each file through commands.outputs (whole or not at all)."""
     try:
         from .chart import write_chart
     except ImportError as error:
         log(f"no chart: the chart needs matplotlib (pip install -r requirements.txt): {error}")
-        chart = None
-    else:
-        chart = os.path.join(out_dir, "chart.png")
-        write_chart(chart, results, tuple(results["chart_scene"]))
-    with open(os.path.join(out_dir, "results.md"), "w") as out:
-        out.write(report.results_markdown(results, chart and "chart.png"))
-    docs_chart = None
+        write_chart = None
+    chart = write_chart and os.path.join(out_dir, "chart.png")
+    docs_chart = docs_dir and chart and os.path.join(docs_dir, "bench.png")
+    texts = {os.path.join(out_dir, "results.md"): report.results_markdown(results, chart and "chart.png")}
     if docs_dir:
-        if chart:
-            docs_chart = os.path.join(docs_dir, "bench.png")
-            shutil.copyfile(chart, docs_chart)
-        with open(os.path.join(docs_dir, "bench.md"), "w") as out:
-            out.write(report.docs_markdown(results, docs_chart and "bench.png"))
+        texts[os.path.join(docs_dir, "bench.md")] = report.docs_markdown(results, docs_chart and "bench.png")
     if readme:
         link = docs_chart and os.path.relpath(docs_chart, os.path.dirname(os.path.abspath(readme)))
         with open(readme) as source:
-            text = report.replace_readme_section(source.read(), report.readme_markdown(results, link))
-        with open(readme, "w") as out:
-            out.write(text)
+            texts[readme] = report.replace_readme_section(source.read(), report.readme_markdown(results, link))
+    os.makedirs(out_dir, exist_ok=True)
+    report.write_json(os.path.join(out_dir, "results.json"), results)
+    for chart_path in filter(None, (chart, docs_chart)):
+        with atomic_output(chart_path, {".png": "PNG"}) as temp:
+            write_chart(temp, results, tuple(results["chart_scene"]))
+    for path, text in texts.items():
+        write_text(path, text, {os.path.splitext(path)[1].lower(): "text"})
 
 
-def rewrite(json_path, out_dir, docs_dir=None, readme=None):
-    """The outputs again from a results.json (no measuring): after editing the report's text."""
-    with open(json_path) as source:
-        results = json.load(source)
+def rewrite(results, out_dir, docs_dir=None, readme=None):
+    """The outputs again from the results of a results.json (no measuring): after editing the report's text."""
     results.setdefault("chart_scene", list(TARGET_SCENE if results["mode"] == "full" else QUICK.chart_scene))
     write_outputs(results, out_dir, docs_dir, readme)
     return results

@@ -23,6 +23,7 @@ from mathutils import Matrix
 from ..core.explain import format_explanation
 from ..core.errors import UserError
 from .explain import explain_pixel, read_and_explain_pixel
+from .images import OWN_IMAGE
 
 COLLECTION_NAME = "Raytrace Construction"
 TEXT_NAME = "Raytrace Explain"  # the Text datablock Explain Pixel writes its steps into
@@ -480,10 +481,23 @@ def summary_lines(scene):
 
 
 def write_explanation_text(explanation):
-    """The full steps into the Text datablock TEXT_NAME (created once, then rewritten); returns it."""
-    text = bpy.data.texts.get(TEXT_NAME) or bpy.data.texts.new(TEXT_NAME)
+    """The full steps into the Text datablock TEXT_NAME (created once, then rewritten); returns it.
+
+    A Text of that name the user made is never changed (as images, blender/images.ensure_image):
+    ours carries the OWN_IMAGE mark, and is the first such Text by name ("Raytrace Explain.001", ...).
+    """
+    text = explanation_text()
+    if text is None:
+        text = bpy.data.texts.new(TEXT_NAME)
+        text[OWN_IMAGE] = True
     text.from_string(format_explanation(explanation) + "\n")
     return text
+
+
+def explanation_text():
+    """The Text this add-on made for its explanations, or None."""
+    ours = [text for text in bpy.data.texts if text.get(OWN_IMAGE) and text.name.startswith(TEXT_NAME)]
+    return min(ours, key=lambda text: text.name, default=None)
 
 
 def show_text(context, text):

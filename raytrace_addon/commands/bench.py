@@ -1,9 +1,11 @@
 """python -m raytrace_addon bench [--quick] [-o DIR] [--docs DIR [--readme README.md]] [--from RESULTS.json]"""
 
 import importlib.util
+import json
 import os
 import sys
 
+from ..core.errors import UserError
 from . import CommandError
 
 NOT_SHIPPED = ("the benchmark (raytrace_addon/bench) is a developer tool, not part of the extension: "
@@ -26,6 +28,9 @@ def run(args):
         # The add-on never needs the benchmark; only this command looks for it (the zip leaves it out).
         if importlib.util.find_spec("..bench", __package__) is None:
             raise CommandError(NOT_SHIPPED)
+        if os.path.lexists(args.output) and not os.path.isdir(args.output):
+            raise CommandError(f"-o {args.output}: not a folder (bench writes results.md, results.json "
+                               "and chart.png into a folder)")
         if args.docs and not os.path.isdir(args.docs):
             raise CommandError(f"--docs {args.docs}: no such folder")
         if args.readme:
@@ -33,11 +38,9 @@ def run(args):
                 raise CommandError("--readme needs --docs (the README shows the chart from there)")
             check_readme(args.readme)
         if args.source:
-            if not os.path.isfile(args.source):
-                raise CommandError(f"--from {args.source}: no such file")
             from ..bench import runner
 
-            results = runner.rewrite(args.source, args.output, args.docs, args.readme)
+            results = rewrite(runner, args)
         else:
             try:
                 import bpy  # noqa: F401
@@ -67,3 +70,43 @@ def check_readme(path):
         raise CommandError(f"--readme {path}: {error.strerror}")
     except ValueError as error:
         raise CommandError(f"--readme {path}: {error}")
+
+
+# What a results.json of a bench run holds at its top level, and of what type.
+RESULT_KEYS = {"mode": str, "runs": int, "machine": dict, "rows": list, "hard_case_errors": dict,
+               "verify": dict, "memory": dict, "targets": list, "notes": list}
+
+
+def read_results(path):
+    """The results of an earlier run from `path` (a results.json), checked, before anything is written."""
+    if not os.path.isfile(path):
+        raise CommandError(f"--from {path}: no such file")
+    try:
+        with open(path, encoding="utf-8") as source:
+            results = json.load(source)
+    except (ValueError, UnicodeDecodeError) as error:  # JSONDecodeError is a ValueError
+        raise CommandError(f"--from {path}: not JSON ({error})") from None
+    except OSError as error:
+        raise CommandError(f"--from {path}: {error.strerror}") from None
+    wrong = [key for key, kind in RESULT_KEYS.items()
+             if not isinstance(results, dict) or not isinstance(results.get(key), kind)]
+    if wrong:
+        raise CommandError(f"--from {path}: not the results.json of a bench run "
+                           f"(no {', '.join(wrong[:3])}{' ...' if len(wrong) > 3 else ''})")
+    return results
+
+
+def rewrite(runner, args):
+    """runner.rewrite of --from's results; results whose rows or targets are not a bench run's
+    (found as the report is made, before any file is written but results.json) are refused."""
+    results = read_results(args.source)
+    try:
+        runner.rewrite(results, args.output, args.docs, args.readme)
+        for target in results["targets"]:
+            target["target"], target["measured"], bool(target["met"] in (True, False, None))
+    except UserError:
+        raise
+    except (KeyError, TypeError, ValueError, IndexError, AttributeError) as error:
+        raise CommandError(f"--from {args.source}: not the results.json of a bench run "
+                           f"({type(error).__name__}: {' '.join(str(error).split())})") from None
+    return results

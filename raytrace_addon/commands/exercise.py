@@ -10,7 +10,7 @@ import re
 import sys
 
 from ..core.exercises import KINDS
-from . import CommandError, atomic_output
+from . import CommandError, write_text
 
 ACTIONS = {
     "new": "A new problem in the lecture's format (Markdown with LaTeX), the same for a seed on every machine.",
@@ -36,13 +36,12 @@ def add_arguments(parser):
     check.add_argument("answers", metavar="ANSWERS.json", help="the answers, by the lecture's names")
 
 
+# What exercise new -o writes: the problem sheet in Markdown.
+MARKDOWN_FORMATS = {".md": "Markdown", ".markdown": "Markdown", ".txt": "Markdown"}
+
+
 def _write_text(path, text):
-    with atomic_output(path) as temp:
-        try:
-            with open(temp, "w", encoding="utf-8") as handle:
-                handle.write(text)
-        except OSError as error:
-            raise CommandError(f"cannot write {path}: {error.strerror}") from None
+    write_text(path, text, MARKDOWN_FORMATS)
 
 
 def save_exercise_blend(exercise, path):

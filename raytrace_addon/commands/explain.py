@@ -7,7 +7,7 @@ import sys
 
 from ..core.errors import UserError
 from ..core.practice import PRACTICE_NAMES as DEMOS
-from . import CommandError, atomic_output, blender_quiet, check_output, open_blend, require_bpy
+from . import BLEND_FORMATS, CommandError, atomic_output, blender_quiet, check_output, open_blend, require_bpy
 
 
 def add_arguments(parser):
@@ -80,17 +80,24 @@ def save_practice(name, path):
 
 def write_blend(path, purpose, build):
     """A new .blend file at `path` whose empty scene build(scene) fills (needs bpy)."""
-    check_output(path)
+    check_output(path, BLEND_FORMATS)
     bpy = require_bpy(purpose)
     with blender_quiet():
         bpy.ops.wm.read_homefile(use_empty=True)
     build(bpy.context.scene)
-    with atomic_output(path) as temp:
-        try:
-            with blender_quiet():
-                bpy.ops.wm.save_as_mainfile(filepath=temp, copy=True)
-        except RuntimeError as error:
-            raise CommandError(f"cannot write {path}: {str(error).strip()}") from None
+    with atomic_output(path, BLEND_FORMATS) as temp:
+        save_blend(bpy, temp, path)
+
+
+def save_blend(bpy, temp, shown_name):
+    """Save the open file as a copy into `temp`. The empty temporary file goes first: Blender would
+    keep it as a backup (temp.blend1) beside it."""
+    os.unlink(temp)
+    try:
+        with blender_quiet():
+            bpy.ops.wm.save_as_mainfile(filepath=temp, copy=True)
+    except RuntimeError as error:
+        raise CommandError(f"cannot write {shown_name}: {str(error).strip().splitlines()[0]}") from None
 
 
 def demo_scene_explanations(args, settings):
@@ -138,6 +145,8 @@ def run(args):
             raise CommandError("--resolution is for the built-in demo scene only")
         if args.save is not None and args.demo is None:
             raise CommandError("--save writes a practice problem: use it with --demo")
+        if args.save is not None:
+            check_output(args.save, BLEND_FORMATS)
         settings = _settings(args)
         if args.demo is not None:
             header, explanations = demo_explanations(args, settings)

@@ -18,7 +18,7 @@ import sys
 from ..core import render
 from ..core.errors import SettingError, check_count
 from ..core.film import COLOUR_BYTES, LINEAR, SRGB8
-from ..core.image import FLOAT_FORMATS, output_format, write_png
+from ..core.image import FILE_FORMATS, FLOAT_FORMATS, output_format, write_png
 from ..core.limits import MAX_RESOLUTION, MAX_SAMPLES, MIN_RESOLUTION, check_render_size
 from . import CommandError, addon_registered, atomic_output, check_output, open_blend, require_bpy
 
@@ -53,7 +53,7 @@ def frame_memory(file_format):
 
 def check_arguments(args):
     """The output's format, once every argument is known to be usable."""
-    check_output(args.output)
+    check_output(args.output, FILE_FORMATS, (args.blend,), output_format)
     file_format = output_format(args.output)
     if args.samples is not None:
         check_count("--samples", args.samples, 1, MAX_SAMPLES)
@@ -130,7 +130,7 @@ def run(args):
     memory = frame_memory(file_format)
     camera, data, settings = read_demo(args, memory) if args.blend is None else read_blend(args, memory)
     # Everything is read and checked: the temporary file exists while the frame is traced and written.
-    with atomic_output(args.output) as temp:
+    with atomic_output(args.output, FILE_FORMATS, (args.blend,), output_format) as temp:
         write(temp, render(camera, data, settings, encoding=film_encoding(file_format)), file_format, args.output)
     print(f"wrote {args.output}")
     return 0

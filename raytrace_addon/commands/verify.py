@@ -9,7 +9,7 @@ status 0 when nothing disagrees beyond what the meshes and float32 explain,
 import sys
 
 from ..core.errors import UserError
-from . import CommandError, addon_registered, atomic_output, check_output, open_blend, require_bpy
+from . import JSON_FORMATS, CommandError, addon_registered, check_output, open_blend, require_bpy, write_text
 
 GENUINE_EXIT = 3
 
@@ -37,7 +37,7 @@ def open_scene(args):
 
 def check_arguments(args):
     if args.json:
-        check_output(args.json)
+        check_output(args.json, JSON_FORMATS, inputs=(args.blend,))
     if args.max_rays is not None and args.max_rays < 1:
         raise CommandError("--max-rays must be at least 1")
     if args.samples is not None and args.samples < 1:
@@ -65,12 +65,7 @@ def run(args):
         report = verify(args)
         print("\n".join(report.summary()))
         if args.json:
-            with atomic_output(args.json) as temp:
-                try:
-                    with open(temp, "w", encoding="utf-8") as out:
-                        out.write(report.to_json(indent=1))
-                except OSError as error:
-                    raise CommandError(f"cannot write {args.json}: {error.strerror}") from None
+            write_text(args.json, report.to_json(indent=1), JSON_FORMATS, inputs=(args.blend,))
     except CommandError as error:
         print(f"raytrace_addon verify: {error}", file=sys.stderr)
         return 1

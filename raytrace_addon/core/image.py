@@ -32,7 +32,7 @@ def output_format(path):
     """Blender's file_format for the output file `path`, from its extension; a SettingError if none fits."""
     extension = os.path.splitext(path)[1].lower()
     known = ", ".join(sorted(FILE_FORMATS))
-    if not extension:
+    if extension in ("", "."):
         raise SettingError(f"{path} has no extension to tell the image format: add one of {known}")
     if extension not in FILE_FORMATS:
         raise SettingError(f"{path}: cannot write {extension} images; choose one of {known}")

@@ -195,7 +195,10 @@ def test_a_failed_render_leaves_the_old_output_alone(tmp_path):
     assert out.read_bytes() == b"old picture" and folder_listing(tmp_path) == before
 
 
-def test_ctrl_c_removes_the_temporary_file(tmp_path):
+@pytest.mark.parametrize("signal_name", ["SIGINT", "SIGTERM", "SIGHUP"])
+def test_ctrl_c_removes_the_temporary_file(tmp_path, signal_name):
+    """And SIGTERM and SIGHUP (issue 21, case 4): the temporary file goes, then the process ends
+    by that signal, as it would have."""
     if os.environ.get("RAYTRACE_INSIDE_BLENDER"):
         pytest.skip("python -m raytrace_addon needs the bpy module")
     out = tmp_path / "out.png"
@@ -210,12 +213,15 @@ def test_ctrl_c_removes_the_temporary_file(tmp_path):
             time.sleep(0.01)
         (temporary,) = set(os.listdir(tmp_path)) - {"out.png"}
         assert temporary.startswith(".out.") and temporary.endswith(".png")
-        process.send_signal(signal.SIGINT)
+        process.send_signal(getattr(signal, signal_name))
         _, stderr = process.communicate(timeout=60)
     finally:
         process.kill()
-    assert process.returncode == 130, stderr
-    assert stderr.strip() == "raytrace_addon render: interrupted"
+    if signal_name == "SIGINT":
+        assert process.returncode == 130, stderr
+        assert stderr.strip() == "raytrace_addon render: interrupted"
+    else:
+        assert process.returncode == -getattr(signal, signal_name) and "Traceback" not in stderr, stderr
     assert out.read_bytes() == b"old picture" and folder_listing(tmp_path) == ["out.png"]
 
 

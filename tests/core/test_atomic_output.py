@@ -9,6 +9,8 @@ Python handles signals).
 
 import os
 import signal
+import subprocess
+import sys
 import tempfile
 
 import pytest
@@ -33,7 +35,7 @@ def test_ctrl_c_just_after_the_temporary_file_is_created_leaves_nothing(tmp_path
 
     monkeypatch.setattr(tempfile, "mkstemp", create_then_interrupt)
     with pytest.raises(KeyboardInterrupt):
-        with atomic_output(str(out)) as temp:
+        with atomic_output(str(out), {".png": "PNG"}) as temp:
             raise AssertionError(f"the block ran with the interrupt pending ({temp})")
     assert sorted(os.listdir(tmp_path)) == ["out.png"] and out.read_bytes() == b"old picture"
 
@@ -48,3 +50,21 @@ def test_a_ctrl_c_within_interrupts_deferred_comes_as_it_ends():
                 pass
             reached_the_end = True
     assert reached_the_end and signal.getsignal(signal.SIGINT) is before
+
+
+@pytest.mark.parametrize("name", ["SIGTERM", "SIGHUP"])
+def test_a_termination_within_the_block_removes_the_temporary_file_and_ends_the_process(tmp_path, name):
+    """As Ctrl-C does, and then the process ends by the signal as it would have (in a child process)."""
+    out = tmp_path / "out.png"
+    out.write_bytes(b"old picture")
+    child = ("import os, signal, sys\n"
+             "from raytrace_addon.commands import atomic_output\n"
+             f"with atomic_output({str(out)!r}, {{'.png': 'PNG'}}) as temp:\n"
+             "    open(temp, 'wb').write(b'half a picture')\n"
+             f"    os.kill(os.getpid(), signal.{name})\n"
+             "    for _ in range(10**6): pass\n"
+             "print('survived')\n")
+    run = subprocess.run([sys.executable, "-c", child], capture_output=True, text=True, timeout=60,
+                         cwd=os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))))
+    assert run.returncode == -getattr(signal, name) and "survived" not in run.stdout, run.stderr
+    assert sorted(os.listdir(tmp_path)) == ["out.png"] and out.read_bytes() == b"old picture"
