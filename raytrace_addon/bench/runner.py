@@ -15,6 +15,7 @@ import numpy as np
 
 from ..commands.outputs import atomic_output, write_text
 from ..core import Materials, SceneData, Settings, render
+from ..core.spheres import ROOT_METHODS
 from . import report
 from .reference import exact_distance, hard_case_errors, hard_cases
 from .scenes import bench_scene, covered_image_areas
@@ -448,7 +449,7 @@ def run(plan, out_dir, docs_dir=None, readme=None):
     cases = hard_cases()
     exact = [exact_distance(c) for c in cases]
     pairs = sorted({(dtype, method) for dtype, method, _ in plan.configs})
-    errors = {f"{d} {m}": hard_case_errors(m, np.dtype(d).type, cases, exact) for d, m in pairs}
+    errors = {f"{d} {m}": hard_case_errors(ROOT_METHODS[m], np.dtype(d).type, cases, exact) for d, m in pairs}
     rows, verify, readings = [], {}, {}
     for n, nx, ny in plan.scenes:
         scene = build_blender(blender_side, bench_scene("field", n, nx, ny))

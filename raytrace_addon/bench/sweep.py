@@ -274,7 +274,7 @@ def reference_passes(camera, scene, settings):
     colour = reference_render(camera, scene, settings)
     k = settings.samples
     rays = pixel_rays(camera, 0, camera.nx, 0, camera.ny, k)
-    hit = nearest_hit(scene.shapes, rays, settings.method, settings.float_type)
+    hit = nearest_hit(scene.shapes, rays, settings.root_method, settings.float_type)
     covered = hit.hit.reshape(camera.ny, camera.nx, k * k).mean(axis=2)
     alpha = covered if settings.transparent else np.ones(covered.shape)
     rgba = np.dstack((colour, alpha)).astype(np.float32)
@@ -284,7 +284,7 @@ def reference_passes(camera, scene, settings):
         index = hit.object_index.reshape(camera.ny, camera.nx, k * k)[..., centre]
     else:
         centre_hit = nearest_hit(scene.shapes, pixel_rays(camera, 0, camera.nx, 0, camera.ny, 1),
-                                 settings.method, settings.float_type)
+                                 settings.root_method, settings.float_type)
         distance = centre_hit.distance.reshape(camera.ny, camera.nx)
         index = centre_hit.object_index.reshape(camera.ny, camera.nx)
     return rgba, distance, index

@@ -31,7 +31,7 @@ from ..core.hit import MISS
 from ..core.integrator import secondary_rays, shadow_candidates
 from ..core.scene import Settings
 from ..core.shading import light_directions
-from ..core.spheres import any_hit, robust_roots
+from ..core.spheres import ROBUST_ROOTS, any_hit, robust_roots
 from .fitting import MIN_INNER_RADIUS_FRACTION
 
 CLASSES = ("agree", "silhouette_band", "not_modelled", "float32_slack", "genuine")
@@ -301,13 +301,6 @@ def reach_with_slack(model, k, origin, direction, t_min, t_max, s, rho=None):
     return (E, U, L), loose, exact
 
 
-def first_root(p, t_min, t_max):
-    """Our sphere's first distance in [t_min, t_max], inf if none (the tracer's rule)."""
-    with np.errstate(invalid="ignore"):
-        t = np.where(p.t_near >= t_min, p.t_near, p.t_far)
-        return np.where((t >= t_min) & (t <= t_max), t, np.inf)
-
-
 @dataclass
 class Scan:
     """Every shape against a set of rays: what the classifier needs of all of them."""
@@ -332,7 +325,7 @@ def scan_shapes(model, origin, direction, t_min, t_max, blender_k, ours_k, skip=
     for k in range(len(model)):
         s = slack(model, k, origin, t_min) + extra_slack
         (E, U, L), (E_s, U_s, L_s), p = reach_with_slack(model, k, origin, direction, t_min, t_max, s)
-        root = first_root(p, t_min, t_max)
+        root = ROBUST_ROOTS.nearest(p.t_near, p.t_far, t_min, t_max)
         if skip is not None:
             skipped = skip == k
             L, L_s, root = np.where(skipped, np.inf, L), np.where(skipped, np.inf, L_s), np.where(skipped, np.inf, root)
@@ -741,7 +734,7 @@ def check_primary(model, o, d, t_min, t_max, ours_k, ours_t, ours_n, bl):
         # The bounds of the very face Blender met (its own plane distance), else the shape's.
         rho = _hit_face_rho(model, k, bl.face[same])
         (E, U, _), (E_s, U_s, _), p = reach_with_slack(model, k, o[same], d[same], t_min[same], t_max[same], s, rho)
-        root = first_root(p, t_min[same], t_max[same])
+        root = ROBUST_ROOTS.nearest(p.t_near, p.t_far, t_min[same], t_max[same])
         t_o, t_b = ours_t[same], blender_t[same]
         with np.errstate(invalid="ignore"):
             distance_ok = (np.abs(t_o - root) <= s) & (E_s <= t_b) & (t_b <= U_s)
@@ -827,7 +820,7 @@ def check_shadows_steps(scene, depsgraph, reading, settings, model, pixels, resu
             continue
         l_lit = np.ascontiguousarray(l[lit])
         rays, skip = secondary_rays(p[lit], l_lit, n_out[lit], k[lit], distance[lit], dtype)
-        ours = any_hit(data.shapes, rays, settings.method, dtype, skip, shadow_candidates(data, light, p[lit]))
+        ours = any_hit(data.shapes, rays, settings.root_method, dtype, skip, shadow_candidates(data, light, p[lit]))
         q, shift, leaving = shadow_origins(model, k[lit], p[lit], n_out[lit], l_lit)
         hits, spent = yield from cast_steps(scene, depsgraph, q, l_lit, distance[lit], f"shadow rays, light {light}")
         seconds += spent

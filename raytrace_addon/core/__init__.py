@@ -9,11 +9,11 @@ from .rays import ParallelRays, Rays, RaysToPoint
 from .render import TileTracer, render
 from .scene import SceneData, Settings
 from .shading import Lights, Materials
-from .spheres import ROBUST, TEXTBOOK, GeometryError, Shapes, nearest_hit
+from .spheres import ROBUST, ROBUST_ROOTS, TEXTBOOK, TEXTBOOK_ROOTS, GeometryError, RootMethod, Shapes, nearest_hit
 
 __all__ = [
     "AUX_OUTPUTS", "Aggregate", "Camera", "CameraError", "CameraRays", "Film", "GeometryError", "HitRecord",
-    "LINEAR", "Lights", "MISS", "Materials", "ParallelRays", "ROBUST", "Rays", "RaysToPoint", "RenderResult",
-    "SRGB8", "SceneData", "Settings", "Shapes", "TEXTBOOK", "TileTracer", "look_at", "nearest_hit",
-    "orthonormal_frame", "render", "viewing_rays",
+    "LINEAR", "Lights", "MISS", "Materials", "ParallelRays", "ROBUST", "ROBUST_ROOTS", "Rays", "RaysToPoint",
+    "RenderResult", "RootMethod", "SRGB8", "SceneData", "Settings", "Shapes", "TEXTBOOK", "TEXTBOOK_ROOTS",
+    "TileTracer", "look_at", "nearest_hit", "orthonormal_frame", "render", "viewing_rays",
 ]

@@ -1,6 +1,6 @@
 """The scene's shapes behind two questions, for every kind of ray.
 
-    aggregate = Aggregate(shapes, method=ROBUST, dtype=np.float64)
+    aggregate = Aggregate(shapes, method=ROBUST_ROOTS, dtype=np.float64)
     hit = aggregate.nearest_hit(rays, skip=None)      # HitRecord, one row per ray
     rows, hit_rays, hits = aggregate.hits_only(rays)   # only the rays that hit, and their record
     blocked = aggregate.occluded(rays, skip=None)      # bool per ray: meets a shape in [t_min, t_max]
@@ -46,7 +46,7 @@ from .camera import CameraRays, sphere_raster_bounds
 from .hit import MISS, HitRecord
 from .rays import ParallelRays, RaysToPoint, SurfaceRays
 from .solid_paths import SolidPaths
-from .spheres import ROBUST, candidates_in_sweep, complete_hits, nearest_shapes, shape_distances
+from .spheres import ROBUST_ROOTS, candidates_in_sweep, complete_hits, nearest_shapes, shape_distances
 
 # Up to this many shapes, testing every shape in turn for nearest hits costs less than sorting
 # rays into packets (measured on 100,000 incoherent rays: packets 0.11 s against 0.07 s at 8
@@ -60,7 +60,7 @@ DENSE_PAIRS = 1 << 15
 class Aggregate:
     """All shapes of a scene, traced in one float type by one root method."""
 
-    def __init__(self, shapes, method=ROBUST, dtype=np.float64, shadow_casters=None, solids=None):
+    def __init__(self, shapes, method=ROBUST_ROOTS, dtype=np.float64, shadow_casters=None, solids=None):
         self.shapes = shapes
         self.method = method
         self.dtype = dtype

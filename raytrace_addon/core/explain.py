@@ -32,7 +32,7 @@ from .integrator import Integrator, shade
 from .render import Tile, TileTracer
 from .scene import Settings
 from .shading import AREA, POINT, SPOT, SUN, refraction
-from .spheres import first_root, nearest_hit, textbook_roots
+from .spheres import TEXTBOOK_ROOTS, nearest_hit, textbook_roots
 
 LIGHT_KIND_NAMES = {POINT: "point", SUN: "sun", SPOT: "spot", AREA: "area"}
 
@@ -113,7 +113,7 @@ def sphere_steps(shapes, names, origin, d, t_min, t_max):
         else:
             step["P1"] = _vec(origin + t1 * d)
             step["P2"] = _vec(origin + t2 * d)
-            t = float(first_root(np.float64(t2), np.float64(t1), t_min, t_max))
+            t = float(TEXTBOOK_ROOTS.nearest(np.float64(t2), np.float64(t1), t_min, t_max))
             if np.isfinite(t):
                 step["t_hit"] = t
                 step["root"] = "t2" if t == t2 else "t1"
@@ -169,7 +169,7 @@ def _light_status(scene, settings, light, seen):
     shadow = seen.get("shadow")
     if shadow is not None and shadow["blocked"][0]:
         casters = np.flatnonzero(scene.casts_shadow)
-        blocker = nearest_hit(scene.shapes, shadow["rays"], settings.method, settings.float_type, shadow["skip"],
+        blocker = nearest_hit(scene.shapes, shadow["rays"], settings.root_method, settings.float_type, shadow["skip"],
                               casters)
         name, at = scene.names[int(blocker.object_index[0])], float(blocker.distance[0])
         return f"in shadow: the shadow ray meets {name!r} at distance {at:.6g}"
@@ -262,7 +262,7 @@ def renderer_pixel(camera, scene, settings, i, j):
 def _nearest(scene, settings, rays, d_length, hit=None):
     """The nearest hit of one ray (the renderer's, or nearest_hit's), and its colour."""
     if hit is None:
-        hit = nearest_hit(scene.shapes, rays, settings.method, settings.float_type)
+        hit = nearest_hit(scene.shapes, rays, settings.root_method, settings.float_type)
     colour = shade(scene, settings, rays, hit)[0]
     k = int(hit.object_index[0])
     if k < 0:

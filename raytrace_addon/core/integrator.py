@@ -60,7 +60,7 @@ class Integrator:
         self.scene = scene
         self.settings = settings
         self.recorder = recorder  # sees every term of the first shade() call (explain's read-out)
-        self.aggregate = aggregate or Aggregate(scene.shapes, settings.method, settings.float_type,
+        self.aggregate = aggregate or Aggregate(scene.shapes, settings.root_method, settings.float_type,
                                                 shadow_casters=scene.casts_shadow, solids=scene.solids)
         self.shiny = (scene.materials.ks > 0).any(axis=1)  # shapes with a Blinn-Phong highlight
 

@@ -7,13 +7,13 @@ solid, from the largest t over the planes it crosses going in (t_enter) to the
 smallest over those it crosses going out (t_exit); it meets the solid just
 when t_enter <= t_exit (the slab method of axis-aligned boxes, for any planes).
 A ray parallel to a plane (n_f . d = 0) and outside it misses. The nearest
-root rule is the spheres' (spheres.first_root): t_enter if it is in range,
+root rule is the spheres' (RootMethod.nearest): t_enter if it is in range,
 else t_exit (a ray that starts inside: a refraction in a glass cube).
 """
 
 import numpy as np
 
-from .spheres import first_root
+from .spheres import RootMethod
 
 # (ray, plane) pairs at once: bounded memory for a mesh of many faces.
 PAIRS = 1 << 20
@@ -52,7 +52,7 @@ def convex_distances(normals, h, origin, direction, t_min, t_max):
 
 def _first(enter, leave, t_min, t_max):
     met = enter <= leave
-    return first_root(np.where(met, enter, np.nan), np.where(met, leave, np.nan), t_min, t_max)
+    return RootMethod.nearest(np.where(met, enter, np.nan), np.where(met, leave, np.nan), t_min, t_max)
 
 
 def hit_faces(normals, h, origin, direction, t):

@@ -90,7 +90,7 @@ class TileTracer:
         self.settings = settings
         self.outputs = tuple(outputs)
         self.samples_per_axis = int(settings.samples)
-        self.aggregate = Aggregate(scene.shapes, settings.method, settings.float_type,
+        self.aggregate = Aggregate(scene.shapes, settings.root_method, settings.float_type,
                                    shadow_casters=scene.casts_shadow, solids=scene.solids)
         self.integrator = Integrator(scene, settings, self.aggregate)
         lights = scene.lights

@@ -12,7 +12,7 @@ from .errors import check_choice, check_count, check_flag
 from .limits import MAX_REFLECTION_DEPTH, MAX_SAMPLES, MAX_TRANSMISSION_DEPTH
 from .shading import Lights, Materials
 from .solids import KIND_NAMES, Solids
-from .spheres import METHODS, ROBUST, Shapes
+from .spheres import METHODS, ROBUST, ROOT_METHODS, Shapes
 
 
 @dataclass
@@ -92,6 +92,11 @@ class Settings:
         }
         for name, value in checked.items():
             object.__setattr__(self, name, value)
+
+    @property
+    def root_method(self):
+        """The root method named by `method` (spheres.RootMethod): the one place the name becomes it."""
+        return ROOT_METHODS[self.method]
 
     @property
     def float_type(self):

@@ -14,10 +14,12 @@ Two ways to find the roots of A t^2 + B t + C = 0:
   q = -(b' + sign(b') sqrt(...)) as c/q and q/a, so neither root is a
   difference of nearly equal numbers.
 
-The nearest-root rule (first_root) picks the root a ray meets first in its
-range. This module is the only place these formulas live: the aggregate's
-paths (core.accel) call them, or say in one line which rearrangement of them
-they evaluate. nearest_hit and any_hit here are the definitions, every shape
+Each is a RootMethod (ROBUST_ROOTS, TEXTBOOK_ROOTS; Settings.root_method picks
+one by its name), which owns its roots, the one nearest-root rule (the root a ray
+meets first in its range) and its rounding slack, from which core.margins derives
+every culling margin. This module is the only place these formulas live: the
+aggregate's paths (core.accel) ask the method they are given, or say in one line
+which rearrangement of its roots they evaluate. nearest_hit and any_hit here are the definitions, every shape
 tested against every ray; core.aggregate answers the same questions fast.
 """
 
@@ -26,14 +28,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import vectors
+from . import margins, vectors
 from .errors import UserError
 from .hit import MISS, HitRecord
 from .vectors import dot
 
-ROBUST = "robust"
+ROBUST = "robust"  # the root methods' names, as Settings.method gives them
 TEXTBOOK = "textbook"
-METHODS = (ROBUST, TEXTBOOK)
 
 # A map counts as a sphere when M^T M = R^2 I to this relative tolerance.
 _SPHERE_TOLERANCE = 1e-9
@@ -96,21 +97,97 @@ def robust_roots_of_offset(f, d, a, b_prime, f_dot_f, R, c_coef=None):
     return np.fmin(t_a, t_b), np.fmax(t_a, t_b)
 
 
-def sphere_roots(o, d, c, R, method=ROBUST):
-    """Near and far roots by the chosen method (nan on a miss)."""
-    if method == ROBUST:
+class RootMethod:
+    """A way to find a ray's roots against a sphere: its roots, its one nearest-root rule and how far
+    its rounding can carry a hit beyond the sphere. Every path asks the one it is given
+    (Settings.root_method turns the settings' name into it).
+
+    geometric: the discriminant is the ray's perpendicular distance to the centre, from
+    f = o - c and f.d, so the fast paths' geometric tests (a ray's gap to the centre, a ball's
+    near distance, a grid reusing f and C) round as the roots do. A method that is not
+    geometric has its pairs decided by its own arithmetic (roots).
+    """
+
+    name = ""
+    geometric = False
+
+    def __repr__(self):
+        return f"<{self.name} roots>"
+
+    def roots(self, o, d, c, R):
+        """Near and far roots (t_near <= t_far) of rays o + t d against (c, R), nan on a miss."""
+        raise NotImplementedError
+
+    def C(self, f_dot_f, R):
+        """C = |f|^2 - R^2 (f = o - c) as this method computes it."""
+        raise NotImplementedError
+
+    @staticmethod
+    def nearest(t_near, t_far, t_min, t_max):
+        """The nearest-root rule: the nearest root in [t_min, t_max], else inf (the far one when inside)."""
+        with np.errstate(invalid="ignore"):
+            t = np.where(t_near >= t_min, t_near, t_far)
+            ok = (t >= t_min) & (t <= t_max)
+        return np.where(ok, t, np.inf)
+
+    def rounding_slack(self, eps, scale, condition=1.0):
+        """How far beyond its bounding sphere a shape's exact test, in the float type of eps, can still
+        meet a ray, for rays and shapes with |o - c| + R <= scale: the margin a culling test adds.
+
+        condition: cond(M) of an ellipsoid's map (per shape or the largest; 1 for a sphere).
+        Robust roots: 16 eps scale (the rounding of f, f.d and the perpendicular distance).
+        An ellipsoid is solved in the unit sphere's space, where |f_u| <= cond |f| / R: the same
+        terms there and the map's own rounding, eps cond |f_u| (tests/core/test_ellipsoids.py),
+        scaled back by at most R: cond times the sphere's terms, plus eps cond^2 scale
+        (docs/core-accuracy.md, "Culling margins").
+        """
+        cond = np.asarray(condition, dtype=np.float64)
+        return (margins.ROUNDING_ULPS * eps * cond * scale
+                + np.where(cond > 1.0, eps * cond * cond * scale, 0.0))
+
+
+class RobustRoots(RootMethod):
+    """Ray Tracing Gems chapter 7 (robust_roots)."""
+
+    name = ROBUST
+    geometric = True
+
+    def roots(self, o, d, c, R):
         return robust_roots(o, d, c, R)
-    if method == TEXTBOOK:
+
+    def C(self, f_dot_f, R):
+        return robust_c(f_dot_f, R)
+
+    @staticmethod
+    def roots_of_offset(f, d, a, b_prime, f_dot_f, R, c_coef=None):
+        """The roots from f = o - c and its dot products (robust_roots_of_offset)."""
+        return robust_roots_of_offset(f, d, a, b_prime, f_dot_f, R, c_coef)
+
+
+class TextbookRoots(RootMethod):
+    """The lecture's t = (-B -+ sqrt(B^2 - 4AC)) / (2A) (textbook_roots)."""
+
+    name = TEXTBOOK
+
+    def roots(self, o, d, c, R):
         *_, t1, t2 = textbook_roots(o, d, c, R)
         return np.fmin(t1, t2), np.fmax(t1, t2)
-    raise GeometryError(f"unknown intersection method {method!r}")
+
+    def C(self, f_dot_f, R):
+        return f_dot_f - R * R
+
+    def rounding_slack(self, eps, scale, condition=1.0):
+        """RootMethod's, and: D = B^2 - 4AC carries 16 eps (|f|^2 + R^2), so a ray is met up to
+        sqrt(R^2 + 16 eps (|f|^2 + R^2)) <= R + 4 sqrt(eps) scale from the centre."""
+        cond = np.asarray(condition, dtype=np.float64)
+        return (super().rounding_slack(eps, scale, condition)
+                + margins.TEXTBOOK_ROOT_ULPS * math.sqrt(eps) * cond * scale)
 
 
-def first_root(t_near, t_far, t_min, t_max):
-    """The nearest root in [t_min, t_max], else inf (the far one when inside)."""
-    t = np.where(t_near >= t_min, t_near, t_far)
-    ok = (t >= t_min) & (t <= t_max)
-    return np.where(ok, t, np.inf)
+ROBUST_ROOTS = RobustRoots()
+TEXTBOOK_ROOTS = TextbookRoots()
+ROOT_METHODS = {method.name: method for method in (ROBUST_ROOTS, TEXTBOOK_ROOTS)}
+METHODS = tuple(ROOT_METHODS)
 
 
 @dataclass(frozen=True)
@@ -161,7 +238,7 @@ class Shapes:
         return len(self.centre)
 
 
-def shape_distances(shapes, k, origin, direction, t_min, t_max, method=ROBUST, dtype=np.float64):
+def shape_distances(shapes, k, origin, direction, t_min, t_max, method=ROBUST_ROOTS, dtype=np.float64):
     """Distance to shape k along each ray, inf where it is missed or out of range.
 
     origin/direction broadcast against each other with a trailing axis of 3;
@@ -172,11 +249,11 @@ def shape_distances(shapes, k, origin, direction, t_min, t_max, method=ROBUST, d
     if shapes.is_sphere[k]:
         c = shapes.centre[k].astype(dtype)
         R = dtype(shapes.radius[k])
-        t_near, t_far = sphere_roots(o, d, c, R, method)
+        t_near, t_far = method.roots(o, d, c, R)
     else:
         o_unit, d_unit = unit_space(shapes.inverse[k].astype(dtype), shapes.centre[k].astype(dtype), o, d)
-        t_near, t_far = sphere_roots(o_unit, d_unit, np.zeros(3, dtype), dtype(1.0), method)
-    return first_root(t_near.astype(np.float64, copy=False), t_far.astype(np.float64, copy=False), t_min, t_max)
+        t_near, t_far = method.roots(o_unit, d_unit, np.zeros(3, dtype), dtype(1.0))
+    return method.nearest(t_near.astype(np.float64, copy=False), t_far.astype(np.float64, copy=False), t_min, t_max)
 
 
 def unit_space(inverse, centre, o, d):
@@ -197,7 +274,7 @@ def unit_space(inverse, centre, o, d):
     return apply(f), apply(d)
 
 
-def own_shape_distances(shapes, k, origin, direction, t_min, t_max, method=ROBUST, dtype=np.float64):
+def own_shape_distances(shapes, k, origin, direction, t_min, t_max, method=ROBUST_ROOTS, dtype=np.float64):
     """Distance from each ray to its own shape k[row] (inf where it misses it): (ray, shape) pairs.
 
     The same arithmetic, element by element, as shape_distances of that shape,
@@ -220,11 +297,11 @@ def own_shape_distances(shapes, k, origin, direction, t_min, t_max, method=ROBUS
         d_rows = d if whole else vectors.rows(d, rows)
         centre = vectors.rows(shapes.centre, k[rows]).astype(dtype)
         if sphere:
-            t_near, t_far = sphere_roots(o_rows, d_rows, centre, shapes.radius[k[rows]].astype(dtype), method)
+            t_near, t_far = method.roots(o_rows, d_rows, centre, shapes.radius[k[rows]].astype(dtype))
         else:
             o_unit, d_unit = unit_space(shapes.inverse[k[rows]].astype(dtype), centre, o_rows, d_rows)
-            t_near, t_far = sphere_roots(o_unit, d_unit, np.zeros(3, dtype), dtype(1.0), method)
-        t[rows] = first_root(t_near.astype(np.float64, copy=False), t_far.astype(np.float64, copy=False),
+            t_near, t_far = method.roots(o_unit, d_unit, np.zeros(3, dtype), dtype(1.0))
+        t[rows] = method.nearest(t_near.astype(np.float64, copy=False), t_far.astype(np.float64, copy=False),
                              np.broadcast_to(t_min, len(k))[rows], np.broadcast_to(t_max, len(k))[rows])
     return t
 
@@ -245,26 +322,7 @@ def may_meet(o, d, centre, R, dtype):
 def may_meet_at_offset(f_dot_f, f_dot_d, R, dtype):
     """may_meet from f.f and f.d (f = o - c), for a caller that has them."""
     R2 = R * R
-    return f_dot_f - f_dot_d * f_dot_d <= R2 + 16.0 * float(np.finfo(dtype).eps) * (f_dot_f + R2)
-
-
-def rounding_slack(eps, scale, method=ROBUST, condition=1.0):
-    """How far beyond its bounding sphere a shape's exact test, in the float type of eps, can still
-    meet a ray, for rays and shapes with |o - c| + R <= scale: the margin a culling test adds.
-
-    condition: cond(M) of an ellipsoid's map (per shape or the largest; 1 for a sphere).
-    Robust roots: 16 eps scale (the rounding of f, f.d and the perpendicular distance).
-    Textbook roots: D = B^2 - 4AC carries 16 eps (|f|^2 + R^2), so a ray is met up to
-    sqrt(R^2 + 16 eps (|f|^2 + R^2)) <= R + 4 sqrt(eps) scale from the centre.
-    An ellipsoid is solved in the unit sphere's space, where |f_u| <= cond |f| / R: the same
-    terms there and the map's own rounding, eps cond |f_u| (tests/core/test_ellipsoids.py),
-    scaled back by at most R: cond times the sphere's terms, plus eps cond^2 scale.
-    """
-    cond = np.asarray(condition, dtype=np.float64)
-    slack = 16.0 * eps * cond * scale + np.where(cond > 1.0, eps * cond * cond * scale, 0.0)
-    if method == TEXTBOOK:
-        slack = slack + 4.0 * math.sqrt(eps) * cond * scale
-    return slack
+    return f_dot_f - f_dot_d * f_dot_d <= margins.screen_limit(f_dot_f, R2, dtype)
 
 
 def candidates_in_sweep(shapes, points, towards_point=None, direction=None, extent=0.0, spread=0.0):
@@ -299,8 +357,8 @@ def candidates_in_sweep(shapes, points, towards_point=None, direction=None, exte
     along = np.clip(to_shape @ direction, 0.0, length)
     across = to_shape - along[:, None] * direction
     gap = np.sqrt(dot(across, across))
-    # The slack covers rounding in gap, so culling never drops a real blocker.
-    reach = (shapes.radius + ball_radius + extent + along * spread) * (1.0 + 1e-6)
+    # Widened past the rounding of gap, so culling never drops a real blocker.
+    reach = margins.widened(shapes.radius + ball_radius + extent + along * spread)
     return np.flatnonzero(gap <= reach)
 
 
@@ -345,7 +403,7 @@ def complete_hits(shapes, origin, direction, hit, offsets=None):
     return hit
 
 
-def nearest_hit(shapes, rays, method=ROBUST, dtype=np.float64, skip_object=None, shape_subset=None):
+def nearest_hit(shapes, rays, method=ROBUST_ROOTS, dtype=np.float64, skip_object=None, shape_subset=None):
     """Nearest hit of each ray against all shapes (or shape_subset).
 
     skip_object: (n,) per-ray object index to ignore (a convex shape a ray is
@@ -369,7 +427,7 @@ def nearest_shapes(shapes, rays, method, dtype, skip_object, hit, shape_subset=N
     return hit
 
 
-def any_hit(shapes, rays, method=ROBUST, dtype=np.float64, skip_object=None, shape_subset=None):
+def any_hit(shapes, rays, method=ROBUST_ROOTS, dtype=np.float64, skip_object=None, shape_subset=None):
     """True for each ray that meets any shape in its [t_min, t_max]: the definition of a shadow test.
 
     One shape at a time, rays already blocked not tested again.

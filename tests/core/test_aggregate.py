@@ -15,7 +15,7 @@ from raytrace_addon.core.camera import CameraRays
 from raytrace_addon.core.demo import demo_camera, demo_scene
 from raytrace_addon.core.hit import MISS
 from raytrace_addon.core.rays import ParallelRays, Rays, RaysToPoint, SurfaceRays
-from raytrace_addon.core.spheres import Shapes, any_hit, nearest_hit
+from raytrace_addon.core.spheres import ROBUST_ROOTS, TEXTBOOK_ROOTS, Shapes, any_hit, nearest_hit
 
 
 def unit(v):
@@ -48,8 +48,8 @@ def reflected_rays(rng, shapes, n):
     return Rays(origin, direction, rng.uniform(0, 1e-3, n), t_max), np.where(rng.random(n) < 0.5, k, -1)
 
 
-@pytest.mark.parametrize("method, dtype", [("robust", np.float64), ("robust", np.float32),
-                                           ("textbook", np.float64), ("textbook", np.float32)])
+@pytest.mark.parametrize("method, dtype", [(ROBUST_ROOTS, np.float64), (ROBUST_ROOTS, np.float32),
+                                           (TEXTBOOK_ROOTS, np.float64), (TEXTBOOK_ROOTS, np.float32)])
 def test_general_rays_nearest_hit_and_occluded_equal_the_definitions(monkeypatch, method, dtype):
     """Packets (sorted, bounded, culled, tested densely in batches): a small batch
     size so that rays' pairs span batches, a huge ground sphere, ellipsoids."""
@@ -98,7 +98,7 @@ def dot_rows(a, b):
     return np.einsum("ij,ij->i", a, b)
 
 
-@pytest.mark.parametrize("method, dtype", [("robust", np.float64), ("robust", np.float32), ("textbook", np.float64)])
+@pytest.mark.parametrize("method, dtype", [(ROBUST_ROOTS, np.float64), (ROBUST_ROOTS, np.float32), (TEXTBOOK_ROOTS, np.float64)])
 def test_rays_inside_shapes_equal_the_definition(monkeypatch, method, dtype):
     """Rays running inside their shape (accel.inside: the own shape's far side and its overlapping
     neighbours only) hit what every shape against every ray hits: balls poking into others (and into

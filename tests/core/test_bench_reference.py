@@ -3,6 +3,7 @@
 import numpy as np
 
 from raytrace_addon.bench.reference import HardCase, exact_distance, hard_case_errors, hard_cases, tracer_distances
+from raytrace_addon.core.spheres import ROBUST_ROOTS, ROOT_METHODS, TEXTBOOK_ROOTS
 
 EPS64 = np.finfo(np.float64).eps
 
@@ -20,7 +21,7 @@ def test_exact_distance_of_cases_with_exact_answers():
 
 def test_tracer_agrees_with_the_reference_on_a_well_conditioned_ray():
     case = HardCase("", (0.0, 0.0, 0.0), (1.0, 0.0, 0.0), (10.0, 1.5, 0.0), 2.5)
-    for method in ("robust", "textbook"):
+    for method in ROOT_METHODS.values():
         (t,) = tracer_distances([case], method, np.float64)
         # About ten float64 operations, each off by at most half an ulp, on
         # numbers no larger than |f|^2 = 102.25 against t = 8: 16 ulps of 8 is ample.
@@ -32,8 +33,8 @@ def test_hard_cases_separate_the_formulas():
     cases = hard_cases()
     exact = [exact_distance(c) for c in cases]
     assert all(t is not None for t in exact)  # every case is built to hit
-    robust = hard_case_errors("robust", np.float64, cases, exact)
-    textbook = hard_case_errors("textbook", np.float64, cases, exact)
+    robust = hard_case_errors(ROBUST_ROOTS, np.float64, cases, exact)
+    textbook = hard_case_errors(TEXTBOOK_ROOTS, np.float64, cases, exact)
     assert robust["missed"] == 0 and robust["false_hits"] == 0
     # The far cases put t near 1e7 with r = 1: the textbook's B^2 - 4AC cancels
     # about 14 of float64's 16 digits there, the robust roots keep them to a few ulps of |f|.

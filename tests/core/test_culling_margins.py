@@ -2,7 +2,7 @@
 
 Packets (general rays) and the lights' cells pair rays with shapes through the
 shapes' bounding spheres, widened by how far beyond them the exact test can
-still meet a ray (spheres.rounding_slack). Float32 textbook roots lose digits
+still meet a ray (RootMethod.rounding_slack, core.margins). Float32 textbook roots lose digits
 as |f|^2 / R grows (a small sphere far off) and an ellipsoid's as cond(M)^2:
 they meet rays well off the shape, and the fast paths must meet the same ones.
 An ellipsoid's bounding sphere touches it at the tips of its longest axis, so
@@ -16,7 +16,7 @@ import pytest
 
 from raytrace_addon.core.aggregate import Aggregate
 from raytrace_addon.core.rays import ParallelRays, Rays, RaysToPoint
-from raytrace_addon.core.spheres import Shapes, any_hit, nearest_hit
+from raytrace_addon.core.spheres import ROBUST_ROOTS, ROOT_METHODS, Shapes, any_hit, nearest_hit
 
 SUN = np.array([0.3, -0.4, 0.866]) / np.linalg.norm([0.3, -0.4, 0.866])  # the way shadow rays go
 
@@ -50,7 +50,7 @@ def scene_and_grazing_points(rng):
 
 
 @pytest.mark.parametrize("dtype", [np.float64, np.float32])
-@pytest.mark.parametrize("method", ["robust", "textbook"])
+@pytest.mark.parametrize("method", list(ROOT_METHODS.values()), ids=list(ROOT_METHODS))
 @pytest.mark.parametrize("light", ["sun", "point"])
 def test_ellipsoids_block_shadow_rays_as_their_exact_test_does(light, method, dtype):
     rng = np.random.default_rng(8)
@@ -82,12 +82,12 @@ def test_ellipsoids_block_shadow_rays_as_their_exact_test_does(light, method, dt
         np.testing.assert_array_equal(aggregate.occluded(batch, skip[tip_rays]), expected[tip_rays])
     assert 0.1 * n < expected.sum() < 0.9 * n  # a mix of blocked and open rays
     grazed = expected[-len(grazing):][1::2]  # within ulps of the tip
-    if dtype == np.float64 and method == "robust":
+    if dtype == np.float64 and method is ROBUST_ROOTS:
         assert 0.2 < grazed.mean() < 0.8  # split by the exact test itself
 
 
 @pytest.mark.parametrize("dtype", [np.float64, np.float32])
-@pytest.mark.parametrize("method", ["robust", "textbook"])
+@pytest.mark.parametrize("method", list(ROOT_METHODS.values()), ids=list(ROOT_METHODS))
 def test_packets_meet_what_every_shape_meets_for_small_spheres_far_off(method, dtype):
     """200 spheres of radius 0.01 .. 0.05 up to 170 away from the rays' origins, the rays aimed
     within 0.5 .. 30 radii of them: float32 textbook roots meet many of them off the sphere."""
@@ -110,7 +110,7 @@ def test_packets_meet_what_every_shape_meets_for_small_spheres_far_off(method, d
 
 
 @pytest.mark.parametrize("dtype", [np.float64, np.float32])
-@pytest.mark.parametrize("method", ["robust", "textbook"])
+@pytest.mark.parametrize("method", list(ROOT_METHODS.values()), ids=list(ROOT_METHODS))
 @pytest.mark.parametrize("light", ["sun", "point"])
 def test_the_lights_cells_block_as_any_hit_past_a_small_sphere_far_off(light, method, dtype):
     """Shadow rays passing 0.5 .. 3 radii from a sphere of radius 0.01 some 80 from the origin, from
@@ -159,6 +159,6 @@ def test_the_suns_plane_test_leaves_rays_grazing_an_outline_to_the_exact_test(dt
     outline = centre + (r * np.cos(angle))[:, None] * a + (r * np.sin(angle))[:, None] * b
     points = outline - rng.uniform(1, 10, (m, 1)) * l
     rays = ParallelRays(points, np.tile(l, (m, 1)), np.zeros(m), np.full(m, np.inf))
-    expected = any_hit(shapes, rays, "robust", dtype)
-    np.testing.assert_array_equal(Aggregate(shapes, "robust", dtype).occluded(rays), expected)
+    expected = any_hit(shapes, rays, ROBUST_ROOTS, dtype)
+    np.testing.assert_array_equal(Aggregate(shapes, ROBUST_ROOTS, dtype).occluded(rays), expected)
     assert 0.2 * m < expected.sum() < 0.8 * m

@@ -17,7 +17,7 @@ from raytrace_addon.core.camera import pixel_rays
 from raytrace_addon.core.demo import demo_camera, demo_scene
 from raytrace_addon.core.integrator import shade
 from raytrace_addon.core.rays import ParallelRays, Rays, RaysToPoint
-from raytrace_addon.core.spheres import Shapes, nearest_hit, shape_distances
+from raytrace_addon.core.spheres import ROBUST_ROOTS, ROOT_METHODS, Shapes, nearest_hit, shape_distances
 
 
 def occluded(shapes, rays, method, dtype, skip):
@@ -27,7 +27,7 @@ def occluded(shapes, rays, method, dtype, skip):
 def per_ray_render(camera, scene, settings):
     """Every pixel's k x k rays one by one through the general functions."""
     rays = pixel_rays(camera, 0, camera.nx, 0, camera.ny, settings.samples)
-    hit = nearest_hit(scene.shapes, rays, settings.method, settings.float_type)
+    hit = nearest_hit(scene.shapes, rays, settings.root_method, settings.float_type)
     colour = shade(scene, settings, rays, hit)
     s = settings.samples ** 2
     return colour.reshape(camera.ny, camera.nx, s, 3).mean(axis=2), hit
@@ -52,7 +52,7 @@ def test_grid_path_equals_the_per_ray_path(settings):
 
 
 @pytest.mark.parametrize("dtype", [np.float64, np.float32])
-@pytest.mark.parametrize("method", ["robust", "textbook"])
+@pytest.mark.parametrize("method", list(ROOT_METHODS.values()), ids=list(ROOT_METHODS))
 def test_sun_shadow_rays_block_as_shape_distances_does(method, dtype):
     rng = np.random.default_rng(3)
     shapes = Shapes.spheres(rng.uniform(-5, 5, (60, 3)), rng.uniform(0.1, 1.0, 60))
@@ -80,7 +80,7 @@ def blocked_one_shape_at_a_time(shapes, rays, method, dtype, skip):
 
 
 @pytest.mark.parametrize("dtype", [np.float64, np.float32])
-@pytest.mark.parametrize("method", ["robust", "textbook"])
+@pytest.mark.parametrize("method", list(ROOT_METHODS.values()), ids=list(ROOT_METHODS))
 @pytest.mark.parametrize("light", [(0.5, -0.3, 0.2), (0.0, 0.0, 30.0), (3.1, 2.9, 3.05)],
                          ids=["amid-the-spheres", "far-above", "inside-a-sphere"])
 def test_point_light_shadow_rays_block_as_shape_distances_does(light, method, dtype):
@@ -129,13 +129,13 @@ def test_grazing_shadow_rays_are_found_by_the_cells(monkeypatch):
     towards = RaysToPoint(points, to_light / distance[:, None], np.zeros(n), distance, light)
     skip = np.full(n, -1)
     cases = [(rays, method, dtype) for rays in (sun, towards)
-             for method in ("robust", "textbook") for dtype in (np.float64, np.float32)]
+             for method in ROOT_METHODS.values() for dtype in (np.float64, np.float32)]
     with_cells = [occluded(shapes, *case, skip) for case in cases]
     monkeypatch.setattr(PlaneCells, "MAX_SIDE", 1)
     for case, blocked in zip(cases, with_cells):
         np.testing.assert_array_equal(blocked, occluded(shapes, *case, skip))
     assert 0.3 < with_cells[0].mean() < 0.7  # the float64 robust sun test splits the grazing rays
-    np.testing.assert_array_equal(with_cells[4], blocked_one_shape_at_a_time(shapes, towards, "robust", np.float64, skip))
+    np.testing.assert_array_equal(with_cells[4], blocked_one_shape_at_a_time(shapes, towards, ROBUST_ROOTS, np.float64, skip))
 
 
 @pytest.mark.parametrize("with_depth", [False, True], ids=["flat", "with-depth"])
@@ -193,6 +193,6 @@ def test_shadow_rays_leaving_their_own_spheres_block_as_shape_distances_does():
             rays = RaysToPoint(p, towards[lit] / distance[:, None], np.zeros(len(p)), distance, light)
         else:
             rays = ParallelRays(p, towards[lit], np.zeros(len(p)), np.full(len(p), np.inf))
-        blocked = occluded(shapes, rays, "robust", np.float64, skip)
+        blocked = occluded(shapes, rays, ROBUST_ROOTS, np.float64, skip)
         assert 0.05 * len(rays) < blocked.sum() < 0.8 * len(rays)
-        np.testing.assert_array_equal(blocked, blocked_one_shape_at_a_time(shapes, rays, "robust", np.float64, skip))
+        np.testing.assert_array_equal(blocked, blocked_one_shape_at_a_time(shapes, rays, ROBUST_ROOTS, np.float64, skip))

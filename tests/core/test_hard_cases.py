@@ -35,9 +35,7 @@ import numpy as np
 import pytest
 
 from highprec import quadratics
-from raytrace_addon.core.spheres import (
-    ROBUST, TEXTBOOK, Shapes, first_root, robust_roots, shape_distances, sphere_roots,
-)
+from raytrace_addon.core.spheres import ROBUST_ROOTS, TEXTBOOK_ROOTS, Shapes, robust_roots, shape_distances
 
 BOUND_ULPS = 16
 
@@ -48,7 +46,7 @@ def unit(x):
 
 def roots_in(dtype, method, o, d, c, R):
     o, d, c = (np.asarray(a).astype(dtype) for a in (o, d, c))
-    near, far = sphere_roots(o, d, c, dtype(R), method)
+    near, far = method.roots(o, d, c, dtype(R))
     # The reference is taken from the same cast inputs.
     return near.astype(np.float64), far.astype(np.float64), (o, d, c, dtype(R))
 
@@ -109,13 +107,13 @@ FAR_IDS = [f"{dt.__name__}-{x:g}" for dt, x in FAR_CASES]
 
 @pytest.mark.parametrize("dtype, distance", FAR_CASES, ids=FAR_IDS)
 def test_far_small_sphere_robust(dtype, distance):
-    assert_within_bound(dtype, ROBUST, *far_sphere_rays(distance))
+    assert_within_bound(dtype, ROBUST_ROOTS, *far_sphere_rays(distance))
 
 
 @pytest.mark.xfail(strict=True, raises=AssertionError, reason="the textbook's B^2 - 4AC cancels: error ~ |f|/(16 R) x the bound")
 @pytest.mark.parametrize("dtype, distance", FAR_CASES, ids=FAR_IDS)
 def test_far_small_sphere_textbook_fails(dtype, distance):
-    assert_within_bound(dtype, TEXTBOOK, *far_sphere_rays(distance))
+    assert_within_bound(dtype, TEXTBOOK_ROOTS, *far_sphere_rays(distance))
 
 
 def test_far_sphere_through_shape_distances_and_hit_points():
@@ -154,7 +152,7 @@ def test_huge_sphere_origin_one_unit_above(dtype):
     float32: the bound holds too, but it exceeds t itself: |o - c| = 6.4e6 has
     an ulp of 0.5 in float32, so no float32 method can place a hit one unit
     away; the core's default float64 is the precision for such scenes."""
-    assert_within_bound(dtype, ROBUST, *huge_sphere_rays())
+    assert_within_bound(dtype, ROBUST_ROOTS, *huge_sphere_rays())
 
 
 def grazing_rays(k, distance, n=64, seed=2):
@@ -180,7 +178,7 @@ def test_grazing_rays_robust(dtype, k):
     (the ray is within rounding of tangent); at every other case hits must be
     hits."""
     for distance in (4.0, 50.0):
-        assert_within_bound(dtype, ROBUST, *grazing_rays(k, distance))
+        assert_within_bound(dtype, ROBUST_ROOTS, *grazing_rays(k, distance))
 
 
 # float32 at k = 6 is beyond float32's resolution at 50 R for any method (see
@@ -193,7 +191,7 @@ GRAZE_TEXTBOOK = [case for case in GRAZE_CASES if case != (np.float32, 6)]
     "dtype, k", GRAZE_TEXTBOOK, ids=[f"{dt.__name__}-k{k}" for dt, k in GRAZE_TEXTBOOK],
 )
 def test_grazing_rays_textbook_fails(dtype, k):
-    assert_within_bound(dtype, TEXTBOOK, *grazing_rays(k, 50.0))
+    assert_within_bound(dtype, TEXTBOOK_ROOTS, *grazing_rays(k, 50.0))
 
 
 @pytest.mark.parametrize("dtype", [np.float64, np.float32], ids=["float64", "float32"])
@@ -207,12 +205,12 @@ def test_origin_on_the_sphere(dtype, R):
     c = np.array([0.3, -0.2, 0.1]) * R
     o = c + R * unit(rng.normal(size=(n, 3)))
     d = unit(rng.normal(size=(n, 3)))
-    assert_within_bound(dtype, ROBUST, o, d, c, R)
+    assert_within_bound(dtype, ROBUST_ROOTS, o, d, c, R)
 
 
 def test_origin_exactly_on_the_sphere():
     """o = (1, 0, 0) on the unit sphere: C = 0 exactly, so one root is exactly 0
-    and the other is -2 b'/a; first_root from t_min = 0 returns the hit at 0
+    and the other is -2 b'/a; the nearest-root rule from t_min = 0 returns the hit at 0
     (why secondary rays skip their own convex shape instead)."""
     o = np.array([[1.0, 0.0, 0.0], [1.0, 0.0, 0.0]])
     d = unit(np.array([[-1.0, 0.5, 0.0], [1.0, 0.5, 0.0]]))  # into, out of the sphere
@@ -220,7 +218,7 @@ def test_origin_exactly_on_the_sphere():
     chord = 2 * abs(d[:, 0])
     assert near[0] == 0.0 and abs(far[0] - chord[0]) <= 4 * np.finfo(float).eps
     assert far[1] == 0.0 and abs(near[1] + chord[1]) <= 4 * np.finfo(float).eps
-    t = first_root(near, far, 0.0, np.inf)
+    t = ROBUST_ROOTS.nearest(near, far, 0.0, np.inf)
     assert (t == 0.0).all()
 
 
@@ -238,16 +236,16 @@ def test_origin_exactly_at_the_centre():
 def test_origin_inside_the_sphere(dtype):
     """Origins anywhere inside (|f| <= R): near root negative, far positive,
     both within the bound (here 16 eps (|f| + R) <= 32 eps R times 1 + b/h);
-    first_root from t_min = 0 returns the far root."""
+    the nearest-root rule from t_min = 0 returns the far root."""
     rng = np.random.default_rng(4)
     n, R = 64, 5.0
     c = np.array([10.0, -3.0, 2.0])
     o = c + R * 0.999 * rng.random(n)[:, None] ** (1 / 3) * unit(rng.normal(size=(n, 3)))
     d = unit(rng.normal(size=(n, 3)))
-    assert_within_bound(dtype, ROBUST, o, d, c, R)
-    near, far, _ = roots_in(dtype, ROBUST, o, d, c, R)
+    assert_within_bound(dtype, ROBUST_ROOTS, o, d, c, R)
+    near, far, _ = roots_in(dtype, ROBUST_ROOTS, o, d, c, R)
     assert (near < 0).all() and (far > 0).all()
-    np.testing.assert_array_equal(first_root(near, far, 0.0, np.inf), far)
+    np.testing.assert_array_equal(ROBUST_ROOTS.nearest(near, far, 0.0, np.inf), far)
 
 
 def test_sphere_behind_the_origin():
@@ -258,16 +256,16 @@ def test_sphere_behind_the_origin():
     d = unit(rng.normal(size=(n, 3)))
     c = np.array([1.0, 2.0, 3.0])
     o = c + 10.0 * d + 0.5 * unit(np.cross(d, rng.normal(size=(n, 3))))
-    assert_within_bound(np.float64, ROBUST, o, d, c, 1.0)
+    assert_within_bound(np.float64, ROBUST_ROOTS, o, d, c, 1.0)
     near, far = robust_roots(o, d, c, 1.0)
     assert (far < 0).all()
-    assert np.isinf(first_root(near, far, 0.0, np.inf)).all()
+    assert np.isinf(ROBUST_ROOTS.nearest(near, far, 0.0, np.inf)).all()
     shapes = Shapes.spheres([c], [1.0])
     assert np.isinf(shape_distances(shapes, 0, o, d, np.zeros(n), np.full(n, np.inf))).all()
 
 
 @pytest.mark.parametrize("length", [1e-3, 1e3])
-@pytest.mark.parametrize("method", [ROBUST, TEXTBOOK])
+@pytest.mark.parametrize("method", [ROBUST_ROOTS, TEXTBOOK_ROOTS])
 def test_direction_lengths(length, method):
     """Non-unit directions: roots scale as 1/|d|, and so does the bound, so
     neither method may lose accuracy to the length (1e-3 and 1e3 are not

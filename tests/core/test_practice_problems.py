@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from raytrace_addon.core.camera import ORTHOGRAPHIC, Camera, CameraError, viewing_rays
-from raytrace_addon.core.spheres import Shapes, first_root, robust_roots, shape_distances, textbook_roots
+from raytrace_addon.core.spheres import ROBUST_ROOTS, Shapes, robust_roots, shape_distances, textbook_roots
 
 EPS = np.finfo(np.float64).eps
 
@@ -158,6 +158,6 @@ def test_textbook_exercise_unit_sphere_roots():
     # On the sphere to the root's error times |d| = sqrt(3), plus the norm's roundings.
     for t in (near, far):
         assert abs(np.linalg.norm(o + t * d) - 1.0) <= bound * math.sqrt(3) + 4 * EPS
-    # first_root: the near one from outside, the far one from the centre.
-    assert first_root(near, far, 0.0, np.inf) == near
-    assert first_root(near, far, 1.0, np.inf) == far
+    # The nearest-root rule: the near one from outside, the far one from the centre.
+    assert ROBUST_ROOTS.nearest(near, far, 0.0, np.inf) == near
+    assert ROBUST_ROOTS.nearest(near, far, 1.0, np.inf) == far

@@ -22,7 +22,7 @@ from raytrace_addon.core.reference import EveryShape, reference_render
 from raytrace_addon.core.scene import SceneData
 from raytrace_addon.core.shading import Lights, Materials
 from raytrace_addon.core.solids import CONVEX, FLAT, SolidError, Solids, box_part, faces_part, prism_part, rectangle_part
-from raytrace_addon.core.spheres import Shapes
+from raytrace_addon.core.spheres import ROBUST_ROOTS, Shapes
 from raytrace_addon.core.triangles import cramer
 
 SCALE_TOLERANCE = 1e-12
@@ -115,7 +115,7 @@ def test_general_and_surface_rays_meet_what_every_triangle_meets():
     rays = Rays(origin, direction, t_min, np.full(len(origin), np.inf))
     skip = rng.integers(-1, scene.n_objects, len(origin))
     aggregate = Aggregate(scene.shapes, solids=scene.solids, shadow_casters=scene.casts_shadow)
-    reference = EveryShape(scene, "robust", np.float64)
+    reference = EveryShape(scene, ROBUST_ROOTS, np.float64)
     expected = reference.nearest_hit(rays, skip)
     assert 0.3 < (expected.object_index >= len(scene.shapes)).mean() < 0.95
     assert_same_hits(aggregate.nearest_hit(rays, skip), expected, 20.0)
@@ -147,7 +147,7 @@ def test_shadow_rays_are_blocked_as_every_triangle_blocks_them(kind):
     casts[len(scene.shapes):len(scene.shapes) + 2] = True
     shadowed = SceneData(scene.shapes, scene.materials, scene.lights, casts_shadow=casts, solids=scene.solids)
     blocked = Aggregate(scene.shapes, solids=scene.solids, shadow_casters=casts).occluded(rays, skip)
-    expected = EveryShape(shadowed, "robust", np.float64).occluded(rays, skip)
+    expected = EveryShape(shadowed, ROBUST_ROOTS, np.float64).occluded(rays, skip)
     assert 0.1 * n < expected.sum() < 0.9 * n
     np.testing.assert_array_equal(blocked, expected)
 
@@ -163,7 +163,7 @@ def test_the_renderer_draws_what_the_reference_draws(settings):
     np.testing.assert_allclose(result.rgba[..., :3], expected, rtol=2.0 ** -22, atol=1e-7)
     if settings.samples == 1:
         rays = pixel_rays(camera, 0, camera.nx, 0, camera.ny, 1)
-        hit = EveryShape(scene, settings.method, settings.float_type).nearest_hit(rays)
+        hit = EveryShape(scene, settings.root_method, settings.float_type).nearest_hit(rays)
         np.testing.assert_array_equal(result.object_index.ravel(), hit.object_index)
         met = hit.hit
         np.testing.assert_allclose(result.normal.reshape(-1, 3)[met], hit.normal[met], atol=1e-12)
@@ -198,5 +198,5 @@ def test_orthographic_camera_rays_meet_the_solids():
     u, v, w = look_at(e, (0, 0, 0.5))
     camera = Camera(e, u, v, w, -4, 4, -2.25, 2.25, 64, 36, projection=ORTHOGRAPHIC)
     fast = Aggregate(scene.shapes, solids=scene.solids).nearest_hit(CameraRays(camera, 0, 64, 0, 36, 1))
-    reference = EveryShape(scene, "robust", np.float64).nearest_hit(CameraRays(camera, 0, 64, 0, 36, 1).rays())
+    reference = EveryShape(scene, ROBUST_ROOTS, np.float64).nearest_hit(CameraRays(camera, 0, 64, 0, 36, 1).rays())
     assert_same_hits(fast, reference, 20.0)

@@ -159,7 +159,7 @@ def brute_force_mismatches(camera, scene, settings):
     dtype = settings.float_type
     eps = np.finfo(dtype).eps
     rays = pixel_rays(camera, 0, camera.nx, 0, camera.ny)
-    hit = nearest_hit(scene.shapes, rays, settings.method, dtype)
+    hit = nearest_hit(scene.shapes, rays, settings.root_method, dtype)
     got_k, got_t = result.object_index.ravel(), result.distance.ravel()
     differ = np.flatnonzero((got_k != hit.object_index) | (got_t != hit.distance))
     unexplained = 0

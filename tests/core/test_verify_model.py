@@ -8,8 +8,9 @@ import numpy as np
 
 from raytrace_addon.blender.verify import (
     AGREE, BLENDER_MISS, FLOAT32_SLACK, GENUINE, NOT_MODELLED, OTHER_OBJECT, SILHOUETTE_BAND, ShapeModel,
-    _hit_face_rho, class_of, coincident, first_root, mesh_reach, passage,
+    _hit_face_rho, class_of, coincident, mesh_reach, passage,
 )
+from raytrace_addon.core.spheres import ROBUST_ROOTS
 
 EXACT = 1e-12
 
@@ -37,7 +38,7 @@ def test_reach_through_the_centre_and_in_the_band():
     np.testing.assert_allclose((E[0], U[0], L[0]), (4.0, 4.1, 4.1), atol=EXACT)
     # In the silhouette band (b = 0.95 >= rho) the mesh may be missed: no deadline, up to the exit.
     assert np.isinf(L[1]) and U[1] == p.t_far[1]
-    np.testing.assert_allclose(first_root(p, 0.0, np.inf), [4.0, 5.0 - np.sqrt(1 - 0.95 ** 2)], atol=EXACT)
+    np.testing.assert_allclose(ROBUST_ROOTS.nearest(p.t_near, p.t_far, 0.0, np.inf), [4.0, 5.0 - np.sqrt(1 - 0.95 ** 2)], atol=EXACT)
 
 
 def test_a_larger_outer_ball_widens_the_reach():

@@ -27,8 +27,8 @@ import numpy as np
 
 from ..camera import perspective_directions
 from .. import vectors
-from ..spheres import (ROBUST, TEXTBOOK, first_root, own_shape_distances, robust_c, robust_roots_of_offset,
-                       shape_distances)
+from .. import margins
+from ..spheres import own_shape_distances, shape_distances
 from ..vectors import dot
 
 
@@ -37,7 +37,7 @@ class SphereFrames:
 
     f: f = e - c in this float type, and offset: in float64 (what
     spheres.complete_hits subtracts), both (n, 3) column by column.
-    fu, fv, fw: f in the camera frame. C: |f|^2 - R^2 as the chosen method
+    fu, fv, fw: f in the camera frame. C: |f|^2 - R^2 as the root method
     computes it. clear: the sphere lies wholly between the clipping depths, so
     a ray meeting it meets it first at the near root, in range.
     """
@@ -54,18 +54,16 @@ class SphereFrames:
         self.fu, self.fv, self.fw = (f @ basis.T).T
         R = shapes.radius.astype(dtype)
         self.R = R
-        self.C = dot(f, f) - R * R if method == TEXTBOOK else robust_c(dot(f, f), R)
+        self.C = method.C(dot(f, f), R)
         depth = self.fw.astype(np.float64)
-        # Margin: the rounding of depth in this float type, and a little of R.
-        margin = 4.0 * np.finfo(dtype).eps * (np.abs(depth) + shapes.radius) + 1e-6 * shapes.radius
+        margin = margins.clear_margin(np.finfo(dtype).eps, depth, shapes.radius)
         near, far = depth - shapes.radius - margin, depth + shapes.radius + margin
         self.clear = shapes.is_sphere & (near > camera.clip_start) & (far < camera.clip_end)
         self.delta = dtype(camera.d)
-        # The nearest any ray from e can meet each shape's bounding ball, less the grid's rounding
-        # (robust roots only: the textbook's can lose every digit, so it is never culled).
-        self.near = (np.sqrt(dot(camera.e - shapes.centre, camera.e - shapes.centre)) - shapes.radius) * (
-            1.0 - 1e4 * np.finfo(dtype).eps)
-        self.cull = method != TEXTBOOK
+        # Culled by the ball's near distance: geometric roots only (the textbook's can lose every digit).
+        self.near = margins.grid_near(np.sqrt(dot(camera.e - shapes.centre, camera.e - shapes.centre)),
+                                      shapes.radius, np.finfo(dtype).eps)
+        self.cull = method.geometric
         self.tau_min = camera.clip_start / camera.d
         self.tau_max = camera.clip_end / camera.d
 
@@ -118,7 +116,7 @@ def robust_tau(frames, k, U, V, A, combine=_outer):
         return np.divide(C, disc, out=disc)
     q = -(b + np.copysign(disc, b))
     t_a, t_b = C / q, q / A
-    tau = _first_tau(np.fmin(t_a, t_b), np.fmax(t_a, t_b), frames)
+    tau = frames.method.nearest(np.fmin(t_a, t_b), np.fmax(t_a, t_b), frames.tau_min, frames.tau_max)
     if np.any(clear):  # pairs of clear and other spheres
         np.copyto(tau, C / (disc - b), where=clear)
     return tau
@@ -138,15 +136,10 @@ def textbook_tau(frames, k, U, V, A, combine=_outer):
         near = minus_B - disc
         return np.divide(near, two_A, out=near)
     t1, t2 = (minus_B + disc) / two_A, (minus_B - disc) / two_A
-    tau = _first_tau(np.fmin(t1, t2), np.fmax(t1, t2), frames)
+    tau = frames.method.nearest(np.fmin(t1, t2), np.fmax(t1, t2), frames.tau_min, frames.tau_max)
     if np.any(clear):
         np.copyto(tau, (minus_B - disc) / two_A, where=clear)
     return tau
-
-
-def _first_tau(t_near, t_far, frames):
-    t = np.where(t_near >= frames.tau_min, t_near, t_far)
-    return np.where((t >= frames.tau_min) & (t <= frames.tau_max), t, np.inf)
 
 
 def ellipsoid_tau(camera, shapes, frames, k, U, V):
@@ -177,10 +170,9 @@ def grid_hits(camera, shapes, frames, U, V, rectangles):
     Ud, Vd = U.astype(dtype), V.astype(dtype)
     best = np.full((len(V), len(U)), np.inf, dtype=dtype)
     index = np.full(best.shape, -1, dtype=np.int32)
-    textbook = frames.method == TEXTBOOK
+    kernel = robust_tau if frames.method.geometric else textbook_tau
     # The robust roots of a clear sphere never need A = |D|^2.
-    A = grid_A(Ud, Vd, frames.delta) if textbook or not frames.clear.all() else None
-    kernel = textbook_tau if textbook else robust_tau
+    A = grid_A(Ud, Vd, frames.delta) if kernel is textbook_tau or not frames.clear.all() else None
     small, large = [], []
     for r in rectangles:
         is_small = shapes.is_sphere[r[0]] and (r[1].stop - r[1].start) * (r[2].stop - r[2].start) <= SMALL_RECTANGLE
@@ -264,15 +256,15 @@ def small_sphere_hits(frames, kernel, U, V, small, best, index):
 def hit_distances(frames, shapes, k, rays):
     """The distance from each camera ray to its grid-chosen shape k[row] by the per-ray formula.
 
-    spheres.own_shape_distances' arithmetic, element by element; for robust
+    spheres.own_shape_distances' arithmetic, element by element; for geometric
     roots on spheres f = e - c and c are gathered from the frames, where the
     same subtractions and products were done once per sphere.
     """
-    if frames.method != ROBUST or not shapes.is_sphere[k].all():
+    if not frames.method.geometric or not shapes.is_sphere[k].all():
         return own_shape_distances(shapes, k, rays.origin, rays.direction, rays.t_min, rays.t_max,
                                    frames.method, frames.dtype)
     d = np.asarray(rays.direction, dtype=frames.dtype)
     f = vectors.rows(frames.f, k)
-    t_near, t_far = robust_roots_of_offset(f, d, dot(d, d), dot(f, d), None, frames.R[k], frames.C[k])
-    return first_root(t_near.astype(np.float64, copy=False), t_far.astype(np.float64, copy=False),
+    t_near, t_far = frames.method.roots_of_offset(f, d, dot(d, d), dot(f, d), None, frames.R[k], frames.C[k])
+    return frames.method.nearest(t_near.astype(np.float64, copy=False), t_far.astype(np.float64, copy=False),
                       rays.t_min, rays.t_max)

@@ -19,9 +19,9 @@ shape, or starting off its surface) is left to the general path.
 
 import numpy as np
 
-from .. import vectors
+from .. import margins, vectors
 from ..vectors import dot
-from ..spheres import ROBUST
+from ..spheres import ROBUST_ROOTS
 from .packets import culling_slack, nearest_of_pairs, pair_distances
 
 
@@ -33,7 +33,7 @@ class Neighbourhoods:
     same list, and a dict stores either whole.
     """
 
-    def __init__(self, shapes, dtype, method=ROBUST):
+    def __init__(self, shapes, dtype, method=ROBUST_ROOTS):
         self.shapes = shapes
         n = len(shapes)
         self.size = float(vectors.norm(shapes.centre).max() + shapes.radius.max()) if n else 0.0
@@ -49,7 +49,7 @@ class Neighbourhoods:
             centre, R = self.shapes.centre, self.shapes.radius
             for s in missing:
                 gap = vectors.norm(centre - centre[s])
-                self._lists[s] = np.flatnonzero(gap <= (R + R[s]) * (1.0 + 1e-9) + 2.0 * self.slack)
+                self._lists[s] = np.flatnonzero(gap <= margins.tree_widened(R + R[s]) + 2.0 * self.slack)
         return [self._lists[s] for s in seeds.tolist()]
 
 
@@ -68,7 +68,7 @@ def nearest(neighbourhoods, rays, method, dtype, skip, hit):
     o = vectors.rows(np.broadcast_to(np.asarray(rays.origin), (len(rays), 3)), rows)
     d = vectors.rows(np.asarray(rays.direction), rows)
     centre = vectors.rows(shapes.centre, own)
-    reach = shapes.radius[own] * (1.0 + 1e-9) + neighbourhoods.slack
+    reach = margins.tree_widened(shapes.radius[own]) + neighbourhoods.slack
     reach2 = reach * reach
     start = o + np.asarray(rays.t_min)[rows][:, None] * d - centre
     end = o + t_own[:, None] * d - centre

@@ -5,7 +5,7 @@ is a point and a sphere a disc); a point or spot light's converge on one point
 (ConvergingBundle: seen from the light, a ray is a direction and a sphere a
 cone). Either way PlaneCells sorts the rays into cells of a plane so that each
 sphere meets only the rays near its disc. An ellipsoid takes part through its
-bounding sphere, widened by its own test's rounding (spheres.rounding_slack), and its
+bounding sphere, widened by its own test's rounding (core.margins), and its
 pairs are decided by its exact test. The aggregate uses them for ParallelRays
 and RaysToPoint batches; tests hold them to spheres.any_hit.
 """
@@ -15,7 +15,8 @@ import math
 import numpy as np
 
 from .. import vectors
-from ..spheres import TEXTBOOK, may_meet, own_shape_distances, rounding_slack
+from .. import margins
+from ..spheres import may_meet, own_shape_distances
 from ..vectors import dot
 
 
@@ -158,21 +159,19 @@ class ParallelBundle:
         relative = (shapes.centre[candidates] - self.origin).astype(dtype)
         cx, cy, cz = (dot(relative, axis) for axis in self.frame)
         R = shapes.radius[candidates].astype(dtype)
-        # The reach is wider than the disc by more than either test's rounding:
-        # the textbook D can pass up to a few eps (h^2 + R^2) beyond gap^2 = R^2.
+        # The reach is wider than the disc by more than either test's rounding.
         R64, h_size = R.astype(np.float64), np.abs(cz) + self.z_size
-        reach = np.sqrt(R64 * R64 + 16.0 * self.eps * (R64 * R64 + h_size * h_size)) * (1.0 + 1e-3)
-        reach += 8.0 * self.eps * (np.abs(cx) + np.abs(cy) + self.cells.size)
-        # Robust roots on a sphere: the plane test. Anything else (an ellipsoid, textbook roots,
+        reach = margins.disc_reach(self.eps, R64, h_size, cx, cy, self.cells.size)
+        # Geometric roots on a sphere: the plane test. Anything else (an ellipsoid, textbook roots,
         # whose rearrangement along l would round differently): the exact test, a wider reach.
-        planar = shapes.is_sphere[candidates] & (method != TEXTBOOK)
+        planar = shapes.is_sphere[candidates] & method.geometric
         # A ray point's offset from the centre: at most the centre's coordinates and the points' spread.
         offset = np.abs(cx) + np.abs(cy) + h_size + self.cells.size
         if not planar.all():
-            reach += np.where(planar, 0.0, rounding_slack(self.eps, offset + R64, method, shapes.condition[candidates]))
-        # The plane test and the robust roots round differently: within this much of the outline (in
-        # gap^2) or of the far root meeting t_min, the exact test decides (twice 16 eps of the squares).
-        band64 = 32.0 * self.eps * (R64 * R64 + offset * offset)
+            reach += np.where(planar, 0.0, method.rounding_slack(self.eps, offset + R64, shapes.condition[candidates]))
+        # The plane test and the robust roots round differently: near the outline (in gap^2) or the
+        # far root meeting t_min, the exact test decides.
+        band64 = margins.plane_band(self.eps, R64, offset)
         reach = np.maximum(reach, np.sqrt(R64 * R64 + band64))  # the cells pair every pair in the band
         band = band64.astype(dtype)
         rays = self.rays
@@ -259,17 +258,13 @@ class ConvergingBundle:
         # eps of the coordinates beyond R.
         eps = float(np.finfo(self.dtype).eps)
         offset = vectors.norm(centre) + R + self.point_size + float(np.sqrt(self.light @ self.light))
-        reach = R + 16.0 * eps * offset
         sphere = shapes.is_sphere[spheres]
-        if method == TEXTBOOK or not sphere.all():
-            # The cone's reach holds robust roots on spheres; textbook roots and ellipsoids round more.
-            reach += np.where(sphere & (method != TEXTBOOK), 0.0,
-                              rounding_slack(eps, offset, method, shapes.condition[spheres]))
+        reach = margins.cone_reach(method, eps, R, offset, sphere, shapes.condition[spheres])
         with np.errstate(invalid="ignore", divide="ignore"):
             angle = np.where(D > reach, np.arcsin(np.minimum(1.0, reach / D)), np.pi)
             s = to_centre / D[:, None]
         s[~(D > reach)] = 0.0  # a sphere around L: every direction, about any centre
-        chord = 2.0 * np.sin(0.5 * angle) * (1.0 + 1e-6) + 1e-9
+        chord = margins.cone_chord(angle)
         sx, sy = dot(s, self.frame[0]), dot(s, self.frame[1])
         largest_first = np.argsort(-angle, kind="stable")  # the widest shadows first: later pairs find rays blocked
         spheres, sx, sy, chord = spheres[largest_first], sx[largest_first], sy[largest_first], chord[largest_first]
@@ -288,8 +283,7 @@ class ConvergingBundle:
                                     rays.t_min[points[near]], rays.t_max[points[near]], method, self.dtype)
             blocked[points[near[np.isfinite(t)]]] = True
 
-        # The nearest any ray can meet a sphere, from L: D - R, less the exact test's rounding.
-        min_depth = (D[largest_first] - reach[largest_first]) * (1.0 - 1e-9) - 4.0 * (reach[largest_first] - R[largest_first])
+        min_depth = margins.cone_min_depth(D[largest_first], reach[largest_first], R[largest_first])
         for points, disc in self.cells.pairs(sx, sy, chord, min_depth, _skipped_discs(spheres, skip, len(shapes))):
             meet(points, disc)
 

@@ -36,8 +36,8 @@ few candidates:
 import numpy as np
 
 from .. import vectors
-from ..spheres import (ROBUST, first_root, may_meet_at_offset, own_shape_distances, robust_roots_of_offset,
-                       rounding_slack)
+from .. import margins
+from ..spheres import ROBUST_ROOTS, may_meet_at_offset, own_shape_distances
 from ..vectors import dot
 
 PACKET_RAYS = 32
@@ -131,7 +131,7 @@ class Packets:
         # A packet whose mean cancels has no cone: theta = pi keeps every shape.
         cos_spread[~ok] = -1.0
         self.axis = axis
-        theta = np.minimum(np.arccos(np.clip(cos_spread, -1.0, 1.0)) + 1e-6, np.pi)
+        theta = np.minimum(np.arccos(np.clip(cos_spread, -1.0, 1.0)) + margins.ANGLE_PAD, np.pi)
         self.sin_theta, self.cos_theta = np.sin(theta), np.cos(theta)
         self.t_max = np.asarray(self.rays.t_max, dtype=np.float64)[self.order]
         self.t_far = np.maximum.reduceat(self.t_max, start)
@@ -148,7 +148,7 @@ class Packets:
                 far = np.where(d[:, i] > 0, hi[i], lo[i]) - o[:, i]
                 t = far / d[:, i]
                 np.fmin(exit_t, np.where(d[:, i] == 0, np.inf, t), out=exit_t)
-        return np.maximum.reduceat(exit_t, self.start) * (1.0 + 1e-9) + 1e-9 * (1.0 + self.origin_size)
+        return margins.tree_widened(np.maximum.reduceat(exit_t, self.start)) + margins.coordinate_margin(self.origin_size)
 
     def meets(self, packet, centre, R, slack, t_far):
         """Whether the rays of each packet can meet each ball (centre, R) before t_far: pairs, elementwise.
@@ -166,11 +166,11 @@ class Packets:
         along = dot(v, vectors.rows(self.axis, packet))
         dist = np.sqrt(v_dot_v)
         across = np.sqrt(np.maximum(0.0, v_dot_v - along * along))
-        reach = (R + self.radius[packet]) * (1.0 + 1e-6) + slack + 1e-7 * dist
+        reach = margins.packet_reach(R, self.radius[packet], slack, dist)
         gap = across * self.cos_theta[packet] - along * self.sin_theta[packet]
         return (gap <= reach) & (dist - reach <= t_far[packet])
 
-    def candidates(self, tree, eps, allowed=None, method=ROBUST):
+    def candidates(self, tree, eps, allowed=None, method=ROBUST_ROOTS):
         """(packet, shape) pairs that can meet, packet by packet, shapes in ascending order.
 
         tree: the shapes' BallTree. allowed: a bool per shape, the only shapes to consider, or None.
@@ -190,7 +190,7 @@ class Packets:
         order = np.argsort(packet * np.int64(tree.n_shapes) + shape, kind="stable")
         return packet[order], shape[order]
 
-    def pair_batches(self, tree, eps, allowed=None, method=ROBUST):
+    def pair_batches(self, tree, eps, allowed=None, method=ROBUST_ROOTS):
         """Batches of (ray index, shape index) pairs, rays in sorted order, at most MAX_PAIRS a batch.
 
         Within a batch the pairs of one ray are consecutive, its shapes ascending.
@@ -212,11 +212,11 @@ class Packets:
             first = last
 
 
-def culling_slack(eps, size, origin_size, method=ROBUST, condition=1.0):
+def culling_slack(eps, size, origin_size, method=ROBUST_ROOTS, condition=1.0):
     """How far beyond a bounding ball the exact test in its float type may still report a hit
-    (spheres.rounding_slack; size: the shapes' coordinates, origin_size: the rays', condition:
+    (RootMethod.rounding_slack; size: the shapes' coordinates, origin_size: the rays', condition:
     the largest cond(M) of the shapes)."""
-    return float(rounding_slack(eps, size + origin_size, method, condition))
+    return float(method.rounding_slack(eps, size + origin_size, condition))
 
 
 def pair_distances(shapes, rays, ray, k, method, dtype, skip):
@@ -246,7 +246,7 @@ def pair_distances(shapes, rays, ray, k, method, dtype, skip):
     rows = np.flatnonzero(may_meet_at_offset(f_dot_f, f_dot_d, R, dtype) | ~sphere)
     if len(rows) == 0:
         return t
-    if method == ROBUST and np.dtype(dtype) == np.float64:
+    if method.geometric and np.dtype(dtype) == np.float64:
         spheres, rows = rows[sphere[rows]], rows[~sphere[rows]]
         t_min = rays.t_min[ray[spheres]]
         # b' = f.d > 0 and |f| > R as the roots compute them: q < 0, c > 0, so both roots c / q and
@@ -254,9 +254,9 @@ def pair_distances(shapes, rays, ray, k, method, dtype, skip):
         ahead = np.flatnonzero((f_dot_d[spheres] <= 0) | (np.sqrt(f_dot_f[spheres]) <= R[spheres]) | (t_min < 0))
         spheres, t_min = spheres[ahead], t_min[ahead]
         d_s = vectors.rows(d, spheres)
-        t_near, t_far = robust_roots_of_offset(vectors.rows(f, spheres), d_s, dot(d_s, d_s), f_dot_d[spheres],
+        t_near, t_far = method.roots_of_offset(vectors.rows(f, spheres), d_s, dot(d_s, d_s), f_dot_d[spheres],
                                                f_dot_f[spheres], R[spheres])
-        t[spheres] = first_root(t_near, t_far, t_min, rays.t_max[ray[spheres]])
+        t[spheres] = method.nearest(t_near, t_far, t_min, rays.t_max[ray[spheres]])
     if len(rows):
         t[rows] = own_shape_distances(shapes, k[rows], vectors.rows(o, rows), vectors.rows(d, rows),
                                       rays.t_min[ray[rows]], rays.t_max[ray[rows]], method, dtype)
@@ -345,7 +345,7 @@ class BallTree:
         self.leaves = leaves
         # The box of the tree's balls, widened by their rounding: a ray that has left it meets none of them.
         c, r = centre[leaves], R[leaves]
-        margin = 1e-9 * (1.0 + self.size)
+        margin = margins.coordinate_margin(self.size)
         self.box_lo = np.array([(c[:, i] - r).min() for i in range(3)]) - margin if len(leaves) else None
         self.box_hi = np.array([(c[:, i] + r).max() for i in range(3)]) + margin if len(leaves) else None
         # levels[0] is the top; each: (centre, radius, nodes below); node i's children are the nodes
@@ -358,7 +358,7 @@ class BallTree:
             hi = np.stack([np.maximum.reduceat(c[:, i] + r, first) for i in range(3)]).T
             node_c = 0.5 * (lo + hi)
             gap = vectors.norm(c - np.repeat(node_c, count, axis=0)) + r
-            node_r = np.maximum.reduceat(gap, first) * (1.0 + 1e-9)
+            node_r = margins.tree_widened(np.maximum.reduceat(gap, first))
             self.levels.insert(0, (node_c, node_r, len(c)))
             c, r = node_c, node_r
         self.top = np.arange(len(c))
