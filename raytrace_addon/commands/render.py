@@ -21,6 +21,7 @@ from ..core.film import COLOUR_BYTES, LINEAR, SRGB8
 from ..core.image import FILE_FORMATS, FLOAT_FORMATS, output_format, write_png
 from ..core.limits import MAX_RESOLUTION, MAX_SAMPLES, MIN_RESOLUTION, check_render_size
 from . import CommandError, addon_registered, atomic_output, check_output, open_blend, require_bpy
+from .progress import Progress, Silent
 
 DEMO_SAMPLES = 2
 
@@ -36,6 +37,8 @@ def add_arguments(parser):
     parser.add_argument("--resolution", type=int, nargs=2, metavar=("NX", "NY"),
                         help=f"raster size, {MIN_RESOLUTION} to {MAX_RESOLUTION} a side as in Blender "
                              "(default: the file's render size; 640 360 for the demo)")
+    parser.add_argument("--quiet", action="store_true",
+                        help="no progress on stderr (skipped objects, notes and errors are still printed)")
 
 
 def film_encoding(file_format):
@@ -131,6 +134,10 @@ def run(args):
     camera, data, settings = read_demo(args, memory) if args.blend is None else read_blend(args, memory)
     # Everything is read and checked: the temporary file exists while the frame is traced and written.
     with atomic_output(args.output, FILE_FORMATS, (args.blend,), output_format) as temp:
-        write(temp, render(camera, data, settings, encoding=film_encoding(file_format)), file_format, args.output)
+        with Silent() if args.quiet else Progress("raytrace_addon render") as progress:
+            result = render(camera, data, settings, encoding=film_encoding(file_format), progress=progress.update)
+        if not args.quiet:
+            print(f"raytrace_addon render: writing {args.output}", file=sys.stderr, flush=True)
+        write(temp, result, file_format, args.output)
     print(f"wrote {args.output}")
     return 0

@@ -228,10 +228,18 @@ class TileTracer:
                     raise
 
 
-def render(camera, scene, settings, outputs=(), encoding=LINEAR):
-    """Render the whole raster; returns the film's RenderResult (see core.film)."""
+def render(camera, scene, settings, outputs=(), encoding=LINEAR, progress=None):
+    """Render the whole raster; returns the film's RenderResult (see core.film).
+
+    progress(tiles done, tiles in all), if given, is called once before the first tile and
+    after each one (the command line's progress on stderr).
+    """
     tracer = TileTracer(camera, scene, settings, outputs, encoding)
-    for _ in tracer.run():
-        pass
+    total = len(tracer.tiles)
+    if progress is not None:
+        progress(0, total)
+    for done, _ in enumerate(tracer.run(), 1):
+        if progress is not None:
+            progress(done, total)
     return tracer.result
 

@@ -219,7 +219,8 @@ def test_ctrl_c_removes_the_temporary_file(tmp_path, signal_name):
         process.kill()
     if signal_name == "SIGINT":
         assert process.returncode == 130, stderr
-        assert stderr.strip() == "raytrace_addon render: interrupted"
+        # Besides the progress lines (commands.progress), if the render had begun: one line.
+        assert [line for line in stderr.splitlines() if " | Tiles " not in line] == ["raytrace_addon render: interrupted"]
     else:
         assert process.returncode == -getattr(signal, signal_name) and "Traceback" not in stderr, stderr
     assert out.read_bytes() == b"old picture" and folder_listing(tmp_path) == ["out.png"]

@@ -164,8 +164,9 @@ def test_render_command_without_bpy_renders_the_core_demo(tmp_path):
     if not os.path.exists(python) or subprocess.run([python, "-c", probe], capture_output=True).returncode:
         pytest.skip("needs a Python with numpy and without bpy")
     out = tmp_path / "demo.png"
-    run = subprocess.run([python, "-m", "raytrace_addon", "render", "-o", str(out), "--resolution", "64", "36"],
-                         cwd=ROOT, capture_output=True, text=True, timeout=120)
+    run = subprocess.run([python, "-m", "raytrace_addon", "render", "-o", str(out), "--resolution", "64", "36",
+                          "--quiet"], cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert run.returncode == 0, run.stderr
+    # --quiet: no progress lines (commands.progress), the one line still said.
     assert run.stderr.strip() == "raytrace_addon render: no bpy module: the demo scene through the numpy core alone"
     assert png_size(out) == (64, 36)
