@@ -106,6 +106,36 @@ def test_dev_build_makes_its_output_folder(tmp_path):
     assert len(list(out.glob("raytrace_addon-*.zip"))) == 1
 
 
+def test_dev_build_packs_only_tracked_files(tmp_path):
+    """A working tree with untracked files (a virtual environment, Xvfb's lock, a scratch module
+    inside the package, which the manifest's patterns would pack): ./dev build packs the tracked
+    files only, as they are in the tree (an edit to a tracked file is packed)."""
+    needs_extensions()
+    venv = os.environ.get("RAYTRACE_VENV", os.path.join(ROOT, ".venv"))
+    if not os.path.exists(os.path.join(venv, "bin", "python")) or shutil.which("git") is None:
+        pytest.skip(f"./dev build needs git and the project's virtual environment ({venv})")
+    tree = tmp_path / "tree"
+    subprocess.run(["git", "clone", "--quiet", "--no-hardlinks", ROOT, str(tree)], check=True, timeout=120)
+    untracked = ["venv/lib/python3.11/site-packages/numpy/__init__.py", ".X99-lock", "Xvfb.log",
+                 "raytrace_addon/scratch.py", "raytrace_addon/core/notes.txt"]
+    for name in untracked:
+        (tree / name).parent.mkdir(parents=True, exist_ok=True)
+        (tree / name).write_text("# not tracked\n")
+    engine = tree / "raytrace_addon" / "blender" / "engine.py"
+    engine.write_text(engine.read_text() + "# edited in the tree\n")
+    out = tmp_path / "dist"
+    run = subprocess.run([str(tree / "dev"), "build", str(out)], capture_output=True, text=True, timeout=300,
+                         env=dict(os.environ, RAYTRACE_VENV=venv))
+    assert run.returncode == 0, run.stdout + run.stderr
+    (path,) = out.glob("raytrace_addon-*.zip")
+    with zipfile.ZipFile(path) as packed:
+        names = set(packed.namelist())
+        assert packed.read("raytrace_addon/blender/engine.py").endswith(b"# edited in the tree\n")
+    assert not names & set(untracked) and not [n for n in names if n.startswith("venv/")], sorted(names)
+    tracked = subprocess.run(["git", "ls-files"], cwd=tree, capture_output=True, text=True, check=True).stdout.split()
+    assert names <= set(tracked) and "raytrace_addon/core/render.py" in names
+
+
 INSTALL_SCRIPT = textwrap.dedent("""
     import json, math, sys
     import bpy
