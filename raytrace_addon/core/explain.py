@@ -24,11 +24,12 @@ from dataclasses import replace
 
 import numpy as np
 
+from . import vectors
 from .camera import CameraRays
 from .errors import SettingError
 from .hit import HitRecord
 from .rays import Rays
-from .integrator import Integrator, shade
+from .integrator import Integrator, Recorder, shade
 from .render import Tile, TileTracer
 from .scene import Settings
 from .shading import AREA, POINT, SPOT, SUN, refraction
@@ -130,30 +131,36 @@ def sphere_steps(shapes, names, origin, d, t_min, t_max):
     return steps
 
 
-class TermRecorder:
-    """What the integrator's shade() did for one ray, term by term (Integrator(recorder=...))."""
+class TermRecorder(Recorder):
+    """What the integrator's shade() did for one ray, term by term (shade(..., recorder=...))."""
 
     def __init__(self):
         self.lights = {}
         self.bounce = None
 
-    def surface(self, **values):
-        self.at = values
+    def surface(self, surface, ambient):
+        self.at = {"k": surface.k, "p": surface.p, "n": surface.n, "n_out": surface.n_out,
+                   "sees_outside": surface.sees_outside, "kd": surface.kd, "ambient": ambient.copy(), "d": surface.d}
 
-    def light(self, light, **values):
-        self.lights[light] = dict(values)
+    def light(self, light, l, distance, n_dot_l):
+        self.lights[light] = {"l": l, "distance": distance, "n_dot_l": n_dot_l}
 
-    def arrives(self, light, **values):
-        self.lights[light]["arrives"] = values
+    def arrives(self, light, lit, P):
+        self.lights[light]["arrives"] = {"lit": lit, "P": vectors.rows(P, lit)}
 
-    def shadow(self, light, **values):
-        self.lights[light]["shadow"] = values
+    def shadow(self, light, lit, blocked, rays, skip):
+        self.lights[light]["shadow"] = {"lit": lit, "blocked": blocked, "rays": rays, "skip": skip}
 
-    def terms(self, light, **values):
-        self.lights[light]["terms"] = values
+    def terms(self, light, lit, diffuse, glossy, highlight):
+        specular = None
+        if highlight is not None:
+            specular = np.zeros((len(lit), 3))
+            specular[glossy] = highlight
+        self.lights[light]["terms"] = {"lit": lit, "diffuse": vectors.rows(diffuse, lit), "specular": specular}
 
-    def bounces(self, **values):
-        self.bounce = values
+    def bounces(self, rays, met, met_hits, weight, to_row, colour, reflected):
+        self.bounce = {"rays": rays, "hit": HitRecord.of_rows(len(rays), met, met_hits), "weight": weight,
+                       "to_row": to_row, "colour": colour, "refracted": np.arange(len(rays)) >= reflected}
 
     def total(self, L):
         self.L = L
@@ -187,7 +194,7 @@ def shading_steps(scene, settings, rays, hit, depth=0, transmissions=0):
     it is added, so the terms are the renderer's and their sum its colour.
     """
     recorder = TermRecorder()
-    Integrator(scene, settings, recorder=recorder).shade(rays, hit, depth, transmissions)
+    Integrator(scene, settings).shade(rays, hit, depth, transmissions, recorder=recorder)
     at = recorder.at
     k = int(at["k"][0])
     sees_outside = bool(at["sees_outside"][0])
