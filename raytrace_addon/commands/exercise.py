@@ -1,7 +1,10 @@
 """python -m raytrace_addon exercise new KIND --seed N [--solution] [-o FILE.md] [--blend FILE.blend]
 python -m raytrace_addon exercise check PROBLEM ANSWERS.json
+python -m raytrace_addon exercise grade STUDENT.py [--time-limit S]
 
-check exits 0 when every answer is right, 4 when one is wrong or missing (the report says which).
+check and grade exit 0 when everything is right, 4 when something is wrong or missing (the
+report says which). grade runs the student's code in a child process with limits; it is no
+sandbox (docs/teaching.md).
 """
 
 import json
@@ -15,6 +18,8 @@ from . import CommandError, write_text
 ACTIONS = {
     "new": "A new problem in the lecture's format (Markdown with LaTeX), the same for a seed on every machine.",
     "check": "A student's answers (JSON, by the lecture's names) checked to 4 significant digits.",
+    "grade": "A student's viewing_ray, intersect and lambert run case by case and compared with the reference "
+             "(and Blender's ray_cast, with bpy): not a sandbox, the code runs as you.",
 }
 NOT_ALL_RIGHT_EXIT = 4
 _SPEC = re.compile(r"^(\w+)[-:](\d+)$")
@@ -34,6 +39,10 @@ def add_arguments(parser):
     check.add_argument("problem", metavar="PROBLEM",
                        help="the problem's Markdown file written by `exercise new`, or KIND-SEED (sphere-5)")
     check.add_argument("answers", metavar="ANSWERS.json", help="the answers, by the lecture's names")
+    grade = actions.add_parser("grade", help=ACTIONS["grade"], description=ACTIONS["grade"])
+    grade.add_argument("student", metavar="STUDENT.py", help="the student's file defining the lecture's functions")
+    grade.add_argument("--time-limit", type=float, default=None, metavar="S",
+                       help="seconds of wall-clock time a call may take before it is stopped (default 2)")
 
 
 # What exercise new -o writes: the problem sheet in Markdown.
@@ -116,7 +125,32 @@ def run_check(args):
     return 0 if all(v.status == "right" for v in verdicts) else NOT_ALL_RIGHT_EXIT
 
 
-RUNS = {"new": run_new, "check": run_check}
+def _blender_distances():
+    """Blender's ray_cast for the intersect cases, when bpy is there (else None)."""
+    try:
+        import bpy  # noqa: F401
+    except ImportError:
+        return None
+    from ..blender.exercise import ray_cast_distances
+
+    return ray_cast_distances
+
+
+def run_grade(args):
+    from ..core.exercises.grade import grade, report
+    from ..core.exercises.grading import TIME_LIMIT
+
+    if not os.path.isfile(args.student):
+        raise CommandError(f"{args.student}: no such file")
+    time_limit = TIME_LIMIT if args.time_limit is None else args.time_limit
+    if not time_limit > 0:
+        raise CommandError("--time-limit must be more than 0 seconds")
+    result = grade(args.student, _blender_distances(), time_limit=time_limit)
+    print(report(result))
+    return 0 if result.passed else NOT_ALL_RIGHT_EXIT
+
+
+RUNS = {"new": run_new, "check": run_check, "grade": run_grade}
 
 
 def run(args):

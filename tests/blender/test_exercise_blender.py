@@ -19,6 +19,7 @@ from raytrace_addon.__main__ import main  # noqa: E402
 from raytrace_addon.blender.exercise import EXERCISE_KEY, build_exercise  # noqa: E402
 from raytrace_addon.blender.scene import read_scene  # noqa: E402
 from raytrace_addon.core.exercises import generate  # noqa: E402
+from raytrace_addon.core.exercises.cases import intersect_cases  # noqa: E402
 
 EPS32 = float(np.finfo(np.float32).eps)
 
@@ -66,3 +67,25 @@ def test_cli_saves_the_exercise_to_open(tmp_path, capsys):
     bpy.ops.wm.open_mainfile(filepath=path, load_ui=False)
     assert [s.name for s in bpy.data.scenes] == ["sphere-2"]
     assert bpy.data.scenes[0][EXERCISE_KEY] == "sphere-2"
+
+
+def test_grade_compares_with_blenders_ray_cast_and_leaves_the_file_alone():
+    from raytrace_addon.blender.exercise import ray_cast_distances
+    from raytrace_addon.core.exercises.grade import grade, report
+
+    counts = (len(bpy.data.scenes), len(bpy.data.objects), len(bpy.data.meshes))
+    students = os.path.join(os.path.dirname(os.path.dirname(__file__)), "core", "students")
+    result = grade(os.path.join(students, "far_root.py"), ray_cast_distances)
+    assert (len(bpy.data.scenes), len(bpy.data.objects), len(bpy.data.meshes)) == counts
+    expected = [r.expected for r in result.results["intersect"]]
+    # The mesh lies inside its sphere, by at most R (1 - cos(pi / 32)) < 0.0049 R: hits and misses
+    # agree but at the tangent ray, which passes the mesh by; a hit moves by that gap over the
+    # cosine mu of the ray with the normal, plus Blender's float32 (4 EPS32 of the point's size).
+    assert [b is None for b in result.blender] == [t is None for t in expected[:3]] + [True] + [
+        t is None for t in expected[4:]]
+    for (_, (e, d, c, R)), b, t in zip(intersect_cases(), result.blender, expected):
+        if b is not None:
+            p = e + t * d
+            mu = abs(np.dot((p - c) / R, d / np.linalg.norm(d)))
+            assert abs(b - t) * np.linalg.norm(d) <= 0.0049 * R / mu + 4 * EPS32 * np.abs(p).max(), (b, t)
+    assert "Blender's ray_cast on a 64 x 32 UV sphere: 0.252937" in report(result)
