@@ -13,7 +13,7 @@ import re
 import sys
 
 from ..core.exercises import KINDS
-from . import CommandError, write_text
+from . import BLEND_FORMATS, CommandError, check_output, write_text
 
 ACTIONS = {
     "new": "A new problem in the lecture's format (Markdown with LaTeX), the same for a seed on every machine.",
@@ -74,6 +74,11 @@ def run_new(args):
 
     exercise = generate(args.kind, args.seed)
     text = markdown(exercise, solution=args.solution)
+    # Both outputs refused before either is written.
+    if args.output is not None:
+        check_output(args.output, MARKDOWN_FORMATS)
+    if args.blend is not None:
+        check_output(args.blend, BLEND_FORMATS)
     if args.blend is not None:
         save_exercise_blend(exercise, args.blend)
     if args.output is not None:

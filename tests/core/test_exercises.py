@@ -140,6 +140,10 @@ def test_cli_new_prints_writes_and_refuses_in_one_line(tmp_path, capsys):
         assert main(argv) == 1
         err = capsys.readouterr().err
         assert message in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
+    blend = tmp_path / "sphere-1.blend"
+    assert main(["exercise", "new", "sphere", "--seed", "1", "-o", str(tmp_path / "x.png"), "--blend", str(blend)]) == 1
+    assert not blend.exists()  # the sheet's name is refused before the scene is written
+    capsys.readouterr()
     assert main(["exercise", "new", "frame", "--seed", "2", "--blend", str(tmp_path / "f.blend")]) == 1
     assert "no scene to save" in capsys.readouterr().err and not (tmp_path / "f.blend").exists()
 
