@@ -69,10 +69,11 @@ def skipped_message(skipped, limit=5):
 
 
 def require_spheres(reading):
-    """Refuse a scene with no sphere to trace, naming what was skipped (Render to Image and the command line)."""
-    if len(reading.data.shapes) == 0:
+    """Refuse a scene with nothing to trace (no sphere, flat shape or convex solid), naming what was
+    skipped (Render to Image and the command line)."""
+    if reading.data.n_objects == 0:
         found = f" ({skipped_message(reading.skipped)})" if reading.skipped else ""
-        raise SceneError(f"no spheres to trace{found}")
+        raise SceneError(f"nothing we can trace{found}")
 
 
 def resolve_scene(scene, depsgraph=None):
@@ -105,6 +106,7 @@ def trace_scene(scene=None, depsgraph=None, outputs=AUX_OUTPUTS, encoding=LINEAR
     result = render(reading.camera, reading.data, chosen, outputs=recorded, encoding=encoding)
     return TraceResult(
         rgba=result.rgba, objects=reading.data.names, skipped=list(reading.skipped), camera=reading.camera,
-        reading=reading, passes=FramePasses(reading.camera, reading.data.shapes, outputs, result),
+        reading=reading, passes=FramePasses(reading.camera, reading.data.shapes, outputs, result,
+                                                     solids=reading.data.solids),
         rgba8=result.rgba8,
     )

@@ -11,6 +11,7 @@ one place a scene's numbers are written.
 """
 
 import math
+from types import SimpleNamespace
 
 import bpy
 import bmesh  # noqa: I001  (bmesh exists only once bpy is imported)
@@ -190,7 +191,7 @@ def add_spheres(scene, data, segments=SEGMENTS, rings=RINGS):
     m = data.materials
     fields = [np.asarray(value) for value in vars(m).values()]  # every term the tracer's Materials has
     meshes, materials, objects = {}, {}, []
-    for k, name in enumerate(data.names):
+    for k, name in enumerate(data.names[:n]):
         resolution = (int(segments[k]), int(rings[k]))
         if resolution not in meshes:
             meshes[resolution] = uv_sphere_mesh("UV sphere {}x{}".format(*resolution), *resolution)
@@ -206,6 +207,29 @@ def add_spheres(scene, data, segments=SEGMENTS, rings=RINGS):
     return objects
 
 
+def solid_mesh(name, triangles):
+    """A mesh of a solid's triangles (T, 3, 3), their shared corners welded, so that its faces join
+    at edges as the solid's do (the reader then finds the same flat or convex shape)."""
+    corners, corner_vert = np.unique(np.asarray(triangles, dtype=np.float32).reshape(-1, 3), axis=0,
+                                     return_inverse=True)
+    mesh = bpy.data.meshes.new(name)
+    mesh.from_pydata(corners.tolist(), [], np.asarray(corner_vert).reshape(-1, 3).tolist())
+    mesh.update()
+    return mesh
+
+
+def add_solids(scene, data):
+    """One object per flat or convex solid of data (world-space meshes), named and coloured as add_spheres
+    names and colours the spheres."""
+    n, objects = len(data.shapes), []
+    for s in range(len(data.solids)):
+        name = data.names[n + s]
+        mesh = solid_mesh(name, data.solids.triangles_of(s))
+        mesh.materials.append(principled_material(name, data.materials, n + s))
+        objects.append(add_object(scene, name, mesh))
+    return objects
+
+
 def build_scene(camera, data, scene=None, segments=SEGMENTS, rings=RINGS, factory=False):
     """The core camera and scene as a Blender scene; returns it.
 
@@ -217,8 +241,10 @@ def build_scene(camera, data, scene=None, segments=SEGMENTS, rings=RINGS, factor
         raise ValueError("a Blender world is both the ambient Ia and the background: the scene must use one colour")
     if scene is None:
         scene = new_file(factory)
-    add_camera(scene, camera, data.shapes)
+    centres, radii = data.bounding_spheres()  # the clip range reaches the solids too
+    add_camera(scene, camera, SimpleNamespace(centre=centres, radius=radii))
     add_spheres(scene, data, segments, rings)
+    add_solids(scene, data)
     for k in range(len(data.lights)):
         add_light(scene, data.lights, k)
     set_world(scene, tuple(data.background))

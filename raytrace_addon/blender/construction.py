@@ -133,7 +133,9 @@ def ray_parts(explanation, a):
     p = np.array(near["p"])
     parts.append({"key": "ray", "name": "viewing ray", "kind": "curve", "colour": "ray",
                   "polylines": [np.array([origin, p])]})
-    step = explanation["spheres"][near["index"]]
+    spheres = explanation["spheres"]
+    # A flat or convex mesh has one hit point on the ray, p (no second root to draw).
+    step = spheres[near["index"]] if near["index"] < len(spheres) else {"t1": 0.0, "t2": 0.0}
     root = near.get("root")
     first_name = {"t1": "P1", "t2": "P2"}.get(root, "p")
     parts.append({"key": "first_hit", "name": f"{first_name} (first hit)", "kind": "point", "location": p,

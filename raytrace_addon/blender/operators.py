@@ -48,7 +48,7 @@ def scene_poll(cls, context):
     # Sphere-ness is decided when the scene is read; here a mesh or an
     # instanced collection is enough to be worth trying.
     if not any(obj.type == "MESH" or obj.instance_type == "COLLECTION" for obj in scene.objects):
-        cls.poll_message_set("The scene has no mesh objects, so no spheres to trace")
+        cls.poll_message_set("The scene has no mesh objects, so nothing we can trace")
         return False
     return True
 
@@ -199,7 +199,7 @@ class RAYTRACE_OT_render_image(bpy.types.Operator):
         if context.window_manager is not None:
             images.show_in_image_editor(image, context.window_manager)
         nx, ny = image.size
-        self.report({"INFO"}, f"Rendered {len(job.reading.data.shapes)} spheres into '{image.name}' ({nx} x {ny})")
+        self.report({"INFO"}, f"Rendered {job.reading.data.n_objects} objects into '{image.name}' ({nx} x {ny})")
         # After it: the status bar shows the last report, the skipped objects' if any.
         notes.report_render(self.report, context.scene, job.reading, job.tracer.settings)
 

@@ -20,7 +20,9 @@ from .convert import (
     WHITE, SceneError, camera_frame, glass_terms, image_window, light_terms, material_note_texts, principled_f0,
     projection_of, render_size, summarised_notes, surface_terms,
 )
+from ..core.solids import KIND_NAMES, Solids
 from .fitting import MeshArrays, NotASphere, fit_meshes, world_shapes
+from .solid_fitting import SKIPPED, NotASolid, SolidFits, decide_solid, world_part
 
 GEOMETRY_TYPES = {"MESH", "CURVE", "SURFACE", "META", "FONT", "CURVES", "POINTCLOUD", "VOLUME", "GPENCIL", "GREASEPENCIL"}
 
@@ -592,7 +594,8 @@ def read_scene(scene, depsgraph=None, camera=None):
     render_depsgraph = getattr(depsgraph, "mode", "VIEWPORT") == "RENDER"
     visible_objects = render_visible_objects(depsgraph.view_layer)
     meshes = {}  # evaluated mesh address -> index: stable while the depsgraph lives
-    mesh_fits = []  # per mesh: fits (or NotASphere, or None until fitted)
+    mesh_fits = []  # per mesh: fits (or SolidFits, or NotASphere, or None until fitted)
+    blocks = []  # per mesh: the evaluated mesh (its triangles are read only if it is not a sphere)
     pending = {}  # geometry key -> (the meshes of that geometry, MeshArrays), each geometry fitted once
     terms = {}  # material address (0: none) -> (kd, ks, p, km): spheres often share materials
     instances = []
@@ -637,6 +640,7 @@ def read_scene(scene, depsgraph=None, camera=None):
         address = mesh.as_pointer()
         if address not in meshes:
             meshes[address] = len(mesh_fits)
+            blocks.append(mesh)
             mesh_fits.append(_fits_of(obj, original, mesh, len(mesh_fits), pending))
         if mesh_fits[meshes[address]] is _EMPTY:
             continue  # a geometry-nodes object whose output is only instances: nothing of its own to render
@@ -655,7 +659,9 @@ def read_scene(scene, depsgraph=None, camera=None):
         instances.append(_MeshInstance(name, original, matrix, meshes[address], tuple(slot_terms),
                                        bool(getattr(obj, "visible_shadow", True))))
     if pending:
-        for (key, (indices, _)), fits in zip(pending.items(), fit_meshes([arrays for _, arrays in pending.values()])):
+        for (key, (indices, arrays)), fits in zip(pending.items(), fit_meshes([arrays for _, arrays in pending.values()])):
+            if isinstance(fits, NotASphere):
+                fits = solid_or_reason(arrays, None if isinstance(key, _EditGeometry) else blocks[indices[0]], fits)
             for index in indices:
                 mesh_fits[index] = fits
             if not isinstance(key, _EditGeometry):
@@ -696,7 +702,9 @@ def _fits_of(obj, original, mesh, index, pending):
         try:
             if not len(mesh.vertices):
                 return NotASphere("in edit mode, and its edit geometry has no vertices")
-            pending[_EditGeometry(index)] = ([index], mesh_arrays(mesh, *geometry_of(mesh)))
+            arrays = mesh_arrays(mesh, *geometry_of(mesh))
+            arrays.triangles, arrays.triangle_faces = loop_triangles(mesh)  # the mesh is freed below
+            pending[_EditGeometry(index)] = ([index], arrays)
         finally:
             obj.to_mesh_clear()
         return None
@@ -713,14 +721,39 @@ def _fits_of(obj, original, mesh, index, pending):
 
 
 def _reading(scene, camera, out, instances, mesh_fits):
-    """The SceneReading: every sphere part of every mesh instance placed in the world, in one pass."""
-    rows = []  # (instance, fit)
+    """The SceneReading: every sphere part of every mesh instance placed in the world, then every flat
+    or convex part (core.solids: objects after the spheres), in one pass."""
+    rows, solid_rows = [], []  # (instance, fit), (instance, SolidFits)
     for instance in instances:
         fits = mesh_fits[instance.mesh]
         if isinstance(fits, NotASphere):
             out.skip(instance.name, str(fits))
-            continue
-        rows.extend((instance, fit) for fit in fits)
+        elif isinstance(fits, SolidFits):
+            solid_rows.append((instance, fits))
+        else:
+            rows.extend((instance, fit) for fit in fits)
+    shapes, sphere_entries = _placed_spheres(out, rows)
+    solids, solid_entries = _placed_solids(out, solid_rows)
+    entries = sphere_entries + solid_entries  # (source, material terms, casts a shadow), one per object
+    terms = [terms for _, terms, _ in entries]
+    if terms:
+        materials = Materials(**{key: np.array([t[key] for t in terms], dtype=np.float64) for key in MATERIAL_FIELDS})
+    else:
+        materials = Materials(np.zeros((0, 3)))
+    background, note = world_colour(scene.world)
+    out.note(note)
+    sources = tuple(source for source, _, _ in entries)
+    data = SceneData(
+        shapes, materials, Lights.from_list(out.lights),
+        ambient=background, background=background, names=tuple(s["name"] for s in sources),
+        casts_shadow=np.array([casts for _, _, casts in entries], dtype=bool), solids=solids,
+    )
+    return SceneReading(camera, data, list(out.skipped.items()), sources, out.notes, tuple(out.light_names))
+
+
+def _placed_spheres(out, rows):
+    """core.Shapes of the sphere fits (instance, fit) in the world, and per shape its (source, terms,
+    casts a shadow); an instance with a part that cannot be placed is skipped whole."""
     n = len(rows)
     centre, matrix, reasons = world_shapes(
         np.reshape([fit.centre for _, fit in rows], (n, 3)), np.array([fit.radius for _, fit in rows]),
@@ -730,26 +763,67 @@ def _reading(scene, camera, out, instances, mesh_fits):
         if reason is not None:
             out.skip(instance.name, reason)
     keep = [k for k, (instance, _) in enumerate(rows) if id(instance) not in broken]  # all parts or none
-    terms = [instance.terms[min(fit.material_index, len(instance.terms) - 1)] for instance, fit in (rows[k] for k in keep)]
-    sources = tuple({
-        "name": instance.name, "object": instance.original, "matrix_world": instance.matrix,
+    entries = [({
+        "name": instance.name, "object": instance.original, "matrix_world": instance.matrix, "kind": "sphere",
         "inner_radius_fraction": fit.inner_radius_fraction, "outer_radius_fraction": fit.outer_radius_fraction,
         "faces": fit.faces,
-    } for instance, fit in (rows[k] for k in keep))
+    }, instance.terms[min(fit.material_index, len(instance.terms) - 1)], instance.casts_shadow)
+        for instance, fit in (rows[k] for k in keep)]
     m = len(keep)
-    shapes = Shapes(centre[keep].reshape(m, 3), matrix[keep].reshape(m, 3, 3))
-    if m:
-        materials = Materials(**{key: np.array([t[key] for t in terms], dtype=np.float64) for key in MATERIAL_FIELDS})
+    return Shapes(centre[keep].reshape(m, 3), matrix[keep].reshape(m, 3, 3)), entries
+
+
+def _placed_solids(out, solid_rows):
+    """core.Solids of the flat and convex fits (instance, SolidFits) in the world, and per solid its
+    (source, terms, casts a shadow); a transform that cannot be placed skips the instance."""
+    n = len(solid_rows)
+    _, _, reasons = world_shapes(np.zeros((n, 3)), np.ones(n),
+                                 np.reshape([instance.matrix for instance, _ in solid_rows], (n, 4, 4)))
+    parts, entries = [], []
+    for (instance, fits), reason in zip(solid_rows, reasons):
+        if reason is not None:
+            out.skip(instance.name, reason)
+            continue
+        for fit in fits.fits:
+            part = world_part(fit, fits.points, instance.matrix)
+            parts.append(part)
+            entries.append(({"name": instance.name, "object": instance.original, "matrix_world": instance.matrix,
+                             "kind": KIND_NAMES[fit.kind], "tolerance": part.tolerance, "faces": fit.face},
+                            instance.terms[min(fits.material_of(fit), len(instance.terms) - 1)],
+                            instance.casts_shadow))
+    return Solids.of(parts), entries
+
+
+def loop_triangles(mesh):
+    """(triangles (T, 3) vertex ids, their faces (T,)) of a mesh: Blender's own triangulation."""
+    if len(mesh.polygons) and not len(mesh.loop_triangles):
+        mesh.calc_loop_triangles()
+    count = len(mesh.loop_triangles)
+    return (_read_indices(mesh.loop_triangles, "vertices", count, 3),
+            _read_indices(mesh.loop_triangles, "polygon_index", count))
+
+
+# Sphere reasons worth keeping beside the solid's: the part is closed and big enough, but its vertices
+# or faces are not a sphere's (fitting.geometric_reason), which says what to change to make it one.
+NEAR_SPHERE_REASONS = ("its vertices are not on one sphere", "its faces come within", "its centre is not inside")
+
+
+def solid_or_reason(arrays, mesh, not_a_sphere=None):
+    """What a mesh the sphere rule refused (with NotASphere not_a_sphere) is: SolidFits, or a NotASphere
+    saying why it is none of the shapes we trace (solid_fitting.SKIPPED). mesh: the evaluated mesh, for
+    its triangles when `arrays` does not hold them."""
+    if arrays.triangles is not None:  # read already: a face of more than four corners, or edit mode
+        triangles, faces = arrays.triangles, arrays.triangle_faces
+    elif mesh is not None:
+        triangles, faces = loop_triangles(mesh)
     else:
-        materials = Materials(np.zeros((0, 3)))
-    background, note = world_colour(scene.world)
-    out.note(note)
-    data = SceneData(
-        shapes, materials, Lights.from_list(out.lights),
-        ambient=background, background=background, names=tuple(s["name"] for s in sources),
-        casts_shadow=np.array([rows[k][0].casts_shadow for k in keep], dtype=bool),
-    )
-    return SceneReading(camera, data, list(out.skipped.items()), sources, out.notes, tuple(out.light_names))
+        return NotASphere(f"{SKIPPED}: its triangles could not be read")
+    result = decide_solid(arrays, triangles, faces)
+    if not isinstance(result, NotASolid):
+        return result
+    sphere = str(not_a_sphere or "")
+    near = any(reason in sphere for reason in NEAR_SPHERE_REASONS)
+    return NotASphere(str(result) + (f"; as a sphere: {sphere}" if near else ""))
 
 
 def render_notes(reading, settings):

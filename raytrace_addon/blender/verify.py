@@ -32,7 +32,9 @@ from ..core.integrator import secondary_rays, shadow_candidates
 from ..core.scene import Settings
 from ..core.shading import light_directions
 from ..core.spheres import ROBUST_ROOTS, any_hit, robust_roots
+from . import verify_solids
 from .fitting import MIN_INNER_RADIUS_FRACTION
+from .verify_solids import SolidCheck
 
 CLASSES = ("agree", "silhouette_band", "not_modelled", "float32_slack", "genuine")
 AGREE, SILHOUETTE_BAND, NOT_MODELLED, FLOAT32_SLACK, GENUINE = range(len(CLASSES))
@@ -147,7 +149,7 @@ def shape_model(reading, depsgraph):
     shapes = reading.data.shapes
     n = len(shapes)
     singular = np.linalg.svd(shapes.matrix, compute_uv=False) if n else np.zeros((0, 3))
-    sources = reading.sources
+    sources = reading.sources[:n]  # the spheres' (the solids after them: verify_solids)
     rho, outer = np.zeros(n), np.ones(n)
     translations = np.array([np.asarray(s["matrix_world"])[:3, 3] for s in sources]).reshape(n, 3)
     face_normals, face_rho, parts, normal_slack, off_mesh = [], [], [], np.zeros(n), []
@@ -408,6 +410,7 @@ class BlenderHits:
     normal: np.ndarray  # (n, 3) world face normal as Blender returns it
     face: np.ndarray  # polygon index, -1 unknown
     unknown_objects: set  # names hit that the reading neither models nor reports skipped
+    names: list = None  # per ray, the name of the object hit, None for a miss
 
 
 def map_hits(hits, model, skipped_names):
@@ -416,10 +419,12 @@ def map_hits(hits, model, skipped_names):
     found = np.fromiter((h[0] for h in hits), dtype=bool, count=n)
     rows = np.flatnonzero(found)
     out = BlenderHits(np.full(n, BLENDER_MISS, dtype=np.int64), np.full((n, 3), np.nan), np.full((n, 3), np.nan),
-                      np.full(n, -1, dtype=np.int64), set())
+                      np.full(n, -1, dtype=np.int64), set(), [None] * n)
     if not len(rows):
         return out
     picked = [hits[i] for i in rows]
+    for i, h in zip(rows, picked):
+        out.names[i] = h[4].name
     out.location[rows] = [h[1][:] for h in picked]
     out.normal[rows] = [h[2][:] for h in picked]
     out.face[rows] = [h[3] for h in picked]
@@ -770,6 +775,23 @@ def check_primary(model, o, d, t_min, t_max, ours_k, ours_t, ours_n, bl):
     return cls, fraction
 
 
+def check_primary_with_solids(model, solid_check, o, d, t_min, t_max, ours_k, ours_t, ours_n, bl):
+    """check_primary, and the rays that meet our flat and convex solids by verify_solids: the spheres'
+    model sees the solids as objects it does not model, then verify_solids decides those rays."""
+    if solid_check is None:
+        return check_primary(model, o, d, t_min, t_max, ours_k, ours_t, ours_n, bl)
+    solid_check.remap(bl)
+    n = solid_check.n_spheres
+    spheres_only = BlenderHits(np.where(bl.shape >= n, OTHER_OBJECT, bl.shape), bl.location, bl.normal, bl.face,
+                               bl.unknown_objects, bl.names)
+    on_solid = ours_k >= n
+    cls, fraction = check_primary(model, o, d, t_min, t_max, np.where(on_solid, MISS, ours_k),
+                                  np.where(on_solid, np.inf, ours_t), ours_n, spheres_only)
+    blender_t = np.einsum("ij,ij->i", bl.location - o, d)
+    verify_solids.classify_primary(solid_check, cls, fraction, o, d, t_min, t_max, ours_k, ours_t, bl, blender_t)
+    return cls, fraction
+
+
 def shadow_origins(model, k, p, n_out, l):
     """Where Blender's shadow ray starts: off the mesh, on the side the ray goes.
 
@@ -788,12 +810,29 @@ def shadow_origins(model, k, p, n_out, l):
     return q, np.linalg.norm(q - p, axis=1), leaving
 
 
-def check_shadows(scene, depsgraph, reading, settings, model, pixels, result, skipped_names):
+def check_shadows(scene, depsgraph, reading, settings, model, pixels, result, skipped_names, solid_check=None):
     """Our shadow verdicts against Blender's for each hit pixel and light: class per ray."""
-    return finish(check_shadows_steps(scene, depsgraph, reading, settings, model, pixels, result, skipped_names))
+    return finish(check_shadows_steps(scene, depsgraph, reading, settings, model, pixels, result, skipped_names,
+                                      solid_check))
 
 
-def check_shadows_steps(scene, depsgraph, reading, settings, model, pixels, result, skipped_names):
+def solid_shadow_origins(model, solid_check, k, p, n, n_out, l):
+    """shadow_origins for rays from spheres and solids alike: a ray from a solid starts off it by twice
+    ray_cast_bound along the normal on the light's side (n, the side the viewing ray saw)."""
+    if solid_check is None:
+        return shadow_origins(model, k, p, n_out, l)
+    q, shift, leaving = p.copy(), np.zeros(len(p)), np.ones(len(p), dtype=bool)
+    on_sphere = np.flatnonzero(k < solid_check.n_spheres)
+    if len(on_sphere):
+        q[on_sphere], shift[on_sphere], leaving[on_sphere] = shadow_origins(
+            model, k[on_sphere], p[on_sphere], n_out[on_sphere], l[on_sphere])
+    on_solid = np.flatnonzero(k >= solid_check.n_spheres)
+    shift[on_solid] = 2.0 * solid_check.bound(k[on_solid] - solid_check.n_spheres, p[on_solid], p[on_solid])
+    q[on_solid] = p[on_solid] + shift[on_solid, None] * n[on_solid]
+    return q, shift, leaving
+
+
+def check_shadows_steps(scene, depsgraph, reading, settings, model, pixels, result, skipped_names, solid_check=None):
     """check_shadows, yielding cast_steps' progress per light."""
     ny, nx = result.distance.shape
     k_flat = result.object_index.reshape(-1)[pixels]
@@ -821,13 +860,23 @@ def check_shadows_steps(scene, depsgraph, reading, settings, model, pixels, resu
         l_lit = np.ascontiguousarray(l[lit])
         rays, skip = secondary_rays(p[lit], l_lit, n_out[lit], k[lit], distance[lit], dtype)
         ours = any_hit(data.shapes, rays, settings.root_method, dtype, skip, shadow_candidates(data, light, p[lit]))
-        q, shift, leaving = shadow_origins(model, k[lit], p[lit], n_out[lit], l_lit)
+        by_spheres = ours
+        if solid_check is not None:
+            ours = solid_check.every_caster.occluded(rays, skip)
+        q, shift, leaving = solid_shadow_origins(model, solid_check, k[lit], p[lit], n[lit], n_out[lit], l_lit)
         hits, spent = yield from cast_steps(scene, depsgraph, q, l_lit, distance[lit], f"shadow rays, light {light}")
         seconds += spent
         bl = map_hits(hits, model, skipped_names)
         blender_blocked = bl.shape != BLENDER_MISS
         cls = np.full(len(lit), AGREE, dtype=np.int8)
         differ = np.flatnonzero(ours != blender_blocked)
+        if solid_check is not None and len(differ):
+            solid_check.remap(bl)
+            # Our solids or Blender's hit on one decide these; the spheres' model all others.
+            involved = differ[(bl.shape[differ] >= solid_check.n_spheres) | (ours[differ] & ~by_spheres[differ])]
+            cls[involved] = verify_solids.classify_shadows(solid_check, rays, skip, involved, blender_blocked,
+                                                           p[lit], k[lit])
+            differ = np.setdiff1d(differ, involved)
         if len(differ):
             o, dd = p[lit][differ], l_lit[differ]
             t_min, t_max = rays.t_min[differ], rays.t_max[differ]
@@ -881,10 +930,11 @@ def verify_result_steps(result, scene, depsgraph, settings=None, max_rays=None, 
     ours_k = result.object_index.reshape(-1)[pixels]
     ours_t = result.distance.reshape(-1)[pixels]
     ours_n = result.normal.reshape(-1, 3)[pixels]
-    cls, fraction = check_primary(model, o, d, t_min, t_max, ours_k, ours_t, ours_n, bl)
+    solid_check = SolidCheck.of(reading, settings) if len(reading.data.solids) else None
+    cls, fraction = check_primary_with_solids(model, solid_check, o, d, t_min, t_max, ours_k, ours_t, ours_n, bl)
     cls[~camera_ok] = GENUINE
     shadow_pix, shadow_cls, shadow_seconds = yield from check_shadows_steps(
-        scene, depsgraph, reading, settings, model, pixels, result, skipped_names)
+        scene, depsgraph, reading, settings, model, pixels, result, skipped_names, solid_check)
 
     primary_class = np.full(nx * ny, UNCHECKED, dtype=np.int8)
     primary_class[pixels] = cls

@@ -33,6 +33,9 @@ from .integrator import Integrator, Recorder, shade
 from .render import Tile, TileTracer
 from .scene import Settings
 from .shading import AREA, POINT, SPOT, SUN, refraction
+from .explain_solids import format_solid_steps, solid_steps
+from .reference import EveryShape
+from .solid_hits import TRIANGLES, nearest_solids
 from .spheres import TEXTBOOK_ROOTS, nearest_hit, textbook_roots
 
 LIGHT_KIND_NAMES = {POINT: "point", SUN: "sun", SPOT: "spot", AREA: "area"}
@@ -175,9 +178,12 @@ def _light_status(scene, settings, light, seen):
         return "outside the light's cone: P = 0"
     shadow = seen.get("shadow")
     if shadow is not None and shadow["blocked"][0]:
-        casters = np.flatnonzero(scene.casts_shadow)
+        casters, n = np.flatnonzero(scene.casts_shadow), len(scene.shapes)
         blocker = nearest_hit(scene.shapes, shadow["rays"], settings.root_method, settings.float_type, shadow["skip"],
-                              casters)
+                              casters[casters < n])
+        if len(scene.solids):
+            nearest_solids(scene.solids, TRIANGLES, shadow["rays"], shadow["skip"], blocker, n, screen=False,
+                           only=casters[casters >= n] - n)
         name, at = scene.names[int(blocker.object_index[0])], float(blocker.distance[0])
         return f"in shadow: the shadow ray meets {name!r} at distance {at:.6g}"
     if shadow is not None:
@@ -220,7 +226,8 @@ def shading_steps(scene, settings, rays, hit, depth=0, transmissions=0):
     steps = {
         "object": scene.names[k], "index": k,
         "p": _vec(at["p"][0]), "n": _vec(at["n"][0]), "seen_from": "outside" if sees_outside else "inside (n flipped)",
-        "sphere": bool(scene.shapes.is_sphere[k]),
+        "sphere": bool(k < len(scene.shapes) and scene.shapes.is_sphere[k]),
+        "solid": None if k < len(scene.shapes) else _solid_kind(scene, k),
         "kd": _vec(at["kd"][0]), "Ia": _vec(scene.ambient), "ambient": _vec(at["ambient"][0]),
         "ks": _vec(materials.ks[k]), "phong_p": float(materials.p[k]), "specular_on": bool(specular_on),
         "lights": lights, "glass": None, "bounces": [],
@@ -248,6 +255,11 @@ def shading_steps(scene, settings, rays, hit, depth=0, transmissions=0):
     return steps
 
 
+def _solid_kind(scene, k):
+    from .solids import KIND_NAMES
+    return KIND_NAMES[int(scene.solids.kind[k - len(scene.shapes)])]
+
+
 def renderer_pixel(camera, scene, settings, i, j):
     """Pixel (i, j) as the renderer makes it: a one-pixel tile of its TileTracer.
 
@@ -269,7 +281,7 @@ def renderer_pixel(camera, scene, settings, i, j):
 def _nearest(scene, settings, rays, d_length, hit=None):
     """The nearest hit of one ray (the renderer's, or nearest_hit's), and its colour."""
     if hit is None:
-        hit = nearest_hit(scene.shapes, rays, settings.root_method, settings.float_type)
+        hit = EveryShape(scene, settings.root_method, settings.float_type).nearest_hit(rays)
     colour = shade(scene, settings, rays, hit)[0]
     k = int(hit.object_index[0])
     if k < 0:
@@ -288,19 +300,21 @@ def _explain(scene, settings, rays, origin, end, d, notes, hit=None):
     t_min = float(rays.t_min[0]) / d_length
     t_max = float(rays.t_max[0]) / d_length
     spheres = sphere_steps(scene.shapes, scene.names, origin, d, t_min, t_max)
+    solids = solid_steps(scene.solids, scene.names, len(scene.shapes), origin, d, t_min, t_max)
     hit, nearest, colour = _nearest(scene, settings, rays, d_length, hit)
     explanation = {
         "origin": _vec(origin), "end": _vec(end), "d": _vec(d), "d_length": d_length,
-        "t_range": [t_min, t_max], "spheres": spheres, "nearest": nearest,
+        "t_range": [t_min, t_max], "spheres": spheres, "solids": solids, "nearest": nearest,
         "method": settings.method, "dtype": settings.dtype, "notes": list(notes),
     }
     if nearest is None:
         explanation["shading"] = None
         explanation["colour"] = _vec(scene.background)
     else:
-        step = spheres[nearest["index"]]
-        nearest["root"] = step.get("root")
-        if step["t_hit"] is None:
+        n_spheres = len(spheres)
+        step = spheres[nearest["index"]] if nearest["index"] < n_spheres else solids[nearest["index"] - n_spheres]
+        nearest["root"] = step.get("root", "t")
+        if step["t_hit"] is None and nearest["index"] < n_spheres:
             notes.append(
                 f"the lecture's formula finds no hit on {nearest['name']!r} in float64, the renderer's "
                 f"{settings.method} roots do: the textbook quadratic has lost its digits here"
@@ -413,9 +427,10 @@ def format_explanation(ex, digits=6, misses=True):
         lines.append(f"{step}. Ray origin e = {n(ex['origin'])}, end point s = {n(ex['end'])}")
     step += 1
     lines.append(f"{step}. d = s - e = {n(ex['d'])}   (|d| = {n(ex['d_length'])})")
-    step += 1
-    lines.append(f"{step}. Per sphere: A = d.d, B = 2 d.(e - c), C = (e - c).(e - c) - R^2, D = B^2 - 4AC")
-    lines.append("   t1 = (-B + sqrt D) / 2A, t2 = (-B - sqrt D) / 2A, P1 = e + t1 d, P2 = e + t2 d")
+    if ex["spheres"] or not ex.get("solids"):
+        step += 1
+        lines.append(f"{step}. Per sphere: A = d.d, B = 2 d.(e - c), C = (e - c).(e - c) - R^2, D = B^2 - 4AC")
+        lines.append("   t1 = (-B + sqrt D) / 2A, t2 = (-B - sqrt D) / 2A, P1 = e + t1 d, P2 = e + t2 d")
     missed = 0
     for s in ex["spheres"]:
         if not misses and s["D"] < 0:
@@ -434,6 +449,11 @@ def format_explanation(ex, digits=6, misses=True):
         lines.append(f"      {s['status']}")
     if missed:
         lines.append(f"   ({missed} more sphere{'s' if missed > 1 else ''}: D < 0, missed)")
+    if ex.get("solids"):
+        step += 1
+        lines.append(f"{step}. Per flat or convex mesh: its plane equation (or its faces' half-spaces), and "
+                     "the triangle met by Cramer's rule (FCG 4.4.2)")
+        lines.extend(format_solid_steps(ex["solids"], n))
     step += 1
     near = ex["nearest"]
     if near is None:
@@ -446,7 +466,8 @@ def format_explanation(ex, digits=6, misses=True):
         )
         sh = ex["shading"]
         step += 1
-        rule = "(p - c) / R" if sh["sphere"] else "M^-T M^-1 (p - c), normalised"
+        rule = ("(p - c) / R" if sh["sphere"] else "M^-T M^-1 (p - c), normalised" if sh.get("solid") is None
+                else "the plane's n, facing the ray" if sh["solid"] == "flat" else "the met face's outward n")
         lines.append(f"{step}. Unit normal n = {rule} = {n(sh['n'])}  (seen from {sh['seen_from']})")
         step += 1
         lines.append(f"{step}. Shading: kd = {n(sh['kd'])}; ambient kd * Ia = {n(sh['kd'])} * {n(sh['Ia'])} = {n(sh['ambient'])}")

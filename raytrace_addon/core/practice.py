@@ -31,6 +31,7 @@ from .errors import SettingError
 from .explain import explain_pixel, explain_ray
 from .scene import SceneData
 from .shading import Lights, Materials
+from .solids import FLAT, Solids, faces_part
 from .spheres import Shapes
 
 
@@ -178,9 +179,37 @@ def exercise1():
     )
 
 
+def exercise2():
+    e = np.array([1.0, 1.0, 1.0])
+    d = np.array([-1.0, -1.0, -1.0])
+    u, v, w = look_at(e, (0.0, 0.0, 0.0))
+    camera = Camera(e, u, v, w, -1.0, 1.0, -1.0, 1.0, 11, 11)
+    triangle = faces_part(FLAT, np.eye(3), [(0, 1, 2)])
+    scene = SceneData(
+        Shapes.spheres(np.zeros((0, 3)), np.zeros(0)), Materials(kd=[(1.0, 1.0, 1.0)]),
+        Lights.from_list([{"kind": "SUN", "P": (1.0, 1.0, 1.0), "direction": -w}]),
+        names=("Triangle",), solids=Solids.of([triangle]))
+    return Practice(
+        name="exercise2",
+        statement=(
+            "Textbook exercise 2 (FCG ch. 4): what are the barycentric coordinates and the ray parameter t "
+            "where the ray (1, 1, 1) + t(-1, -1, -1) hits the triangle (1, 0, 0), (0, 1, 0), (0, 0, 1)?"
+        ),
+        camera=camera, scene=scene, queries=(("ray", e, e + d),),
+        notes=(
+            "the ray p = e + t d with e = [1, 1, 1], d = [-1, -1, -1] meets the triangle at "
+            "(1/3, 1/3, 1/3): beta = gamma = 1/3, t = 2/3",
+            "the exercise gives no camera: one at e looking at the origin (as exercise 1's), whose centre "
+            "pixel (5, 5) sees along d",
+            _LIGHT_NOTE.replace("sphere", "triangle"),
+        ),
+    )
+
+
 # The demos of `explain --demo NAME`: the lecture's practice problems and the textbook's
 # exercises, each a function returning a Practice; add new ones here.
-PRACTICES = {"practice1": practice1, "practice2": practice2, "practice3": practice3, "exercise1": exercise1}
+PRACTICES = {"practice1": practice1, "practice2": practice2, "practice3": practice3, "exercise1": exercise1,
+             "exercise2": exercise2}
 PRACTICE_NAMES = tuple(PRACTICES)
 
 

@@ -78,14 +78,14 @@ def solid_candidates(solids, s, origin, direction, rows):
     return rows[near]
 
 
-def nearest_solids(solids, tests, rays, skip, found, first_index, screen=True):
-    """Each ray's nearest solid where it is nearer than found.distance: into found.distance and
-    found.object_index (solid s as object first_index + s)."""
+def nearest_solids(solids, tests, rays, skip, found, first_index, screen=True, only=None):
+    """Each ray's nearest solid (of `only`, indices into solids; all by default) where it is nearer
+    than found.distance: into found.distance and found.object_index (solid s as object first_index + s)."""
     n = len(rays)
     origin = np.broadcast_to(np.asarray(rays.origin), (n, 3))
     direction = np.asarray(rays.direction)
     every = np.arange(n)
-    for s in range(len(solids)):
+    for s in range(len(solids)) if only is None else only:
         rows = every if skip is None else every[skip != first_index + s]
         if screen:
             rows = solid_candidates(solids, s, origin, direction, rows)

@@ -92,6 +92,12 @@ def add_cube(scene, name="Cube", location=(0.0, 0.0, 0.0), size=2.0):
     return _mesh_object(scene, name, build, location, (1, 1, 1))
 
 
+def add_monkey(scene, name="Monkey", location=(0.0, 0.0, 0.0), size=2.0):
+    """Suzanne: neither a sphere, a flat shape nor a convex solid, so the reader skips it."""
+    build = lambda bm: bmesh.ops.create_monkey(bm)  # noqa: E731
+    return _mesh_object(scene, name, build, location, (0.5 * size,) * 3)
+
+
 def add_light(scene, kind="POINT", name="Light", location=(0.0, 0.0, 0.0), rotation=(0.0, 0.0, 0.0), **data):
     light = bpy.data.lights.new(name, kind)
     for key, value in data.items():

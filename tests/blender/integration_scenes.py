@@ -19,8 +19,9 @@ def addon_registered():
         raytrace_addon.unregister()
 
 
-def new_scene(nx=48, ny=32, cube=False, camera=True):
-    """An empty file with UV spheres in front of a camera; returns the scene."""
+def new_scene(nx=48, ny=32, cube=False, camera=True, monkey=False):
+    """An empty file with UV spheres in front of a camera (and a cube, a convex solid we trace, or a
+    monkey, which we skip); returns the scene."""
     bpy.ops.wm.read_homefile(use_empty=True)
     scene = bpy.context.scene
     if camera:
@@ -35,6 +36,9 @@ def new_scene(nx=48, ny=32, cube=False, camera=True):
     if cube:
         bpy.ops.mesh.primitive_cube_add(size=0.6, location=(-1.8, 0.0, 0.4))
         bpy.context.active_object.name = "Cube"
+    if monkey:
+        bpy.ops.mesh.primitive_monkey_add(size=0.6, location=(-1.8, 0.0, 0.4))
+        bpy.context.active_object.name = "Monkey"
     sun = bpy.data.objects.new("Sun", bpy.data.lights.new("Sun", "SUN"))
     sun.rotation_euler = (math.radians(40.0), math.radians(20.0), 0.0)
     scene.collection.objects.link(sun)

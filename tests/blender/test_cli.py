@@ -44,7 +44,7 @@ def assert_clean_failure(run, words):
 
 @pytest.fixture
 def blend(tmp_path):
-    scene = new_scene(30, 20, cube=True)
+    scene = new_scene(30, 20, monkey=True)
     scene.raytrace.samples = 2  # saved with the file; the command must honour it
     path = tmp_path / "scene.blend"
     bpy.ops.wm.save_as_mainfile(filepath=str(path), copy=True)
@@ -56,7 +56,7 @@ def test_renders_a_blend_file(blend, tmp_path):
     run = cli(blend, "-o", out)
     assert run.returncode == 0, run.stderr
     assert png_size(out) == (30, 20)
-    assert "Skipped 1 object: Cube" in run.stderr  # skipped objects are named, not dropped silently
+    assert "Skipped 1 object: Monkey" in run.stderr  # skipped objects are named, not dropped silently
     # The file's samples = 2 were used: one sample per pixel gives other edge pixels.
     single = tmp_path / "single.png"
     assert cli(blend, "-o", single, "--samples", 1).returncode == 0
@@ -278,14 +278,14 @@ def test_limits_are_refused_in_one_line_before_any_work(blend, tmp_path, args, w
 
 
 def test_notes_and_skipped_objects_are_printed(tmp_path):
-    new_scene(30, 20, cube=True)
+    new_scene(30, 20, monkey=True)
     area = bpy.data.objects.new("Panel", bpy.data.lights.new("Panel", "AREA"))
     bpy.context.scene.collection.objects.link(area)
     path = tmp_path / "area.blend"
     bpy.ops.wm.save_as_mainfile(filepath=str(path), copy=True)
     run = cli(path, "-o", tmp_path / "out.png", "--samples", 1, "--resolution", 30, 20)
     assert run.returncode == 0, run.stderr
-    assert "raytrace_addon render: Skipped 1 object: Cube" in run.stderr
+    assert "raytrace_addon render: Skipped 1 object: Monkey" in run.stderr
     # The note of every light sampled only at its centre, said once (scene.render_notes), naming the panel.
     (soft,) = [line for line in run.stderr.splitlines() if "at 1 sample a pixel sees only" in line]
     assert soft.startswith("raytrace_addon render: note: ") and "Panel" in soft, run.stderr
@@ -297,13 +297,13 @@ def test_no_spheres_is_refused_as_the_operator_refuses_it(tmp_path):
     camera = bpy.data.objects.new("Camera", bpy.data.cameras.new("Camera"))
     scene.collection.objects.link(camera)
     scene.camera = camera
-    bpy.ops.mesh.primitive_cube_add(location=(0.0, 0.0, -5.0))
+    bpy.ops.mesh.primitive_monkey_add(location=(0.0, 0.0, -5.0))
     scene.render.resolution_x, scene.render.resolution_y = 30, 20
-    path = tmp_path / "cube.blend"
+    path = tmp_path / "monkey.blend"
     bpy.ops.wm.save_as_mainfile(filepath=str(path), copy=True)
     run = cli(path, "-o", tmp_path / "out.png")
-    assert_clean_failure(run, "no spheres to trace (Skipped 1 object: Cube (")
+    assert_clean_failure(run, "nothing we can trace (Skipped 1 object: Suzanne (not a sphere, a flat shape or a convex solid: ")
     bpy.ops.wm.open_mainfile(filepath=str(path))
-    with pytest.raises(RuntimeError, match="no spheres to trace"):
+    with pytest.raises(RuntimeError, match="nothing we can trace"):
         bpy.ops.raytrace.render_image()
     assert not (tmp_path / "out.png").exists()

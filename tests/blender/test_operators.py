@@ -109,10 +109,10 @@ def test_normals_and_depth_views():
 
 
 def test_skipped_objects_are_reported(capfd):
-    new_scene(NX, NY, cube=True)
+    new_scene(NX, NY, monkey=True)
     assert bpy.ops.raytrace.render_image() == {"FINISHED"}
     out, err = capfd.readouterr()
-    assert "Skipped 1 object: Cube (" in out + err
+    assert "Skipped 1 object: Monkey (not a sphere, a flat shape or a convex solid: " in out + err
 
 
 def test_errors_are_reports_not_tracebacks():
@@ -131,15 +131,16 @@ def test_poll_says_why_not():
     scene = new_scene(NX, NY)
     for name in ("Big", "Small"):
         bpy.data.objects.remove(scene.objects[name])
-    with pytest.raises(RuntimeError, match="no mesh objects, so no spheres"):
+    with pytest.raises(RuntimeError, match="no mesh objects, so nothing we can trace"):
         bpy.ops.raytrace.render_image()
 
 
-def test_no_spheres_found_is_an_error():
-    new_scene(NX, NY, cube=True)
+def test_nothing_to_trace_is_an_error():
+    new_scene(NX, NY)
     for name in ("Big", "Small"):
         bpy.data.objects.remove(bpy.data.objects[name])
-    with pytest.raises(RuntimeError, match="no spheres to trace .*Cube"):
+    bpy.ops.mesh.primitive_monkey_add()
+    with pytest.raises(RuntimeError, match="nothing we can trace .*Suzanne .not a sphere, a flat shape or a convex"):
         bpy.ops.raytrace.render_image()
 
 

@@ -50,10 +50,18 @@ def test_the_reader_gives_back_the_problem(name):
         a, b = getattr(got, side) / got_d, getattr(want, side) / want_d
         assert abs(a - b) <= 2 * EPS32 * max(1.0, abs(b)), side
     shapes, expected = reading.data.shapes, problem.scene.shapes
-    assert len(shapes) == 1 and reading.skipped == []
-    size = np.abs(expected.centre[0]).max() + expected.radius[0]
-    assert np.abs(shapes.centre[0] - expected.centre[0]).max() <= 8 * EPS32 * size
-    assert abs(shapes.radius[0] - expected.radius[0]) <= 8 * EPS32 * size
+    assert len(shapes) == len(expected) and reading.skipped == []
+    assert len(reading.data.solids) == len(problem.scene.solids)
+    for k in range(len(expected)):
+        size = np.abs(expected.centre[k]).max() + expected.radius[k]
+        assert np.abs(shapes.centre[k] - expected.centre[k]).max() <= 8 * EPS32 * size
+        assert abs(shapes.radius[k] - expected.radius[k]) <= 8 * EPS32 * size
+    for s in range(len(problem.scene.solids)):  # the same planes, to the float32 vertices
+        got_solid, want_solid = reading.data.solids, problem.scene.solids
+        assert got_solid.kind[s] == want_solid.kind[s]
+        (n_got, h_got), (n_want, h_want) = got_solid.planes(s), want_solid.planes(s)
+        sign = np.sign(np.sum(n_got * n_want, axis=1))[:, None]  # a flat shape's plane either way up
+        assert np.abs(sign * n_got - n_want).max() <= 8 * EPS32 and np.abs(sign[:, 0] * h_got - h_want).max() <= 8 * EPS32
     # The sun: P = 1 along -w, as the core problem has it.
     np.testing.assert_allclose(reading.data.lights.P, problem.scene.lights.P, rtol=2 * EPS32)
     np.testing.assert_allclose(reading.data.lights.direction, problem.scene.lights.direction, atol=2 * EPS32)

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from conftest import (
-    EPS32, add_camera, add_cube, add_ico_sphere, add_light, add_uv_sphere, bpy, uv_sphere_inner_fraction,
+    EPS32, add_camera, add_cube, add_ico_sphere, add_light, add_monkey, add_uv_sphere, bpy, uv_sphere_inner_fraction,
 )
 
 import bmesh  # noqa: E402
@@ -16,6 +16,7 @@ from integration_scenes import snapshot  # noqa: E402
 from mathutils import Matrix, Vector  # noqa: E402
 
 from raytrace_addon import trace_scene
+from raytrace_addon.blender.solid_fitting import SKIPPED
 from raytrace_addon.blender.convert import AREA_FACTOR, POINT_FACTOR, SUN_FACTOR, surface_terms
 from raytrace_addon.blender import scene as scene_module
 from raytrace_addon.blender.scene import matrix_array, read_scene, render_notes
@@ -72,12 +73,13 @@ def test_uv_spheres_of_any_resolution(empty_scene, segments, rings):
 
 @pytest.mark.parametrize("segments,rings", [(5, 3), (4, 4), (4, 8), (3, 8)])
 def test_uv_spheres_too_coarse_to_tell_from_a_prism(empty_scene, segments, rings):
-    """d_min <= 0.75 (docs/scene.md): 5 x 3 keeps 0.701 r, 4 x 4 0.679 r, below what the rule accepts."""
+    """d_min <= 0.75 (docs/scene.md): 5 x 3 keeps 0.701 r, 4 x 4 0.679 r, below what the sphere rule
+    accepts; closed and convex, they are traced as the polyhedra they are."""
     look_at_origin(empty_scene)
     add_uv_sphere(empty_scene, "Ball", radius=0.7, segments=segments, rings=rings)
     read = reading(empty_scene)
-    assert read.data.names == ()
-    assert f"within {uv_sphere_inner_fraction(segments, rings):.3f} r" in dict(read.skipped)["Ball"]
+    assert read.data.names == ("Ball",) and len(read.data.shapes) == 0 and not read.skipped
+    assert read.sources[0]["kind"] == "convex"
 
 
 @pytest.mark.parametrize("subdivisions,inner", [
@@ -135,7 +137,7 @@ def add_hemisphere(scene):
 
 def test_non_spheres_are_skipped_and_named_once(empty_scene):
     look_at_origin(empty_scene)
-    add_cube(empty_scene, "Box")
+    add_monkey(empty_scene, "Box")
     add_hemisphere(empty_scene)
     bumpy = add_uv_sphere(empty_scene, "Bumpy", (3.0, 0.0, 0.0), segments=16, rings=8)
     bumpy.data.vertices[10].co *= 1.01
@@ -154,13 +156,14 @@ def test_non_spheres_are_skipped_and_named_once(empty_scene):
         instancer.location = (0.0, 0.0, 5.0 * (k + 1))
         empty_scene.collection.objects.link(instancer)
     read = reading(empty_scene)
-    assert read.data.names == ()
+    # 3 x 8 keeps faces at 0.497 r: no sphere, but closed and convex, traced as the polyhedron it is.
+    assert read.data.names == ("Coarse",) and read.sources[0]["kind"] == "convex"
     reasons = dict(read.skipped)
-    assert len(read.skipped) == len(reasons) == 6
-    assert "12" in reasons["Box"]
-    assert "not closed" in reasons["Bowl"]
-    assert "not on one sphere" in reasons["Bumpy"] and "not on one sphere" in reasons["Smoothed"]
-    assert "too coarse" in reasons["Coarse"]  # 3 x 8: faces at 0.497 r
+    assert len(read.skipped) == len(reasons) == 5
+    assert all(reasons[name].startswith(SKIPPED + ": ") for name in ("Box", "Bowl", "Bumpy", "Smoothed"))
+    assert "open" in reasons["Bowl"] and "not flat" in reasons["Bowl"]
+    # A vertex pushed out, a Subdivision Surface's bent quads split by Blender: creases turned in.
+    assert "not convex" in reasons["Bumpy"] and "not convex" in reasons["Smoothed"]
     assert "curve" in reasons["Curvy"]
 
 
@@ -715,7 +718,7 @@ def test_trace_scene_arrays(empty_scene):
     empty_scene.render.resolution_x, empty_scene.render.resolution_y = 12, 8
     look_at_origin(empty_scene)
     add_uv_sphere(empty_scene, "Low", (0.0, 0.0, -1.5), radius=1.0)
-    add_cube(empty_scene, "Box", (3.0, 0.0, 0.0), size=0.5)
+    add_monkey(empty_scene, "Box", (3.0, 0.0, 0.0), size=0.5)
     add_light(empty_scene, "SUN", "Sun", energy=3.0)
     result = trace_scene(empty_scene, samples=2)
     ny, nx = 8, 12
@@ -761,5 +764,5 @@ def test_trace_scene_changes_nothing(empty_scene):
     bpy.context.view_layer.update()
     before = snapshot()
     result = trace_scene()
-    assert len(result.objects) == 4
+    assert len(result.objects) == 5  # the box a convex solid
     assert snapshot() == before

@@ -13,7 +13,9 @@ import pytest
 from conftest import add_camera, add_uv_sphere, bpy
 
 from raytrace_addon import trace_scene
-from raytrace_addon.blender.scene import FITS, SceneError, read_scene
+from raytrace_addon.blender.fitting import NotASphere, fit_meshes
+from raytrace_addon.blender.scene import FITS, SceneError, geometry_of, mesh_arrays, read_scene
+from raytrace_addon.blender.solid_fitting import SKIPPED
 
 import bmesh  # noqa: E402  (after bpy)
 from mathutils import Matrix  # noqa: E402
@@ -112,15 +114,19 @@ def test_cylinders_cones_and_prisms_are_refused_at_every_vertex_count(empty_scen
         bpy.ops.mesh.primitive_cylinder_add(vertices=n, end_fill_type="NOTHING")
         made.append(bpy.context.active_object)
     read = reading(empty_scene)
-    assert read.data.names == ()
-    reasons = dict(read.skipped)
-    assert set(reasons) == {obj.name for obj in made}
+    # None is a sphere: the capped ones are traced as the convex solids they are, the open tubes skipped.
+    assert len(read.data.shapes) == 0
+    open_tubes = {obj.name for obj in made if len(obj.data.polygons) == len(obj.data.vertices) // 2}
+    assert {name for name, _ in read.skipped} == open_tubes
+    assert set(read.data.names) == {obj.name for obj in made} - open_tubes
+    assert {source["kind"] for source in read.sources} == {"convex"}
+    verdicts = fit_meshes([mesh_arrays(obj.data, *geometry_of(obj.data)) for obj in made])
     words = ("a cylinder, cone or prism", "vertices: a sphere approximation needs", "not closed", "not on one sphere",
              "centre is not inside all its faces")
-    for name, reason in reasons.items():
-        assert any(w in reason for w in words), (name, reason)
+    for obj, verdict in zip(made, verdicts):
+        assert isinstance(verdict, NotASphere) and any(w in str(verdict) for w in words), (obj.name, verdict)
     # Blender's default Cylinder (32 vertices, all on one sphere): refused for its faces, not its vertices.
-    assert "within 0.704 r" in reasons[made[PRISM_COUNTS.index(32) * 11].name]
+    assert "within 0.704 r" in str(verdicts[PRISM_COUNTS.index(32) * 11])
 
 
 def test_every_uv_sphere_from_8_by_4_and_every_ico_sphere_is_accepted(empty_scene):
@@ -140,6 +146,7 @@ def test_other_meshes_are_skipped_in_words_a_user_understands(empty_scene):
     ball.data.elements.new()
     empty_scene.collection.objects.link(ball)
     reasons = dict(reading(empty_scene).skipped)
+    assert reasons["Subdivided"].startswith(SKIPPED)  # Blender splits its bent quads into creases turned in
     assert "not on one sphere" in reasons["Subdivided"] and "Subdivision Surface" in reasons["Subdivided"]
     assert reasons["Blob"].startswith("a metaball, not a mesh")
 

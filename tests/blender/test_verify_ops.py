@@ -7,7 +7,7 @@ import pytest
 
 bpy = pytest.importorskip("bpy")
 
-from conftest import add_camera, add_cube, add_light, add_uv_sphere  # noqa: E402
+from conftest import add_camera, add_cube, add_light, add_monkey, add_uv_sphere  # noqa: E402
 from raytrace_addon.__main__ import main  # noqa: E402
 from raytrace_addon.blender import verify_ops  # noqa: E402
 from raytrace_addon.blender.verify import IMAGE_NAME  # noqa: E402
@@ -84,7 +84,7 @@ def save(scene, path):
 
 def test_command_verifies_a_file(empty_scene, tmp_path, capsys):
     scene = spheres(empty_scene)
-    add_cube(scene, "Box", location=(-1.5, -3.0, -0.5), size=0.8)
+    add_monkey(scene, "Box", location=(-1.5, -3.0, -0.5), size=0.8)
     blend = save(scene, tmp_path / "spheres.blend")
     out = tmp_path / "report.json"
     assert main(["verify", blend, "--json", str(out)]) == 0

@@ -186,13 +186,15 @@ def test_hit_or_miss_differs_only_in_the_band(empty_scene, seed):
     depsgraph = bpy.context.evaluated_depsgraph_get()
     result = trace_scene(empty_scene, depsgraph)
     shapes, sources = result.reading.data.shapes, result.reading.sources
-    names = {source["name"] for source in sources}
+    names = {source["name"] for source in sources if source["kind"] == "sphere"}
     camera = result.camera
     for (j, i), k in np.ndenumerate(result.object_index):
         o, d = result.origin[j, i], result.direction[j, i]
         depth = -(d @ camera.w)
         t_min, t_max = camera.clip_start / depth, camera.clip_end / depth
         hit, _, _, _, obj, _ = empty_scene.ray_cast(depsgraph, tuple(o + t_min * d), tuple(d), distance=t_max - t_min)
+        if k >= len(shapes):
+            continue  # a cube: a convex solid, checked with no band (test_solid_meshes)
         if k >= 0 and not hit:
             o_unit = shapes.inverse[k] @ (o - shapes.centre[k])
             d_unit = shapes.inverse[k] @ d

@@ -8,7 +8,7 @@ import pytest
 
 bpy = pytest.importorskip("bpy")
 
-from conftest import add_camera, add_cube, add_light, add_uv_sphere  # noqa: E402
+from conftest import add_camera, add_cube, add_light, add_monkey, add_uv_sphere  # noqa: E402
 from raytrace_addon.blender.api import trace_scene  # noqa: E402
 from raytrace_addon.blender.verify import (  # noqa: E402
     AGREE, CLASS_COLOURS, GENUINE, IMAGE_NAME, NOT_MODELLED, error_image_rgba, verify_result, verify_scene,
@@ -130,7 +130,7 @@ def test_wrong_distances_and_normals_are_genuine(spheres_scene):
 
 
 def test_objects_we_skip_are_not_modelled(spheres_scene):
-    add_cube(spheres_scene, "Box", location=(0.0, -4.0, 0.0), size=1.0)
+    add_monkey(spheres_scene, "Box", location=(0.0, -4.0, 0.0), size=1.0)
     report = verify_scene(spheres_scene, bpy.context.evaluated_depsgraph_get(), image_name=None)
     assert report.ok, "\n".join(report.summary())
     assert report.primary_counts["not_modelled"] > 0

@@ -200,3 +200,38 @@ def test_orthographic_camera_rays_meet_the_solids():
     fast = Aggregate(scene.shapes, solids=scene.solids).nearest_hit(CameraRays(camera, 0, 64, 0, 36, 1))
     reference = EveryShape(scene, ROBUST_ROOTS, np.float64).nearest_hit(CameraRays(camera, 0, 64, 0, 36, 1).rays())
     assert_same_hits(fast, reference, 20.0)
+
+
+# --- explain ------------------------------------------------------------------
+
+
+def test_explain_demo_exercise2_gives_the_textbooks_answer():
+    from raytrace_addon.core.explain import format_explanation
+    from raytrace_addon.core.practice import explain_practice, practice
+    (ex,) = explain_practice(practice("exercise2"))
+    (step,) = ex["solids"]
+    cramer_step = step["cramer"]
+    np.testing.assert_allclose([cramer_step["beta"], cramer_step["gamma"], cramer_step["t"]], [1 / 3, 1 / 3, 2 / 3],
+                               rtol=1e-15)
+    np.testing.assert_allclose(step["t"], 2 / 3, rtol=1e-15)  # the plane equation's t agrees
+    assert step["crossings"] % 2 == 1
+    assert ex["nearest"]["name"] == "Triangle" and abs(ex["nearest"]["t"] - 2 / 3) < 1e-15
+    text = format_explanation(ex)
+    assert "beta = 0.333333, gamma = 0.333333, t = 0.666667" in text
+    assert "t = (h - n.e) / (n.d)" in text
+
+
+def test_explain_a_pixel_on_a_cube_prints_its_half_spaces_and_triangle():
+    from raytrace_addon.core.explain import explain_pixel, format_explanation
+    scene, camera = mixed_scene(), demo_camera(64, 36)
+    index = render(camera, scene, Settings(), outputs=("object_index",)).object_index
+    cube = len(scene.shapes) + 1
+    j, i = np.argwhere(index == cube)[0]
+    ex = explain_pixel(camera, scene, i, j)
+    assert ex["nearest"]["index"] == cube
+    step = ex["solids"][1]
+    assert step["kind"] == "convex" and step["t_enter"] <= step["t_exit"]
+    # The triangle's Cramer t is the half-spaces' t_enter, in the lecture's t (fractions of d).
+    np.testing.assert_allclose(step["cramer"]["t"], step["t_enter"], rtol=1e-12)
+    np.testing.assert_allclose(ex["nearest"]["t"], step["t_enter"], rtol=1e-12)
+    assert "Cramer's rule" in format_explanation(ex) and "t_enter" in format_explanation(ex)
