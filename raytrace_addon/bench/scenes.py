@@ -21,6 +21,7 @@ import numpy as np
 
 from ..blender.convert import glass_terms  # the scene reader's rule for a Principled BSDF (bpy-free)
 from ..core import Camera, Lights, Materials, SceneData, Shapes, look_at
+from ..core.demo import with_ground_plane
 
 FIELD_WIDTH = 10.0
 CAMERA_E = (0.0, -15.5, 10.5)
@@ -244,9 +245,18 @@ def weekend_principled(kind, albedo, fuzz):
     return albedo, 0.0, 0.0, ((GLASS_IOR - 1.0) / (GLASS_IOR + 1.0)) ** 2, 1.0, GLASS_IOR
 
 
-def weekend_scene(nx, ny, span=WEEKEND_SPAN):
+# The ground plane that stands in for the book's ground sphere (bench.ground): its half side, the
+# distance of that sphere's horizon from the camera (sqrt(2 h R) = 63 at h = 2, R = 1000), so that
+# the plane covers the ground the sphere shows and the sky stays where it was.
+WEEKEND_PLANE_HALF_SIDE = 63.0
+
+
+def weekend_scene(nx, ny, span=WEEKEND_SPAN, ground="sphere"):
     """The One Weekend final scene in z-up: camera from (13, 2, 3) towards the origin, vertical fov 20°,
-    no defocus, one sun; materials as the scene reader reads their Principled BSDFs (glass_terms)."""
+    no defocus, one sun; materials as the scene reader reads their Principled BSDFs (glass_terms).
+
+    ground: "sphere" (the book's: radius 1000) or "plane" (a flat square at z = 0, the sphere's top,
+    with its material: a solid after the spheres)."""
     centres, radii, kinds, albedo, fuzz = weekend_layout(span)
     n = len(radii)
     terms = [glass_terms(*weekend_principled(kinds[k], albedo[k], fuzz[k])) for k in range(n)]
@@ -263,8 +273,11 @@ def weekend_scene(nx, ny, span=WEEKEND_SPAN):
     camera = Camera(e, u, v, w, -half_w, half_w, -half_h, half_h, nx, ny, d=d, clip_start=0.1, clip_end=3000.0)
     segments, rings = _segments(n)
     segments[0], rings[0] = GROUND_RESOLUTION
-    return BenchScene("weekend", span, camera, data, segments, rings, glass=np.flatnonzero(kinds == GLASS),
-                      mirrors=np.flatnonzero(kinds == METAL))
+    glass, mirrors = np.flatnonzero(kinds == GLASS), np.flatnonzero(kinds == METAL)
+    if ground == "plane":
+        data = with_ground_plane(data, WEEKEND_PLANE_HALF_SIDE)
+        segments, rings, glass, mirrors = segments[1:], rings[1:], glass - 1, mirrors - 1
+    return BenchScene("weekend", span, camera, data, segments, rings, glass=glass, mirrors=mirrors)
 
 
 FAMILIES = {"field": field_scene, "volume": volume_scene, "mirrors": mirrors_scene,

@@ -1,12 +1,12 @@
 """The built-in demo scene as a real Blender scene, built from core.demo's numbers.
 
 build_demo_scene(nx, ny) makes a new empty file holding core.demo's spheres
-(64 x 32 UV sphere meshes), camera, lights and world through the one scene
+(64 x 32 UV sphere meshes) on its ground plane (a flat mesh), camera, lights and world through the one scene
 builder (blender/build.py), so that the scene reader (docs/scene.md) gives back
 core.demo's numbers: core.demo stays the one place they are written down.
 """
 
-from ..core.demo import demo_camera, demo_scene
+from ..core.demo import DEMO_GROUND, demo_camera, demo_scene
 from .build import build_scene
 
 
@@ -16,4 +16,4 @@ def build_demo_scene(nx=640, ny=360):
     Raises ValueError when core.demo holds something a Blender scene cannot say
     (an ambient Ia other than the background, a material no Principled BSDF has).
     """
-    return build_scene(demo_camera(nx, ny), demo_scene())
+    return build_scene(demo_camera(nx, ny), demo_scene(DEMO_GROUND))

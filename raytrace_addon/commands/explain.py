@@ -101,12 +101,13 @@ def save_blend(bpy, temp, shown_name):
 
 
 def demo_scene_explanations(args, settings):
-    from ..core.demo import demo_camera, demo_scene
+    from ..core.demo import DEMO_GROUND, demo_camera, demo_scene
 
     nx, ny = args.resolution or (640, 360)
     if nx < 1 or ny < 1:
         raise CommandError("--resolution needs two positive numbers")
-    return "the built-in demo scene", _core_explanations(demo_camera(nx, ny), demo_scene(), args, settings)
+    return "the built-in demo scene", _core_explanations(demo_camera(nx, ny), demo_scene(DEMO_GROUND), args,
+                                                     settings)
 
 
 def blend_explanations(args, settings):

@@ -73,11 +73,11 @@ def read_demo(args, memory):
     samples = DEMO_SAMPLES if args.samples is None else args.samples
     if importlib.util.find_spec("bpy") is None:
         from ..core import Settings
-        from ..core.demo import demo_camera, demo_scene
+        from ..core.demo import DEMO_GROUND, demo_camera, demo_scene
 
         print("raytrace_addon render: no bpy module: the demo scene through the numpy core alone", file=sys.stderr)
         check_render_size(nx, ny, colour_bytes=memory[0], extra_bytes_per_pixel=memory[1])
-        return demo_camera(nx, ny), demo_scene(), Settings(samples=samples)
+        return demo_camera(nx, ny), demo_scene(DEMO_GROUND), Settings(samples=samples)
     from ..blender.demo import build_demo_scene
 
     return read_frame(build_demo_scene(nx, ny), {"samples": samples}, "demo scene", memory)

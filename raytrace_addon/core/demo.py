@@ -1,17 +1,32 @@
-"""The built-in demo scene: spheres on a ground sphere, a sun and a point light."""
+"""The built-in demo scene: spheres on a ground plane (or, for the sphere-only tests and benchmarks,
+a ground sphere), a sun and a point light."""
 
 import numpy as np
 
 from .camera import Camera, look_at
 from .scene import SceneData
 from .shading import Lights, Materials
+from .solids import Solids, rectangle_part
 from .spheres import Shapes
 
 GROUND_RADIUS = 1000.0
+# The ground plane's half side: seen from the camera (2.6 high, 8 in front of its middle) its far
+# edge, 38 away, lies 3.9 degrees below the horizontal, about where the ground sphere's horizon
+# dips (sqrt(2 h / R) = 4.1 degrees at R = 1000, h = 2.6): the sky shows above it as before.
+GROUND_HALF_SIDE = 30.0
+# The ground the demo shows (./dev demo, the render command, Blender's demo scene, the README).
+DEMO_GROUND = "plane"
 
 
-def demo_scene():
-    """Plain arrays for a small, recognisable scene: colour, shadows, a highlight, a mirror."""
+def demo_scene(ground="sphere"):
+    """Plain arrays for a small, recognisable scene: colour, shadows, a highlight, a mirror.
+
+    ground: "sphere" (a ground sphere of radius GROUND_RADIUS: every object a sphere, the
+    families the sphere tests and benchmarks hold bit-identical) or "plane" (DEMO_GROUND:
+    a flat rectangle at z = 0, a solid after the spheres).
+    """
+    if ground not in ("sphere", "plane"):
+        raise ValueError(f"ground must be 'sphere' or 'plane', not {ground!r}")
     centres = [
         (0.0, 0.0, -GROUND_RADIUS),  # the ground: a huge sphere, a hard case on purpose
         (0.0, 0.0, 1.0),
@@ -47,7 +62,22 @@ def demo_scene():
         ambient=(0.2, 0.26, 0.36), background=(0.2, 0.26, 0.36),
         names=("Ground", "Red", "Blue", "Mirror", "Green", "Egg"),
     )
-    return scene
+    return scene if ground == "sphere" else with_ground_plane(scene)
+
+
+def with_ground_plane(scene, half_side=GROUND_HALF_SIDE):
+    """The scene with its shape 0 (a ground sphere, z up) replaced by a square of that half side at the
+    sphere's top, of the same material: the spheres keep their order, the plane comes last (solids
+    follow the spheres). The demo's and the One Weekend benchmark's ground plane."""
+    top = scene.shapes.centre[0] + (0.0, 0.0, scene.shapes.radius[0])
+    order = list(range(1, len(scene.shapes))) + [0]
+    m = scene.materials
+    materials = Materials(**{name: getattr(m, name)[order] for name in vars(m)})
+    plane = rectangle_part(top, (half_side, 0.0, 0.0), (0.0, half_side, 0.0))
+    names = tuple(scene.names[k] for k in order)
+    return SceneData(Shapes(scene.shapes.centre[1:], scene.shapes.matrix[1:]), materials, scene.lights,
+                     ambient=scene.ambient, background=scene.background, names=names,
+                     casts_shadow=scene.casts_shadow[order], solids=Solids.of([plane]))
 
 
 def demo_camera(nx=640, ny=360):

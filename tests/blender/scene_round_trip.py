@@ -41,7 +41,7 @@ def assert_shapes_round_trip(reading, data):
     order = in_core_order(reading, data)
     shapes = reading.data.shapes
     errors = {}
-    for k, name in enumerate(data.names):
+    for k, name in enumerate(data.names[:len(data.shapes)]):
         mesh = bpy.data.objects[name].data
         if mesh.name not in errors:
             errors[mesh.name] = vertex_error(mesh)
@@ -51,7 +51,22 @@ def assert_shapes_round_trip(reading, data):
         matrix_error = np.abs(shapes.matrix[order[k]] - data.shapes.matrix[k]).max()
         assert centre_error <= 3 * epsilon * size + U * np.abs(data.shapes.centre[k]).max(), name
         assert matrix_error <= (4 * epsilon + U) * size, name
-    np.testing.assert_array_equal(shapes.is_sphere[order], data.shapes.is_sphere)
+    np.testing.assert_array_equal(shapes.is_sphere[order[:len(data.shapes)]], data.shapes.is_sphere)
+    assert_solids_round_trip(reading, data)
+
+
+def assert_solids_round_trip(reading, data):
+    """A solid is built as a mesh of its world-space float32 corners (build.solid_mesh) and read back
+    from them: each plane's normal and offset within 8 U of the solid's scale (its corners' rounding
+    over its extent), a flat one's either way up."""
+    got, want = reading.data.solids, data.solids
+    assert len(got) == len(want)
+    for s in range(len(want)):
+        scale = np.abs(want.triangles_of(s)).max()
+        (n_got, h_got), (n_want, h_want) = got.planes(s), want.planes(s)
+        assert got.kind[s] == want.kind[s] and len(h_got) == len(h_want)
+        sign = np.sign(np.sum(n_got * n_want, axis=1))[:, None]
+        assert np.abs(sign * n_got - n_want).max() <= 8 * U and np.abs(sign[:, 0] * h_got - h_want).max() <= 8 * U * scale
 
 
 def assert_materials_round_trip(reading, data):

@@ -21,7 +21,7 @@ from raytrace_addon.blender.demo import build_demo_scene  # noqa: E402
 from raytrace_addon.blender.scene import read_scene  # noqa: E402
 from raytrace_addon.core import AUX_OUTPUTS, Settings, render  # noqa: E402
 from raytrace_addon.core.camera import Rays  # noqa: E402
-from raytrace_addon.core.demo import demo_camera, demo_scene  # noqa: E402
+from raytrace_addon.core.demo import DEMO_GROUND, demo_camera, demo_scene  # noqa: E402
 from raytrace_addon.core.shading import SUN  # noqa: E402
 from raytrace_addon.core.spheres import any_hit  # noqa: E402
 from scene_round_trip import (  # noqa: E402
@@ -36,14 +36,15 @@ ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)
 def demo():
     """(scene, reading, core scene, core camera) at 320 x 180."""
     scene = build_demo_scene(320, 180)
-    return scene, read_scene(scene), demo_scene(), demo_camera(320, 180)
+    return scene, read_scene(scene), demo_scene(DEMO_GROUND), demo_camera(320, 180)
 
 
 def test_shapes_are_the_demo_spheres_to_the_vertex_rounding(demo):
     scene, reading, data, _ = demo
     assert reading.skipped == [] and reading.notes == []
-    for name in data.names:
+    for name in data.names[:len(data.shapes)]:
         assert len(bpy.data.objects[name].data.vertices) == SEGMENTS * (RINGS - 1) + 2  # a 64 x 32 UV sphere
+    assert reading.sources[reading.data.names.index("Ground")]["kind"] == "flat"
     assert_shapes_round_trip(reading, data)
     assert not reading.data.shapes.is_sphere[reading.data.names.index("Egg")]  # the ellipsoid stays one
 
@@ -118,7 +119,7 @@ def test_blender_demo_renders_the_core_demo(demo):
     ours = trace_scene(scene, samples=2)
     reference = render(camera, data, Settings(samples=2), outputs=AUX_OUTPUTS)
     assert ours.rgba.shape == reference.rgba.shape == (camera.ny, camera.nx, 4)
-    epsilon = max(vertex_error(bpy.data.objects[name].data) for name in data.names)
+    epsilon = max(vertex_error(bpy.data.objects[name].data) for name in data.names[:len(data.shapes)])
     radius = np.linalg.norm(data.shapes.matrix, ord=2, axis=(1, 2))
     eta = 7 * epsilon + U * (np.linalg.norm(data.shapes.centre, axis=1) / radius).max()
     tau = 2 * data.materials.p.max() * eta
