@@ -89,17 +89,19 @@ class SolidPaths:
             sphere_rows, _, sphere_hit = self.aggregate._camera_hits(batch)
             best[sphere_rows], index[sphere_rows] = sphere_hit.distance, sphere_hit.object_index
         columns = batch.shape[1]
+        every = None  # the block's rays, made once when a solid's rectangle needs them (the same numbers)
         for s, r, c in self.aggregate._rectangles(batch, self._solid_bounds(batch.camera)):
             flat = (np.arange(r.start, r.stop)[:, None] * columns + np.arange(c.start, c.stop)).ravel()
             if len(flat) == 0:
                 continue
-            rays = batch.rays(flat)
-            t = PLANES.distances(self.solids, s, np.broadcast_to(rays.origin, (len(flat), 3)), rays.direction,
-                                 rays.t_min, rays.t_max)
+            every = batch.rays() if every is None else every
+            origin = np.broadcast_to(every.origin, (size, 3))
+            t = PLANES.distances(self.solids, s, vectors.rows(origin, flat), vectors.rows(every.direction, flat),
+                                 every.t_min[flat], every.t_max[flat])
             closer = t < best[flat]
             best[flat[closer]], index[flat[closer]] = t[closer], n_spheres + s
         rows = np.flatnonzero(index != MISS)
-        rays = batch.rays(rows)
+        rays = batch.rays(rows) if every is None else every.subset(rows)
         hit = HitRecord.found(best[rows], index[rows])
         on_sphere = np.flatnonzero(hit.object_index < n_spheres)
         if len(on_sphere):
