@@ -785,6 +785,10 @@ def _placed_solids(out, solid_rows):
             out.skip(instance.name, reason)
             continue
         for fit in fits.fits:
+            worn = set() if fits.face_material is None else set(fits.face_material[fit.face].tolist())
+            if len(worn) > 1:
+                out.note(f"object '{instance.name}': its faces wear {len(worn)} materials; a flat or convex mesh "
+                         "is traced in the material of its first face")
             part = world_part(fit, fits.points, instance.matrix)
             parts.append(part)
             entries.append(({"name": instance.name, "object": instance.original, "matrix_world": instance.matrix,

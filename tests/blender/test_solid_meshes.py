@@ -263,3 +263,14 @@ def test_random_mixed_scenes_show_every_kind():
         index = result.passes.get("object_index")
         seen |= {result.objects[k].rstrip(".0123456789") for k in np.unique(index[index >= 0])}
     assert {"Plane", "Cube", "Cylinder", "Ball"} <= seen
+
+
+def test_a_cube_of_two_materials_says_which_it_is_traced_in():
+    scene = default_startup(16, 9)
+    cube = scene.objects["Cube"]
+    red = bpy.data.materials.new("Red")
+    cube.data.materials.append(red)
+    cube.data.polygons[0].material_index = 1
+    reading = read_scene(scene, bpy.context.evaluated_depsgraph_get())
+    assert reading.data.names == ("Cube",)
+    assert any("'Cube': its faces wear 2 materials" in note for note in reading.notes), reading.notes
