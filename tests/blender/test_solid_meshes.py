@@ -274,3 +274,36 @@ def test_a_cube_of_two_materials_says_which_it_is_traced_in():
     reading = read_scene(scene, bpy.context.evaluated_depsgraph_get())
     assert reading.data.names == ("Cube",)
     assert any("'Cube': its faces wear 2 materials" in note for note in reading.notes), reading.notes
+
+
+def test_flat_meshes_grid_circle_and_a_grid_with_a_hole_agree_with_ray_cast():
+    """Blender's Grid, a filled Circle (N-Gon and Triangle Fan), and a Grid with faces deleted (a hole
+    inside its outline): flat shapes, traced by their plane and outline, holes included."""
+    import bmesh
+    scene = ground_scene()
+    bpy.data.objects.remove(scene.objects["Ground"])
+    bpy.data.objects.remove(scene.objects["Ball"])
+    scene.camera.location, scene.camera.rotation_euler = (0.0, -6.0, 6.0), (math.radians(45.0), 0.0, 0.0)
+    bpy.ops.mesh.primitive_grid_add(x_subdivisions=6, y_subdivisions=6, size=2.0, location=(-2.2, 0.0, 0.0),
+                                    rotation=(0.2, 0.1, 0.3))
+    bpy.ops.mesh.primitive_circle_add(vertices=24, fill_type="NGON", location=(0.0, 1.0, 0.3))
+    bpy.ops.mesh.primitive_circle_add(vertices=16, fill_type="TRIFAN", location=(0.5, -1.5, 0.0), scale=(1.5, 0.7, 1))
+    bpy.ops.mesh.primitive_grid_add(x_subdivisions=5, y_subdivisions=5, size=2.0, location=(2.2, 0.0, 0.0))
+    holed = bpy.context.active_object
+    holed.name = "Holed"
+    mesh = bmesh.new()
+    mesh.from_mesh(holed.data)
+    mesh.faces.ensure_lookup_table()
+    centre = min(mesh.faces, key=lambda f: f.calc_center_median().length)
+    middle = centre.calc_center_median().copy()
+    bmesh.ops.delete(mesh, geom=[centre], context="FACES_ONLY")
+    mesh.to_mesh(holed.data)
+    mesh.free()
+    origin, direction, result = pixel_rays_of(scene)
+    assert not result.skipped and {s["kind"] for s in result.reading.sources} == {"flat"}
+    assert_agrees(scene, origin, direction, expect_hits=len(origin) // 8)
+    # Rays through the hole's middle meet nothing, in both.
+    hole = np.array(holed.matrix_world @ middle)
+    eye = np.array(scene.camera.matrix_world.translation)
+    names, _, _ = ours(scene, eye[None], (hole - eye)[None])
+    assert names == [None] and blenders(scene, eye[None], (hole - eye)[None])[0] == [None]
