@@ -4,7 +4,7 @@ import re
 
 import bpy
 
-from . import construction, notes
+from . import construction, exercise, notes
 from .engine import ENGINE_ID
 
 
@@ -157,6 +157,13 @@ class ConstructionSection:
         construction.draw_construction_panel(self.layout)
 
 
+class ExerciseSection:
+    bl_label = "Exercise"
+
+    def draw(self, context):
+        exercise.draw_exercise_panel(self.layout, context.scene)
+
+
 class NotesSection:
     """Open by default: an object the render left out is named here first, with the reason."""
 
@@ -182,7 +189,7 @@ SECTIONS = (
     (SimplifySection, None), (SimplifyViewportSection, SimplifySection), (SimplifyRenderSection, SimplifySection),
     (FilmSection, None),
     (VerifySection, None), (VerifyLegendSection, VerifySection),
-    (TeachingSection, None), (ConstructionSection, TeachingSection),
+    (TeachingSection, None), (ConstructionSection, TeachingSection), (ExerciseSection, TeachingSection),
     (NotesSection, None),
 )
 

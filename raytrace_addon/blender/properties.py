@@ -75,6 +75,19 @@ class RaytraceSettings(bpy.types.PropertyGroup):
         name="j", description="Row of the pixel to explain and draw (0 = bottom; -1: the middle row)",
         default=-1, min=-1,
     )
+    exercise_kind: EnumProperty(
+        name="Exercise", description="Which of the lecture's practice problems to set",
+        items=(("frame", "Camera Frame", "u, v, w from a view direction and an up vector"),
+               ("plane", "Image Plane", "The image plane's area, a pixel's u, v and ray origin"),
+               ("sphere", "Ray and Sphere", "A, B, C, D, t1, t2, the hit, n and Lambert's L"),
+               ("projection", "Projections", "One pixel's orthographic and perspective rays")),
+        default="sphere",
+    )
+    exercise_seed: IntProperty(name="Seed", description="Which problem of the kind: the same on every machine",
+                               default=0, min=0)
+    exercise_answers: StringProperty(name="Answers", description="The Text with a student's answers (JSON)")
+    exercise_student: StringProperty(name="Student Code",
+                                     description="The Text with a student's viewing_ray, intersect and lambert")
 
 def register():
     bpy.types.Scene.raytrace = PointerProperty(type=RaytraceSettings, name="Ray Tracer")

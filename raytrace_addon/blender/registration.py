@@ -2,10 +2,10 @@
 
 import bpy
 
-from . import construction, engine, operators, panels, pick, properties, verify_ops
+from . import construction, engine, exercise, operators, panels, pick, properties, verify_ops
 
 # In dependency order: the PropertyGroup before what reads it, panels last.
-MODULES = (properties, engine, operators, verify_ops, construction, pick, panels)
+MODULES = (properties, engine, operators, verify_ops, construction, pick, exercise, panels)
 
 # The render engine's class is registered on its own (engine.register_engine): it must
 # outlive an unregister that comes during a render.

@@ -89,3 +89,57 @@ def test_grade_compares_with_blenders_ray_cast_and_leaves_the_file_alone():
             mu = abs(np.dot((p - c) / R, d / np.linalg.norm(d)))
             assert abs(b - t) * np.linalg.norm(d) <= 0.0049 * R / mu + 4 * EPS32 * np.abs(p).max(), (b, t)
     assert "Blender's ray_cast on a 64 x 32 UV sphere: 0.252937" in report(result)
+
+
+@pytest.fixture
+def registered():
+    bpy.ops.wm.read_homefile(use_empty=True)
+    own = not hasattr(bpy.types.Scene, "raytrace")
+    if own:
+        raytrace_addon.register()
+    yield bpy.context.scene
+    if own:
+        raytrace_addon.unregister()
+
+
+def test_the_panel_opens_an_exercise_with_its_solution_hidden_until_asked(registered):
+    scene = registered
+    scene.raytrace.exercise_kind, scene.raytrace.exercise_seed = "sphere", 5
+    assert not bpy.ops.raytrace.exercise_solution.poll()  # not an exercise's scene
+    before = set(bpy.data.scenes)
+    assert bpy.ops.raytrace.exercise_open() == {"FINISHED"}
+    (opened,) = set(bpy.data.scenes) - before
+    assert opened.name == "sphere-5" and opened[EXERCISE_KEY] == "sphere-5" and scene.name in bpy.data.scenes
+    assert opened.render.engine == "RAYTRACE_EUVW"  # its Teaching panel in Properties > Render
+    statement = bpy.data.texts["Exercise sphere-5"].as_string()
+    assert "## Solution" not in statement and "0.625477" not in statement
+    assert "Exercise sphere-5 solution" not in bpy.data.texts
+    with bpy.context.temp_override(scene=opened):
+        assert bpy.ops.raytrace.exercise_solution() == {"FINISHED"}
+    assert "0.625477" in bpy.data.texts["Exercise sphere-5 solution"].as_string()
+
+
+def test_the_panel_checks_answers_and_grades_a_text(registered):
+    from raytrace_addon.blender.exercise import LAST
+
+    scene = registered
+    build_exercise(generate("sphere", 5), scene)
+    answers = bpy.data.texts.new("answers.json")
+    answers.from_string('{"d": [-6, 3, -1], "A": 46, "B": 9}')
+    scene.raytrace.exercise_answers = answers.name
+    assert bpy.ops.raytrace.exercise_check() == {"FINISHED"}
+    assert any("first wrong: B = 9" in line for line in LAST[scene.name_full]["check"])
+    answers.from_string("{not json")
+    with pytest.raises(RuntimeError, match="'answers.json' is not JSON"):  # the operator's one-line report
+        bpy.ops.raytrace.exercise_check()
+    students = os.path.join(os.path.dirname(os.path.dirname(__file__)), "core", "students")
+    student = bpy.data.texts.new("student.py")
+    student.from_string(open(os.path.join(students, "unnormalised_lambert.py")).read().replace(
+        "from correct import intersect, viewing_ray  # noqa: F401",
+        open(os.path.join(students, "correct.py")).read().split("def lambert")[0]))
+    scene.raytrace.exercise_student = student.name
+    assert bpy.ops.raytrace.exercise_grade(use_text=True) == {"FINISHED"}
+    grade_text = bpy.data.texts["Raytrace Grade"].as_string()
+    assert "lambert: 3 of 5 cases right" in grade_text and "verdict: not yet right" in grade_text
+    assert bpy.ops.raytrace.exercise_grade(filepath=os.path.join(students, "correct.py")) == {"FINISHED"}
+    assert "verdict: all right" in bpy.data.texts["Raytrace Grade"].as_string()

@@ -62,11 +62,11 @@ def run_function(student, function):
             for (name, _, args, expected), reply in zip(cases, replies)]
 
 
-def grade(path, blender_distances=None, **limits):
-    """Grade the student's file at `path`. blender_distances(cases) -> [t or None]: Blender's
-    ray_cast for the intersect cases (blender/exercise.py), when Blender is there."""
+def grade(path, blender_distances=None, name=None, **limits):
+    """Grade the student's file at `path` (shown as `name`, default the path). blender_distances(cases)
+    -> [t or None]: Blender's ray_cast for the intersect cases (blender/exercise.py), when Blender is there."""
     student = StudentProcess(path, **limits)
-    report = Grade(path)
+    report = Grade(name or str(path))
     try:
         if not student.start():
             report.load_failure = student.failure
