@@ -97,6 +97,13 @@ def test_the_work_directory_is_temporary_and_removed(tmp_path):
     assert result.passed and not (tmp_path / "left_behind.txt").exists() and not Path("left_behind.txt").exists()
 
 
+def test_a_student_reading_stdin_reads_nothing_of_the_grader(tmp_path):
+    """stdin is the grader's pipe in the child until the student's file loads; then it reads as empty."""
+    (tmp_path / "reader.py").write_text(
+        "import sys\nassert sys.stdin.read() == ''\n" + (STUDENTS / "correct.py").read_text())
+    assert grade(tmp_path / "reader.py").passed
+
+
 def test_the_reference_is_the_lecture():
     """The grader's reference picture is core.reference's render of the same scene (Lambert, one sun,
     no shadows, float64), to 1e-12: textbook against robust roots differ far below that."""

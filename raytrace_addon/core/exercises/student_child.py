@@ -77,6 +77,10 @@ def load(path):
 def main(channel):
     config = channel.recv()
     os.chdir(config["cwd"])
+    # The protocol's pipe moves off stdin, which reads as empty: the student's input() or
+    # sys.stdin.read() must not eat our messages (nor wait for them).
+    channel.read_fd = os.dup(channel.read_fd)
+    os.dup2(os.open(os.devnull, os.O_RDONLY), 0)
     output = os.open(OUTPUT, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
     os.dup2(output, 1)
     os.dup2(output, 2)
