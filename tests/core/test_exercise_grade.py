@@ -6,7 +6,6 @@ import os
 from pathlib import Path
 
 import numpy as np
-import pytest
 
 from raytrace_addon.__main__ import main
 from raytrace_addon.core.exercises.cases import (intersect_cases, picture_scene, reference_intersect,

@@ -101,10 +101,6 @@ def nearest_root(A, B, C, D):
     return "t1" if C < 0 or B < 0 else None  # inside (or on it): the far root
 
 
-def root_value(A, B, D, which):
-    return (-float(B) + (1 if which == "t1" else -1) * math.sqrt(float(D))) / (2 * float(A))
-
-
 def check_ray(check, prefix, e, d, c, R, roots=True):
     """The lecture's quadratic of one ray, and its roots and nearest point when asked for."""
     A, B, C, D = quadratic(e, d, c, R)

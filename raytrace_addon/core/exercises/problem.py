@@ -2,7 +2,7 @@
 
 import itertools
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from fractions import Fraction
 
 import numpy as np
@@ -51,7 +51,6 @@ class Exercise:
     practices: tuple = ()
     explanations: tuple = ()
     reason: str = None
-    notes: tuple = field(default=())
 
     @property
     def name(self):
