@@ -83,6 +83,9 @@ def test_the_memory_limit_turns_a_huge_allocation_into_an_error_and_output_stays
 def test_a_file_that_does_not_load_is_a_verdict(tmp_path):
     result = grade(STUDENTS / "broken.py")
     assert "SyntaxError" in result.load_failure and not result.passed
+    (tmp_path / "top_loop.py").write_text("while True:\n    pass\n")
+    result = grade(tmp_path / "top_loop.py")  # stopped at LOAD_LIMIT, 10 s
+    assert "loading the file gave no answer within the 10 s limit" in result.load_failure
     (tmp_path / "partial.py").write_text("def lambert(kd, P, n, l):\n    return 0.0\n")
     result = grade(tmp_path / "partial.py")
     assert result.missing == ["viewing_ray", "intersect"] and result.picture is None

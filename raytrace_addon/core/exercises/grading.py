@@ -23,6 +23,9 @@ from ..workers.interpreter import start_checked_child
 from .cases import EPS, root_tolerance
 
 TIME_LIMIT = 2.0
+# Loading the file is no call of the student's: it may take longer on a busy machine (whatever the
+# per-call limit), but not forever (a loop at the file's top level).
+LOAD_LIMIT = 10.0
 CPU_LIMIT = 30
 MEMORY_LIMIT = 1 << 30
 CHILD = "core.exercises.student_child"
@@ -62,7 +65,7 @@ class StudentProcess:
         self.executable = self.child.executable
         self.child.channel.send({"path": self.path, "cwd": self.workdir, "cpu": self.cpu_limit,
                                  "memory": self.memory_limit})
-        reply = self._receive("loading the file")
+        reply = self._receive("loading the file", max(self.time_limit, LOAD_LIMIT))
         if reply is None:
             return False
         if "error" in reply:
@@ -72,11 +75,11 @@ class StudentProcess:
         self.missing = reply["missing"]
         return True
 
-    def _receive(self, doing):
-        channel = self.child.channel
-        if not wait_readable([channel], self.time_limit):
+    def _receive(self, doing, limit=None):
+        channel, limit = self.child.channel, limit or self.time_limit
+        if not wait_readable([channel], limit):
             self.child.process.kill()
-            self.failure = f"{doing} gave no answer within the {self.time_limit:g} s limit (an infinite loop?): stopped"
+            self.failure = f"{doing} gave no answer within the {limit:g} s limit (an infinite loop?): stopped"
             self.stop()
             return None
         try:
