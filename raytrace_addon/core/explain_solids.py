@@ -73,11 +73,12 @@ def solid_steps(solids, names, first_index, e, d, t_min, t_max):
 
 
 def _crossings(edges, x, y):
-    ax, ay, bx, by = (edges[:, i] for i in range(4))
-    straddles = (ay > y) != (by > y)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        at = ax + (y - ay) * (bx - ax) / (by - ay)
-    return np.count_nonzero(straddles & (x < at))
+    """How many of the outline's edges a ray from (x, y) along +x crosses (polygons.inside_outline's rule)."""
+    count = 0
+    for ax, ay, bx, by in edges.tolist():
+        if ay != by and (y < ay) != (y < by) and x < ax + (y - ay) * (bx - ax) / (by - ay):
+            count += 1
+    return count
 
 
 def format_solid_steps(steps, n):

@@ -17,10 +17,6 @@ import numpy as np
 
 from .vectors import dot
 
-# (ray, edge) pairs tested at once: bounded memory whatever the outline.
-PAIRS = 1 << 20
-
-
 def plane_t(normal, h, origin, direction):
     """t = (h - n . e) / (n . d) for each ray (nan or inf where the ray runs along the plane)."""
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -38,20 +34,16 @@ def inside_outline(edges, x, y):
 
     An edge is crossed when it straddles the line through the point (one end
     above, one not: each vertex counts on one side only, so a vertex is never
-    counted twice) and meets that line right of the point.
+    counted twice) and meets that line right of the point. One edge at a time,
+    over the points it straddles only (a horizontal edge straddles none).
     """
     inside = np.zeros(len(x), dtype=bool)
-    if len(edges) == 0:
-        return inside
-    step = max(1, PAIRS // len(edges))
-    ax, ay, bx, by = (edges[:, i] for i in range(4))
-    for first in range(0, len(x), step):
-        px, py = x[first:first + step, None], y[first:first + step, None]
-        straddles = (ay > py) != (by > py)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            crossing = ax + (py - ay) * (bx - ax) / (by - ay)
-        crossed = straddles & (px < crossing)
-        inside[first:first + step] = np.count_nonzero(crossed, axis=1) % 2 == 1
+    for ax, ay, bx, by in edges.tolist():
+        if ay == by:
+            continue
+        rows = np.flatnonzero((y < ay) != (y < by))
+        crossing = ax + (y[rows] - ay) * (bx - ax) / (by - ay)
+        inside[rows] ^= x[rows] < crossing
     return inside
 
 

@@ -96,6 +96,11 @@ class SolidPaths:
                 continue
             every = batch.rays() if every is None else every
             origin = np.broadcast_to(every.origin, (size, 3))
+            if len(flat) == size:  # the whole block (a ground plane): no gathers
+                t = PLANES.distances(self.solids, s, origin, every.direction, every.t_min, every.t_max)
+                closer = np.flatnonzero(t < best)
+                best[closer], index[closer] = t[closer], n_spheres + s
+                continue
             t = PLANES.distances(self.solids, s, vectors.rows(origin, flat), vectors.rows(every.direction, flat),
                                  every.t_min[flat], every.t_max[flat])
             closer = t < best[flat]
