@@ -139,9 +139,15 @@ def test_the_default_cube_renders_with_f12_and_its_pixels_match_trace_scene(tmp_
     bpy.ops.render.render(write_still=True)
     image = bpy.data.images.load(str(tmp_path / "cube_.png"))
     pixels = np.array(image.pixels[:]).reshape(18, 32, 4)
-    result = trace_scene(scene, outputs=("object_index",))
+    result = trace_scene(scene, outputs=("object_index", "normal", "distance"))
     on_cube = result.passes.get("object_index") == 0
     assert on_cube.sum() > 20
+    # The Normal pass: the default cube's face normals, axis-aligned unit vectors (float32 rounding);
+    # Depth: finite on the cube only.
+    normal = result.passes.get("normal")[on_cube]
+    np.testing.assert_allclose(np.sort(np.abs(normal), axis=1), np.tile((0.0, 0.0, 1.0), (len(normal), 1)), atol=1e-6)
+    assert np.isfinite(result.passes.get("distance")[on_cube]).all()
+    assert not np.isfinite(result.passes.get("distance")[~on_cube]).any()
     # The cube's pixels differ from the background's: it is drawn.
     assert np.abs(pixels[on_cube][:, :3] - pixels[~on_cube][:, :3].mean(axis=0)).max(axis=1).min() > 0.02
 
