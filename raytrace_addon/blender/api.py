@@ -56,9 +56,12 @@ def settings_from_scene(scene):
     return scene_setting_keys(getattr(scene, "raytrace", None))
 
 
-def scene_settings(scene, overrides=None, film_transparent=None):
-    """convert.resolve_settings for `scene`: its scene.raytrace, then `overrides` (TypeError for unknown names)."""
-    return resolve_settings(getattr(scene, "raytrace", None), overrides, film_transparent)
+def scene_settings(scene, overrides=None, film=False):
+    """convert.resolve_settings for `scene`: its scene.raytrace, then `overrides` (TypeError for unknown
+    names). film: a render's (F12, the rendered viewport, Render to Image, the command line), whose
+    transparency is the film's (Film > Transparent)."""
+    return resolve_settings(getattr(scene, "raytrace", None), overrides,
+                            scene.render.film_transparent if film else None)
 
 
 def skipped_message(skipped, limit=5):

@@ -15,9 +15,8 @@ from ..core import TileTracer
 from ..core.errors import UserError, internal_error_message
 from . import images, notes, render_gate, viewport
 from .api import scene_settings, skipped_message
+from .engine_id import ENGINE_ID
 from .scene import read_scene
-
-ENGINE_ID = "RAYTRACE_EUVW"
 
 # Blender crashes when an engine type is freed under a running render, so the add-on's
 # unregister (registration.unregister_engine) stops running renders and leaves the engine
@@ -32,15 +31,10 @@ _renders_lock = threading.Lock()
 _NODE_PANELS = ("EEVEE_MATERIAL_PT_context_material", "EEVEE_MATERIAL_PT_surface", "EEVEE_WORLD_PT_surface")
 # Previews need bl_use_preview; the light's type is in our own light panel; Simplify is drawn by
 # panels.SimplifySection with what of it the tracer reads, among our panels (Blender's would show
-# above them: panels.SECTIONS says why).
+# above them: panels.py says why, before its RENDER_PT_ classes).
 _SKIP_PANELS = {"DATA_PT_preview", "TEXTURE_PT_preview", "DATA_PT_light", "RENDER_PT_simplify",
                 "RENDER_PT_simplify_viewport", "RENDER_PT_simplify_render", "RENDER_PT_simplify_greasepencil"}
 _added_to = []
-
-
-def engine_settings(scene, **overrides):
-    """core.Settings for a render of `scene`: its scene.raytrace and film transparency, then `overrides`."""
-    return scene_settings(scene, overrides, film_transparent=scene.render.film_transparent)
 
 
 def pass_outputs(view_layer):
@@ -147,7 +141,7 @@ class RaytraceRenderEngine(bpy.types.RenderEngine):
         scene = depsgraph.scene
         view_layer = depsgraph.view_layer
         reading = read_scene(scene, depsgraph)
-        settings = engine_settings(scene)
+        settings = scene_settings(scene, film=True)
         tracer = TileTracer(reading.camera, reading.data, settings, pass_outputs(view_layer))
         camera = reading.camera
         if (camera.nx, camera.ny) != (self.resolution_x, self.resolution_y):

@@ -16,8 +16,7 @@ from bpy.props import EnumProperty, StringProperty
 from ..core import TileTracer
 from . import images, notes, verify
 from ..core.errors import UserError, internal_error_message
-from .api import require_spheres
-from .engine import engine_settings
+from .api import require_spheres, scene_settings
 from .properties import VIEW_MODES
 from .scene import read_scene
 
@@ -63,7 +62,7 @@ class RenderJob:
         require_spheres(reading)
         self.reading = reading
         self.view_mode = view_mode
-        self.tracer = TileTracer(reading.camera, reading.data, engine_settings(scene, **settings), _OUTPUTS[view_mode])
+        self.tracer = TileTracer(reading.camera, reading.data, scene_settings(scene, settings, film=True), _OUTPUTS[view_mode])
         self.tiles = self.tracer.run()
         self.total = len(self.tracer.tiles)
         # Created now, so an Image Editor can show it filling in.

@@ -29,6 +29,8 @@ import time
 
 import bpy
 
+from .engine_id import ENGINE_ID
+
 POLL_INTERVAL = 0.05  # seconds between two looks of the main thread's timer: a render waits about this long
 # The longest a render thread waits for the main thread; busy longer, the entry goes unguarded. Timers
 # run between two redraws, and under Xvfb with Mesa's software GL on a busy 2-core machine a redraw
@@ -107,8 +109,6 @@ _tick = gate.tick  # one bound method, so the timer is found registered
 
 
 def _is_ours(scene):
-    from .engine import ENGINE_ID
-
     return scene is not None and scene.render.engine == ENGINE_ID
 
 

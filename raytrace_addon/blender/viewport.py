@@ -18,6 +18,7 @@ import bpy
 import numpy as np
 
 from ..core.errors import UserError, internal_error_message
+from .api import scene_settings, skipped_message
 from .scene import read_camera, read_scene
 from .viewport_trace import ProgressiveTrace, camera_key, view_camera, with_raster
 
@@ -81,11 +82,9 @@ class ViewportSession:
 
     def update(self, context, depsgraph):
         """The scene changed: read it again and restart."""
-        from .engine import engine_settings, skipped_message
-
         scene = depsgraph.scene
         try:
-            self.settings = engine_settings(scene)
+            self.settings = scene_settings(scene, film=True)
             camera, self.rectangle = view_of(context, scene, depsgraph)
             reading = read_scene(scene, depsgraph, camera=camera)
         except UserError as error:
@@ -128,11 +127,9 @@ class ViewportSession:
 
     def follow_view(self, context, scene, depsgraph):
         """Restart when the view or the add-on's settings differ from the running trace's."""
-        from .engine import engine_settings
-
         try:
             # The add-on's own settings change no datablock the depsgraph watches: compare them here.
-            settings = engine_settings(scene)
+            settings = scene_settings(scene, film=True)
             camera, rectangle = view_of(context, scene, depsgraph)
         except UserError as error:
             self.stop(str(error))

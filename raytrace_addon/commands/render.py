@@ -95,15 +95,14 @@ def read_frame(scene, overrides, label, memory):
     Refuses a scene without spheres (as Render to Image does) and a frame that
     cannot fit in memory; names skipped objects and prints the reading's notes on stderr.
     """
-    from ..blender.api import require_spheres, skipped_message
-    from ..blender.engine import engine_settings
+    from ..blender.api import require_spheres, scene_settings, skipped_message
     from ..blender.scene import read_scene, render_notes
     from ..core.errors import UserError
 
     try:
         with addon_registered():
             reading = read_scene(scene)
-            settings = engine_settings(scene, **overrides)
+            settings = scene_settings(scene, overrides, film=True)
         require_spheres(reading)
         check_render_size(reading.camera.nx, reading.camera.ny, colour_bytes=memory[0],
                           extra_bytes_per_pixel=memory[1])

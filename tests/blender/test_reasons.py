@@ -74,13 +74,13 @@ def test_f12_lists_the_skipped_object_first_in_its_notes(empty_scene, tmp_path):
 
 def test_the_skipped_objects_are_reported_last_so_the_status_bar_keeps_them(empty_scene):
     """Blender's status bar shows a window's last report: the skipped objects' warning comes after every note."""
-    from raytrace_addon.blender.engine import engine_settings
+    from raytrace_addon.blender.api import scene_settings
 
     scene = monkey_and_ball(empty_scene)
     reading = read_scene(scene)
     reports = []
     lines = notes.report_render(lambda level, text: reports.append((level, text)), scene, reading,
-                                engine_settings(scene))
+                                scene_settings(scene, film=True))
     assert len(lines) >= 1 and [level for level, _ in reports] == [{"INFO"}] * len(lines) + [{"WARNING"}]
     assert "Monkey" in reports[-1][1] and reading.skipped[0][1] in reports[-1][1], reports
 

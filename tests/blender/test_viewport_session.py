@@ -21,7 +21,7 @@ gpu = pytest.importorskip("gpu")
 
 from raytrace_addon.core import render  # noqa: E402
 from raytrace_addon.blender import viewport  # noqa: E402
-from raytrace_addon.blender.engine import engine_settings  # noqa: E402
+from raytrace_addon.blender.api import scene_settings  # noqa: E402
 from raytrace_addon.blender.scene import read_scene  # noqa: E402
 from raytrace_addon.blender.viewport_trace import view_camera  # noqa: E402
 from integration_scenes import new_scene  # noqa: E402
@@ -68,7 +68,7 @@ def started():
     registered crashed the bpy 4.2 module at exit)."""
     scene, depsgraph, camera = scene_and_view()
     session = viewport.ViewportSession()
-    session.settings = engine_settings(scene)
+    session.settings = scene_settings(scene, film=True)
     session.data = read_scene(scene, depsgraph, camera=camera).data
     session.restart(camera)
     yield session

@@ -29,7 +29,7 @@ def main():
         return {"skipped": f"gpu.init failed: {error}"}
     import raytrace_addon
     from raytrace_addon.blender import viewport
-    from raytrace_addon.blender.engine import engine_settings
+    from raytrace_addon.blender.api import scene_settings
     from raytrace_addon.blender.scene import read_scene
     from integration_scenes import new_scene
 
@@ -62,7 +62,7 @@ def main():
     scene = new_scene(NX, NY)
     reading = read_scene(scene, bpy.context.evaluated_depsgraph_get())
     session = viewport.ViewportSession()
-    session.settings, session.data, session.rectangle = engine_settings(scene), reading.data, (0, 0, NX, NY)
+    session.settings, session.data, session.rectangle = scene_settings(scene, film=True), reading.data, (0, 0, NX, NY)
     session.restart(reading.camera)
     while not session.trace.done:
         session.poll()
