@@ -1,11 +1,9 @@
 """The add-on's panels: Properties > Render (our engine) and 3D View > Sidebar > Ray Tracer (any engine)."""
 
-import re
-
 import bpy
 
 from . import construction, exercise, notes
-from .engine import ENGINE_ID
+from .engine_id import ENGINE_ID
 
 
 # --- the sections: one draw each, shown in Properties > Render and in the sidebar ----------
@@ -177,28 +175,6 @@ class NotesSection:
                    context.preferences.system.ui_scale)
 
 
-# (section, parent section or None) in the order they show. Panels of equal bl_order show in the
-# order they were registered; ours keep the default order 0 (bl_order is unsigned: a negative one
-# is clamped to 0) and are registered after Blender's own. In Properties > Render the only panel of
-# Blender's at order 0 that lists our engine is the Render Engine chooser (engine.py leaves Blender's
-# Simplify out: SimplifySection draws it), so ours follow it, and Grease Pencil and Freestyle
-# (order 10) and Color Management (100) follow ours, as with Cycles.
-SECTIONS = (
-    (SamplingSection, None), (SamplingAdvancedSection, SamplingSection),
-    (LightPathsSection, None), (MaxBouncesSection, LightPathsSection),
-    (SimplifySection, None), (SimplifyViewportSection, SimplifySection), (SimplifyRenderSection, SimplifySection),
-    (FilmSection, None),
-    (VerifySection, None), (VerifyLegendSection, VerifySection),
-    (TeachingSection, None), (ConstructionSection, TeachingSection), (ExerciseSection, TeachingSection),
-    (NotesSection, None),
-)
-
-
-def _section_key(section):
-    """SamplingAdvancedSection -> "sampling_advanced"."""
-    return re.sub(r"(?<!^)(?=[A-Z])", "_", section.__name__[: -len("Section")]).lower()
-
-
 class EnginePropertiesPanel:
     """A Properties editor panel shown only while our engine is the render engine."""
 
@@ -217,13 +193,18 @@ class RenderPropertiesPanel(EnginePropertiesPanel):
     bl_context = "render"
 
 
-class VIEW3D_PT_raytrace(bpy.types.Panel):
-    """3D View > Sidebar > Ray Tracer, for any render engine: the same sections as subpanels."""
+class SidebarPanel:
+    """3D View > Sidebar > Ray Tracer, for any render engine."""
 
-    bl_label = "Ray Tracer"
     bl_space_type = "VIEW_3D"
     bl_region_type = "UI"
     bl_category = "Ray Tracer"
+
+
+class VIEW3D_PT_raytrace(SidebarPanel, bpy.types.Panel):
+    """The sidebar's tab: the same sections as Properties > Render, as its subpanels."""
+
+    bl_label = "Ray Tracer"
 
     def draw(self, context):
         # Two short lines: the one line was cut at the sidebar's default width
@@ -233,24 +214,140 @@ class VIEW3D_PT_raytrace(bpy.types.Panel):
         col.label(text="Blender's ray casts")
 
 
-def _panel_classes():
-    """RENDER_PT_raytrace_<section> and VIEW3D_PT_raytrace_<section> for every section."""
-    made = []
-    for prefix, base, root in (("RENDER_PT_raytrace", RenderPropertiesPanel, None),
-                               ("VIEW3D_PT_raytrace", None, VIEW3D_PT_raytrace)):
-        names = {}
-        for section, parent in SECTIONS:
-            name = f"{prefix}_{_section_key(section)}"
-            attributes = {}
-            if base is None:
-                attributes.update(bl_space_type="VIEW_3D", bl_region_type="UI", bl_category="Ray Tracer",
-                                  bl_parent_id=names[parent] if parent else root.__name__)
-            elif parent is not None:
-                attributes["bl_parent_id"] = names[parent]
-            names[section] = name
-            bases = (section,) + ((base,) if base else ()) + (bpy.types.Panel,)
-            made.append(type(name, bases, attributes))
-    return tuple(made)
+# Each section twice, in the order they show: in Properties > Render and in the sidebar. Panels of
+# equal bl_order show in the order they were registered; ours keep the default order 0 (bl_order is
+# unsigned: a negative one is clamped to 0) and are registered after Blender's own. In Properties >
+# Render the only panel of Blender's at order 0 that lists our engine is the Render Engine chooser
+# (engine.py leaves Blender's Simplify out: SimplifySection draws it), so ours follow it, and Grease
+# Pencil and Freestyle (order 10) and Color Management (100) follow ours, as with Cycles.
+
+
+class RENDER_PT_raytrace_sampling(SamplingSection, RenderPropertiesPanel, bpy.types.Panel):
+    pass
+
+
+class RENDER_PT_raytrace_sampling_advanced(SamplingAdvancedSection, RenderPropertiesPanel, bpy.types.Panel):
+    bl_parent_id = "RENDER_PT_raytrace_sampling"
+
+
+class RENDER_PT_raytrace_light_paths(LightPathsSection, RenderPropertiesPanel, bpy.types.Panel):
+    pass
+
+
+class RENDER_PT_raytrace_max_bounces(MaxBouncesSection, RenderPropertiesPanel, bpy.types.Panel):
+    bl_parent_id = "RENDER_PT_raytrace_light_paths"
+
+
+class RENDER_PT_raytrace_simplify(SimplifySection, RenderPropertiesPanel, bpy.types.Panel):
+    pass
+
+
+class RENDER_PT_raytrace_simplify_viewport(SimplifyViewportSection, RenderPropertiesPanel, bpy.types.Panel):
+    bl_parent_id = "RENDER_PT_raytrace_simplify"
+
+
+class RENDER_PT_raytrace_simplify_render(SimplifyRenderSection, RenderPropertiesPanel, bpy.types.Panel):
+    bl_parent_id = "RENDER_PT_raytrace_simplify"
+
+
+class RENDER_PT_raytrace_film(FilmSection, RenderPropertiesPanel, bpy.types.Panel):
+    pass
+
+
+class RENDER_PT_raytrace_verify(VerifySection, RenderPropertiesPanel, bpy.types.Panel):
+    pass
+
+
+class RENDER_PT_raytrace_verify_legend(VerifyLegendSection, RenderPropertiesPanel, bpy.types.Panel):
+    bl_parent_id = "RENDER_PT_raytrace_verify"
+
+
+class RENDER_PT_raytrace_teaching(TeachingSection, RenderPropertiesPanel, bpy.types.Panel):
+    pass
+
+
+class RENDER_PT_raytrace_construction(ConstructionSection, RenderPropertiesPanel, bpy.types.Panel):
+    bl_parent_id = "RENDER_PT_raytrace_teaching"
+
+
+class RENDER_PT_raytrace_exercise(ExerciseSection, RenderPropertiesPanel, bpy.types.Panel):
+    bl_parent_id = "RENDER_PT_raytrace_teaching"
+
+
+class RENDER_PT_raytrace_notes(NotesSection, RenderPropertiesPanel, bpy.types.Panel):
+    pass
+
+
+class VIEW3D_PT_raytrace_sampling(SamplingSection, SidebarPanel, bpy.types.Panel):
+    bl_parent_id = "VIEW3D_PT_raytrace"
+
+
+class VIEW3D_PT_raytrace_sampling_advanced(SamplingAdvancedSection, SidebarPanel, bpy.types.Panel):
+    bl_parent_id = "VIEW3D_PT_raytrace_sampling"
+
+
+class VIEW3D_PT_raytrace_light_paths(LightPathsSection, SidebarPanel, bpy.types.Panel):
+    bl_parent_id = "VIEW3D_PT_raytrace"
+
+
+class VIEW3D_PT_raytrace_max_bounces(MaxBouncesSection, SidebarPanel, bpy.types.Panel):
+    bl_parent_id = "VIEW3D_PT_raytrace_light_paths"
+
+
+class VIEW3D_PT_raytrace_simplify(SimplifySection, SidebarPanel, bpy.types.Panel):
+    bl_parent_id = "VIEW3D_PT_raytrace"
+
+
+class VIEW3D_PT_raytrace_simplify_viewport(SimplifyViewportSection, SidebarPanel, bpy.types.Panel):
+    bl_parent_id = "VIEW3D_PT_raytrace_simplify"
+
+
+class VIEW3D_PT_raytrace_simplify_render(SimplifyRenderSection, SidebarPanel, bpy.types.Panel):
+    bl_parent_id = "VIEW3D_PT_raytrace_simplify"
+
+
+class VIEW3D_PT_raytrace_film(FilmSection, SidebarPanel, bpy.types.Panel):
+    bl_parent_id = "VIEW3D_PT_raytrace"
+
+
+class VIEW3D_PT_raytrace_verify(VerifySection, SidebarPanel, bpy.types.Panel):
+    bl_parent_id = "VIEW3D_PT_raytrace"
+
+
+class VIEW3D_PT_raytrace_verify_legend(VerifyLegendSection, SidebarPanel, bpy.types.Panel):
+    bl_parent_id = "VIEW3D_PT_raytrace_verify"
+
+
+class VIEW3D_PT_raytrace_teaching(TeachingSection, SidebarPanel, bpy.types.Panel):
+    bl_parent_id = "VIEW3D_PT_raytrace"
+
+
+class VIEW3D_PT_raytrace_construction(ConstructionSection, SidebarPanel, bpy.types.Panel):
+    bl_parent_id = "VIEW3D_PT_raytrace_teaching"
+
+
+class VIEW3D_PT_raytrace_exercise(ExerciseSection, SidebarPanel, bpy.types.Panel):
+    bl_parent_id = "VIEW3D_PT_raytrace_teaching"
+
+
+class VIEW3D_PT_raytrace_notes(NotesSection, SidebarPanel, bpy.types.Panel):
+    bl_parent_id = "VIEW3D_PT_raytrace"
+
+
+RENDER_PANELS = (
+    RENDER_PT_raytrace_sampling, RENDER_PT_raytrace_sampling_advanced, RENDER_PT_raytrace_light_paths,
+    RENDER_PT_raytrace_max_bounces, RENDER_PT_raytrace_simplify, RENDER_PT_raytrace_simplify_viewport,
+    RENDER_PT_raytrace_simplify_render, RENDER_PT_raytrace_film, RENDER_PT_raytrace_verify,
+    RENDER_PT_raytrace_verify_legend, RENDER_PT_raytrace_teaching, RENDER_PT_raytrace_construction,
+    RENDER_PT_raytrace_exercise, RENDER_PT_raytrace_notes,
+)
+SIDEBAR_PANELS = (
+    VIEW3D_PT_raytrace_sampling, VIEW3D_PT_raytrace_sampling_advanced, VIEW3D_PT_raytrace_light_paths,
+    VIEW3D_PT_raytrace_max_bounces, VIEW3D_PT_raytrace_simplify, VIEW3D_PT_raytrace_simplify_viewport,
+    VIEW3D_PT_raytrace_simplify_render, VIEW3D_PT_raytrace_film, VIEW3D_PT_raytrace_verify,
+    VIEW3D_PT_raytrace_verify_legend, VIEW3D_PT_raytrace_teaching, VIEW3D_PT_raytrace_construction,
+    VIEW3D_PT_raytrace_exercise, VIEW3D_PT_raytrace_notes,
+)
 
 
 class VIEWLAYER_PT_raytrace_passes(EnginePropertiesPanel, bpy.types.Panel):
@@ -308,4 +405,4 @@ class DATA_PT_raytrace_light(EnginePropertiesPanel, bpy.types.Panel):
             col.prop(light, "use_shadow", text="Cast Shadow")
 
 
-classes = (VIEW3D_PT_raytrace,) + _panel_classes() + (VIEWLAYER_PT_raytrace_passes, DATA_PT_raytrace_light)
+classes = (VIEW3D_PT_raytrace,) + RENDER_PANELS + SIDEBAR_PANELS + (VIEWLAYER_PT_raytrace_passes, DATA_PT_raytrace_light)

@@ -127,11 +127,11 @@ def test_the_camera_view_traces_the_cameras_frame(window_run):
 
 def test_our_panels_come_first_in_properties_render(window_run):
     """As Cycles': the engine's own panels (with its own Simplify), then Blender's that serve every engine."""
-    from raytrace_addon.blender.panels import SECTIONS, _section_key
+    from raytrace_addon.blender.panels import RENDER_PANELS
 
     results, _ = window_run
     laid_out = step(results, "render panels as laid out")
-    ours = [f"RENDER_PT_raytrace_{_section_key(section)}" for section, parent in SECTIONS if parent is None]
+    ours = [panel.__name__ for panel in RENDER_PANELS if not hasattr(panel, "bl_parent_id")]
     shown, drawn = laid_out["shown"], laid_out["drawn"]
     # What Blender drew with Python (open panels' draw, and draw_header) came in the laid-out order.
     assert drawn == [name for name in shown if name in drawn] and "RENDER_PT_raytrace_simplify" in drawn, laid_out
