@@ -424,15 +424,9 @@ def targets(rows, memory, interleaved=None):
     return out
 
 
-def run(plan, out_dir, docs_dir=None, readme=None):
-    """Run `plan`; writes results.json, results.md and chart.png into out_dir. Returns results."""
-    from ..blender import bench_scenes as blender_side
-    from ..blender.scene import read_scene
-
-    os.makedirs(out_dir, exist_ok=True)
-    info = report.machine()
-    info["blender"] = blender_side.blender_version()
-    notes = [
+def run_notes(plan):
+    """What the report says of how each row was measured."""
+    return [
         "Ours, in the field tables: core.render on the scene read from Blender (read_scene), Lambert with one sun, "
         "no specular, no mirrors, 2 threads unless marked; read_scene itself is not timed there. "
         "In the families: end to end (the depsgraph, read_scene and core.render with the add-on's default "
@@ -445,6 +439,50 @@ def run(plan, out_dir, docs_dir=None, readme=None):
         "arithmetic); 'vs ray_cast' is verify_result on the 1-sample render with shadows, "
         f"{plan.verify_rays:,} sampled pixels plus their shadow rays.",
     ]
+
+
+def field_rows(blender_side, scene, reading, plan, n, nx, ny):
+    """The rows of one field scene: the per-ray baselines, Blender's renderers and ours in each config."""
+    camera, data = reading.camera, reading.data
+    log(f"  {n} spheres {nx}x{ny}: per-ray baselines")
+    per_ray = per_ray_baselines(blender_side, scene, n, nx, ny, plan)
+    rows = []
+    for shadows in plan.shadows:
+        for extra in per_ray:
+            rows.append(scene_row("baseline", extra["name"], n, nx, ny, shadows, [extra["seconds"]],
+                                  **{k: v for k, v in extra.items() if k not in ("name", "seconds")}))
+        for name, engine, bounces in ENGINES:
+            log(f"  {n} spheres {nx}x{ny} shadows {shadows}: {name}")
+
+            def once(engine=engine, bounces=bounces):
+                return blender_side.render_seconds(scene, engine, shadows, bounces)
+
+            once()  # warm-up: kernels, shaders, the first scene sync
+            rows.append(scene_row("baseline", name, n, nx, ny, shadows, [once() for _ in range(plan.runs)]))
+        configs = list(plan.configs)
+        if (n, nx, ny, shadows) == TARGET_SCENE:
+            configs.append(("float64", "robust", 1, 1))
+        for config in configs:
+            dtype, method, k = config[:3]
+            threads = config[3] if len(config) > 3 else None
+            settings = settings_of(dtype, method, k, shadows, threads)
+            times = timed(lambda: render(camera, data, settings), plan.runs)
+            row = scene_row("ours", "ours", n, nx, ny, shadows, times, dtype=dtype, method=method,
+                            samples=k, threads=threads)
+            rows.append(row)
+            log(f"  {n} spheres {nx}x{ny} shadows {shadows}: {report.config_label(row)} "
+                f"{row['median']:.3f} s (spread {row['spread']:.2f})")
+    return rows
+
+
+def run(plan, out_dir, docs_dir=None, readme=None):
+    """Run `plan`; writes results.json, results.md and chart.png into out_dir. Returns results."""
+    from ..blender import bench_scenes as blender_side
+    from ..blender.scene import read_scene
+
+    os.makedirs(out_dir, exist_ok=True)
+    info = report.machine()
+    info["blender"] = blender_side.blender_version()
     log(f"bench ({plan.mode}) -> {out_dir}")
     cases = hard_cases()
     exact = [exact_distance(c) for c in cases]
@@ -455,36 +493,9 @@ def run(plan, out_dir, docs_dir=None, readme=None):
         scene = build_blender(blender_side, bench_scene("field", n, nx, ny))
         depsgraph = blender_side.evaluated_depsgraph()
         reading = read_scene(scene, depsgraph)
-        camera, data = reading.camera, reading.data
-        readings[(n, nx, ny)] = (camera, data) if (n, nx, ny, True) in (TARGET_SCENE, BIG_SCENE) else None
-        log(f"  {n} spheres {nx}x{ny}: per-ray baselines")
-        per_ray = per_ray_baselines(blender_side, scene, n, nx, ny, plan)
-        for shadows in plan.shadows:
-            for extra in per_ray:
-                rows.append(scene_row("baseline", extra["name"], n, nx, ny, shadows, [extra["seconds"]],
-                                      **{k: v for k, v in extra.items() if k not in ("name", "seconds")}))
-            for name, engine, bounces in ENGINES:
-                log(f"  {n} spheres {nx}x{ny} shadows {shadows}: {name}")
-
-                def once(engine=engine, bounces=bounces):
-                    return blender_side.render_seconds(scene, engine, shadows, bounces)
-
-                once()  # warm-up: kernels, shaders, the first scene sync
-                rows.append(scene_row("baseline", name, n, nx, ny, shadows,
-                                      [once() for _ in range(plan.runs)]))
-            configs = list(plan.configs)
-            if (n, nx, ny, shadows) == TARGET_SCENE:
-                configs.append(("float64", "robust", 1, 1))
-            for config in configs:
-                dtype, method, k = config[:3]
-                threads = config[3] if len(config) > 3 else None
-                settings = settings_of(dtype, method, k, shadows, threads)
-                times = timed(lambda: render(camera, data, settings), plan.runs)
-                row = scene_row("ours", "ours", n, nx, ny, shadows, times, dtype=dtype, method=method,
-                                samples=k, threads=threads)
-                rows.append(row)
-                log(f"  {n} spheres {nx}x{ny} shadows {shadows}: {report.config_label(row)} "
-                    f"{row['median']:.3f} s (spread {row['spread']:.2f})")
+        readings[(n, nx, ny)] = ((reading.camera, reading.data) if (n, nx, ny, True) in (TARGET_SCENE, BIG_SCENE)
+                                 else None)
+        rows += field_rows(blender_side, scene, reading, plan, n, nx, ny)
         for dtype, method in pairs:
             log(f"  {n} spheres {nx}x{ny}: verify {dtype} {method}")
             verify[f"{n} {nx}x{ny} {dtype} {method}"] = verify_errors(scene, depsgraph, plan, dtype, method)
@@ -504,7 +515,7 @@ def run(plan, out_dir, docs_dir=None, readme=None):
     results = {"mode": plan.mode, "runs": plan.runs, "machine": info, "rows": rows,
                "hard_case_errors": errors, "verify": verify, "memory": memory,
                "interleaved": interleaved, "families": families, "terms": terms,
-               "targets": targets(rows, memory, interleaved) + family_targets(families), "notes": notes,
+               "targets": targets(rows, memory, interleaved) + family_targets(families), "notes": run_notes(plan),
                "chart_scene": list(plan.chart_scene)}
     write_outputs(results, out_dir, docs_dir, readme)
     return results

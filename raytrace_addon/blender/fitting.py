@@ -429,13 +429,32 @@ def fit_meshes(meshes):
     """
     numberings = {}  # corner_vert's bytes -> (the order of the vertices, their numbers): one per numbering
     meshes = [numbered_by_corners(arrays, numberings) for arrays in meshes]
+    failed, verdicts, parts_of, stacks = _stack_parts(meshes)
+    for jobs in stacks.values():
+        _fit_stack(jobs, meshes, verdicts)
+    results = []
+    for index in range(len(meshes)):
+        if index in failed:
+            results.append(failed[index])
+            continue
+        reason = next((verdict for verdict in verdicts[index] if isinstance(verdict, str)), None)
+        if reason is None:
+            results.append(verdicts[index])
+        else:
+            count = len(parts_of[index])
+            results.append(NotASphere((f"one of its {count} parts: " if count > 1 else "") + reason))
+    return results
+
+
+def _stack_parts(meshes):
+    """fit_meshes' first step, by topology: the meshes that fail whole (mesh -> NotASphere), the
+    verdicts so far (mesh -> per part: a structural reason, or None until fitted), each mesh's
+    parts, and the parts to fit stacked by part_shape: [(part, its number in its mesh, the
+    meshes, their positions of its vertices)]."""
     groups = {}
     for index, arrays in enumerate(meshes):
         groups.setdefault(topology_key(arrays), []).append(index)
-    failed = {}  # mesh -> a NotASphere of the whole mesh
-    verdicts = {}  # mesh -> per part: the structural or geometric reason, or the SphereFit
-    parts_of = {}  # mesh -> its Topology's parts
-    stacks = {}  # part_shape -> [(part, its number in its mesh, the meshes, their positions of its vertices)]
+    failed, verdicts, parts_of, stacks = {}, {}, {}, {}
     for indices in groups.values():
         shape = topology(meshes[indices[0]])
         positions = np.stack([meshes[i].positions for i in indices])
@@ -456,35 +475,27 @@ def fit_meshes(meshes):
             elif len(rows):
                 stacks.setdefault(part_shape(part), []).append(
                     (part, number, [indices[j] for j in rows], positions[rows][:, part.vertex_ids]))
-    for jobs in stacks.values():
-        stacked = {}  # id(part) -> its row in the PartStack
-        for part, _, _, _ in jobs:
-            stacked.setdefault(id(part), (len(stacked), part))
-        parts = PartStack.of([part for _, part in stacked.values()])
-        part_of_row = np.concatenate([np.full(len(owners), stacked[id(part)][0]) for part, _, owners, _ in jobs])
-        centre, radius, inner, outer, spread, inside = fit_positions(
-            np.concatenate([vertices for _, _, _, vertices in jobs]).astype(np.float64), parts, part_of_row)
-        k = 0
-        for part, number, owners, _ in jobs:
-            for index in owners:
-                reason = geometric_reason(radius[k], inner[k], spread[k], inside[k])
-                material = meshes[index].face_material
-                verdicts[index][number] = reason if reason is not None else SphereFit(
-                    centre[k], float(radius[k]), float(inner[k]), float(outer[k]),
-                    int(material[part.faces[0]]) if material is not None else 0, part.faces)
-                k += 1
-    results = []
-    for index in range(len(meshes)):
-        if index in failed:
-            results.append(failed[index])
-            continue
-        reason = next((verdict for verdict in verdicts[index] if isinstance(verdict, str)), None)
-        if reason is None:
-            results.append(verdicts[index])
-        else:
-            count = len(parts_of[index])
-            results.append(NotASphere((f"one of its {count} parts: " if count > 1 else "") + reason))
-    return results
+    return failed, verdicts, parts_of, stacks
+
+
+def _fit_stack(jobs, meshes, verdicts):
+    """Fit the parts of one part_shape in one pass (fit_positions); each verdict into `verdicts`."""
+    stacked = {}  # id(part) -> its row in the PartStack
+    for part, _, _, _ in jobs:
+        stacked.setdefault(id(part), (len(stacked), part))
+    parts = PartStack.of([part for _, part in stacked.values()])
+    part_of_row = np.concatenate([np.full(len(owners), stacked[id(part)][0]) for part, _, owners, _ in jobs])
+    centre, radius, inner, outer, spread, inside = fit_positions(
+        np.concatenate([vertices for _, _, _, vertices in jobs]).astype(np.float64), parts, part_of_row)
+    k = 0
+    for part, number, owners, _ in jobs:
+        for index in owners:
+            reason = geometric_reason(radius[k], inner[k], spread[k], inside[k])
+            material = meshes[index].face_material
+            verdicts[index][number] = reason if reason is not None else SphereFit(
+                centre[k], float(radius[k]), float(inner[k]), float(outer[k]),
+                int(material[part.faces[0]]) if material is not None else 0, part.faces)
+            k += 1
 
 
 def numbered_by_corners(arrays, numberings=None):

@@ -590,90 +590,112 @@ def read_scene(scene, depsgraph=None, camera=None):
     depsgraph = scene_depsgraph(scene, depsgraph)
     if camera is None:
         camera = read_camera(scene, depsgraph)
-    out = _Collector()
-    render_depsgraph = getattr(depsgraph, "mode", "VIEWPORT") == "RENDER"
-    visible_objects = render_visible_objects(depsgraph.view_layer)
-    meshes = {}  # evaluated mesh address -> index: stable while the depsgraph lives
-    mesh_fits = []  # per mesh: fits (or SolidFits, or NotASphere, or None until fitted)
-    blocks = []  # per mesh: the evaluated mesh (its triangles are read only if it is not a sphere)
-    pending = {}  # geometry key -> (the meshes of that geometry, MeshArrays), each geometry fitted once
-    terms = {}  # material address (0: none) -> (kd, ks, p, km): spheres often share materials
-    instances = []
-    seen = set()
+    walk = _InstanceWalk(depsgraph)
     for instance in depsgraph.object_instances:
+        walk.read(instance)
+    walk.fit_pending()
+    if not walk.render_depsgraph:
+        # Objects hidden in the viewport are not in a viewport depsgraph, yet renders show them.
+        for obj in scene.objects:
+            if obj.name_full in walk.seen or (obj.type not in GEOMETRY_TYPES and obj.type != "LIGHT"):
+                continue
+            if hidden_for_render(obj, walk.visible_objects) is None and obj.visible_get() is False:
+                walk.out.skip(obj.name, "hidden in the viewport, so absent from this (viewport) depsgraph")
+    return _reading(scene, camera, walk.out, walk.instances, walk.mesh_fits)
+
+
+class _InstanceWalk:
+    """read_scene's pass over the depsgraph's object instances, and what it has read so far."""
+
+    def __init__(self, depsgraph):
+        self.out = _Collector()
+        self.render_depsgraph = getattr(depsgraph, "mode", "VIEWPORT") == "RENDER"
+        self.visible_objects = render_visible_objects(depsgraph.view_layer)
+        self.meshes = {}  # evaluated mesh address -> index: stable while the depsgraph lives
+        self.mesh_fits = []  # per mesh: fits (or SolidFits, or NotASphere, or None until fitted)
+        self.blocks = []  # per mesh: the evaluated mesh (its triangles are read only if it is not a sphere)
+        self.pending = {}  # geometry key -> (the meshes of that geometry, MeshArrays), each geometry fitted once
+        self.terms = {}  # material address (0: none) -> (kd, ks, p, km): spheres often share materials
+        self.instances = []
+        self.seen = set()
+
+    def read(self, instance):
+        """One object instance: a light, a mesh instance to fit, or a skip with its reason."""
         obj = instance.object
         original = obj.original
         name = obj.name
-        seen.add(original.name_full)
+        self.seen.add(original.name_full)
         kind = obj.type
         if kind not in GEOMETRY_TYPES and kind != "LIGHT":
-            continue
+            return
         if not instance.show_self:
-            continue
-        if not render_depsgraph and left_out_of_renders(instance, original, visible_objects):
-            continue
+            return
+        if not self.render_depsgraph and left_out_of_renders(instance, original, self.visible_objects):
+            return
         matrix = matrix_array(instance.matrix_world)
         if not np.isfinite(matrix).all():
-            out.skip(name, "its transform is not finite (a NaN or infinite location, rotation or scale)")
-            continue
-        if kind == "LIGHT":
-            entry, notes = light_entry(obj.data, matrix)
-            if entry is not None and not np.isfinite(entry["P"]).all():  # inf energy: NaN pixels
-                entry, notes = None, ["its power is not finite (energy inf): the light is left out"]
-            for note in notes:
-                out.note(f"light '{name}': {note}")
-            if entry is not None:
-                out.lights.append(entry)
-                out.light_names.append(name)
-            continue
-        if getattr(obj, "is_holdout", False):
-            out.skip(name, "a holdout: the tracer has no holdouts")
-            continue
-        if not getattr(obj, "visible_camera", True):
-            out.skip(name, "invisible to camera rays")
-            continue
-        if kind != "MESH":
-            out.skip(name, f"a {_TYPE_WORDS.get(kind, kind.lower() + ' object')}, not a mesh: "
-                           "the tracer finds spheres in meshes only")
-            continue
+            self.out.skip(name, "its transform is not finite (a NaN or infinite location, rotation or scale)")
+        elif kind == "LIGHT":
+            self.light(obj, name, matrix)
+        elif getattr(obj, "is_holdout", False):
+            self.out.skip(name, "a holdout: the tracer has no holdouts")
+        elif not getattr(obj, "visible_camera", True):
+            self.out.skip(name, "invisible to camera rays")
+        elif kind != "MESH":
+            self.out.skip(name, f"a {_TYPE_WORDS.get(kind, kind.lower() + ' object')}, not a mesh: "
+                                "the tracer finds spheres in meshes only")
+        else:
+            self.mesh_instance(obj, original, name, matrix)
+
+    def light(self, obj, name, matrix):
+        entry, notes = light_entry(obj.data, matrix)
+        if entry is not None and not np.isfinite(entry["P"]).all():  # inf energy: NaN pixels
+            entry, notes = None, ["its power is not finite (energy inf): the light is left out"]
+        for note in notes:
+            self.out.note(f"light '{name}': {note}")
+        if entry is not None:
+            self.out.lights.append(entry)
+            self.out.light_names.append(name)
+
+    def mesh_instance(self, obj, original, name, matrix):
+        """A mesh object's instance, its mesh's fits found once (or pending) and its slots' material terms."""
         mesh = obj.data
         address = mesh.as_pointer()
-        if address not in meshes:
-            meshes[address] = len(mesh_fits)
-            blocks.append(mesh)
-            mesh_fits.append(_fits_of(obj, original, mesh, len(mesh_fits), pending))
-        if mesh_fits[meshes[address]] is _EMPTY:
-            continue  # a geometry-nodes object whose output is only instances: nothing of its own to render
+        if address not in self.meshes:
+            self.meshes[address] = len(self.mesh_fits)
+            self.blocks.append(mesh)
+            self.mesh_fits.append(_fits_of(obj, original, mesh, len(self.mesh_fits), self.pending))
+        if self.mesh_fits[self.meshes[address]] is _EMPTY:
+            return  # a geometry-nodes object whose output is only instances: nothing of its own to render
         slot_terms = []
         for material in [slot.material for slot in obj.material_slots] or [object_material(obj, 0)]:
             pointer = 0 if material is None else material.as_pointer()
-            if pointer not in terms:
-                terms[pointer], notes = material_terms(material)
+            if pointer not in self.terms:
+                self.terms[pointer], notes = material_terms(material)
                 for note in notes:
-                    out.note(note)
-            slot_terms.append(terms[pointer])
+                    self.out.note(note)
+            slot_terms.append(self.terms[pointer])
         for ray_kind in ("glossy", "transmission"):
             if not getattr(obj, f"visible_{ray_kind}", True):
-                out.note(f"object '{name}': Blender hides it from {ray_kind} rays; "
-                         "the tracer's reflected and refracted rays still see it")
-        instances.append(_MeshInstance(name, original, matrix, meshes[address], tuple(slot_terms),
-                                       bool(getattr(obj, "visible_shadow", True))))
-    if pending:
-        for (key, (indices, arrays)), fits in zip(pending.items(), fit_meshes([arrays for _, arrays in pending.values()])):
+                self.out.note(f"object '{name}': Blender hides it from {ray_kind} rays; "
+                              "the tracer's reflected and refracted rays still see it")
+        self.instances.append(_MeshInstance(name, original, matrix, self.meshes[address], tuple(slot_terms),
+                                            bool(getattr(obj, "visible_shadow", True))))
+
+    def fit_pending(self):
+        """Fit every geometry met for the first time, all in one fit_meshes call; what is no sphere
+        may be a flat or convex solid (solid_or_reason)."""
+        if not self.pending:
+            return
+        fitted = fit_meshes([arrays for _, arrays in self.pending.values()])
+        for (key, (indices, arrays)), fits in zip(self.pending.items(), fitted):
             if isinstance(fits, NotASphere):
-                fits = solid_or_reason(arrays, None if isinstance(key, _EditGeometry) else blocks[indices[0]], fits)
+                fits = solid_or_reason(arrays, None if isinstance(key, _EditGeometry) else self.blocks[indices[0]],
+                                       fits)
             for index in indices:
-                mesh_fits[index] = fits
+                self.mesh_fits[index] = fits
             if not isinstance(key, _EditGeometry):
                 FITS.put(key, fits)
-    if not render_depsgraph:
-        # Objects hidden in the viewport are not in a viewport depsgraph, yet renders show them.
-        for obj in scene.objects:
-            if obj.name_full in seen or (obj.type not in GEOMETRY_TYPES and obj.type != "LIGHT"):
-                continue
-            if hidden_for_render(obj, visible_objects) is None and obj.visible_get() is False:
-                out.skip(obj.name, "hidden in the viewport, so absent from this (viewport) depsgraph")
-    return _reading(scene, camera, out, instances, mesh_fits)
 
 
 MATERIAL_FIELDS = ("kd", "ks", "p", "km", "transmission", "ior", "kt", "kr")

@@ -144,6 +144,45 @@ def _mesh_faces(obj, depsgraph, cache):
     return cache[key]
 
 
+def _measure_part(shapes, k, source, mesh, singular):
+    """Shape k's mesh part in the unit space of the sphere we trace: its face normals there, each
+    face's own plane distance (nan for faces of other parts), rho (the nearest), outer (the
+    farthest vertex) and why the traced sphere is no approximation of it (None if it is)."""
+    local_normals, co, corner_vert, face_of_corner, _ = mesh
+    # Local -> unit space: x_u = A x + a, with A = M^-1 W and a = M^-1 (t - c).
+    world = np.asarray(source["matrix_world"], dtype=np.float64)
+    a_matrix = shapes.inverse[k] @ world[:3, :3]
+    offset = shapes.inverse[k] @ (world[:3, 3] - shapes.centre[k])
+    # Normals go by A^-T = M^T W^-T.
+    unit = local_normals @ (shapes.matrix[k].T @ np.linalg.inv(world[:3, :3]).T).T
+    unit /= np.maximum(np.linalg.norm(unit, axis=1), 1e-300)[:, None]
+    in_part = np.zeros(len(local_normals), dtype=bool)
+    in_part[source["faces"]] = True
+    corners = np.flatnonzero(in_part[face_of_corner])
+    u = co[corner_vert[corners]] @ a_matrix.T + offset
+    distance = np.linalg.norm(u, axis=1)
+    # Each face's own plane distance: the nearest of its corners along its normal
+    # (all equal for a planar face); abs: an inside-out mesh's normals point in.
+    along = np.abs(np.einsum("ij,ij->i", unit[face_of_corner[corners]], u))
+    own = np.full(len(local_normals), np.inf)
+    np.minimum.at(own, face_of_corner[corners], along)
+    own[~in_part] = np.nan
+    rho, outer = min(float(np.nanmin(own)), 1.0), max(float(distance.max()), 1.0)
+    # The traced sphere must sit on the mesh's vertices: within the vertex noise the
+    # reader accepts (1e-4) plus the float32 rounding of placing them in the world.
+    noise = MAX_VERTEX_NOISE + SLACK_ULPS * EPS32 * (np.linalg.norm(shapes.centre[k]) + singular[0]) / singular[-1]
+    off = max(distance.max() - 1.0, 1.0 - distance.min())
+    # ... and its faces must keep a sphere's distance (the rule of docs/scene.md), or the
+    # traced shape is no approximation of this mesh, whatever the reader decided.
+    problem = None
+    if off > noise:
+        problem = f"its mesh's vertices lie {off:.2g} of the radius off the traced sphere"
+    elif rho < MIN_INNER_RADIUS_FRACTION:
+        problem = (f"its mesh's faces come within {rho:.3f} of the traced sphere's radius from its centre, "
+                   f"closer than a sphere's ({MIN_INNER_RADIUS_FRACTION})")
+    return unit, own, rho, outer, problem
+
+
 def shape_model(reading, depsgraph):
     """ShapeModel of a SceneReading's shapes, each measured against its own mesh part."""
     shapes = reading.data.shapes
@@ -163,46 +202,16 @@ def shape_model(reading, depsgraph):
             parts.append(None)
             rho[k] = float(source["inner_radius_fraction"])
             continue
-        local_normals, co, corner_vert, face_of_corner, radius_per_edge = mesh
-        # Local -> unit space: x_u = A x + a, with A = M^-1 W and a = M^-1 (t - c).
-        world = np.asarray(source["matrix_world"], dtype=np.float64)
-        a_matrix = shapes.inverse[k] @ world[:3, :3]
-        offset = shapes.inverse[k] @ (world[:3, 3] - shapes.centre[k])
-        # Normals go by A^-T = M^T W^-T.
-        unit = local_normals @ (shapes.matrix[k].T @ np.linalg.inv(world[:3, :3]).T).T
-        unit /= np.maximum(np.linalg.norm(unit, axis=1), 1e-300)[:, None]
+        unit, own, rho[k], outer[k], problem = _measure_part(shapes, k, source, mesh, singular[k])
         face_normals.append(unit)
-        in_part = np.zeros(len(local_normals), dtype=bool)
-        in_part[faces] = True
-        corners = np.flatnonzero(in_part[face_of_corner])
-        u = co[corner_vert[corners]] @ a_matrix.T + offset
-        distance = np.linalg.norm(u, axis=1)
-        # Each face's own plane distance: the nearest of its corners along its normal
-        # (all equal for a planar face); abs: an inside-out mesh's normals point in.
-        along = np.abs(np.einsum("ij,ij->i", unit[face_of_corner[corners]], u))
-        own = np.full(len(local_normals), np.inf)
-        np.minimum.at(own, face_of_corner[corners], along)
-        own[~in_part] = np.nan
-        rho[k], outer[k] = min(float(np.nanmin(own)), 1.0), max(float(distance.max()), 1.0)
-        # The traced sphere must sit on the mesh's vertices: within the vertex noise the
-        # reader accepts (1e-4) plus the float32 rounding of placing them in the world.
-        noise = MAX_VERTEX_NOISE + SLACK_ULPS * EPS32 * (np.linalg.norm(shapes.centre[k]) + singular[k, 0]) / singular[k, -1]
-        off = max(distance.max() - 1.0, 1.0 - distance.min())
-        # ... and its faces must keep a sphere's distance (the rule of docs/scene.md), or the
-        # traced shape is no approximation of this mesh, whatever the reader decided.
-        problem = None
-        if off > noise:
-            problem = f"its mesh's vertices lie {off:.2g} of the radius off the traced sphere"
-        elif rho[k] < MIN_INNER_RADIUS_FRACTION:
-            problem = (f"its mesh's faces come within {rho[k]:.3f} of the traced sphere's radius from its centre, "
-                       f"closer than a sphere's ({MIN_INNER_RADIUS_FRACTION})")
         if problem is not None:
             off_mesh.append((source["name"], problem))
             rho[k], outer[k] = 1.0, 1.0  # no band: every disagreement is genuine
-            own[in_part] = 1.0
+            own[~np.isnan(own)] = 1.0
         face_rho.append(own)
         parts.append(np.asarray(faces))
         condition = singular[k, 0] / singular[k, -1]
+        radius_per_edge = mesh[4]  # the part's radius over its shortest edge (_mesh_faces)
         normal_slack[k] = NORMAL_ULPS * EPS32 * (radius_per_edge + condition)
     return ShapeModel(
         centre=shapes.centre, matrix=shapes.matrix, inverse=shapes.inverse, radius=singular[:, 0] if n else np.zeros(0),
@@ -938,12 +947,7 @@ def verify_result_steps(result, scene, depsgraph, settings=None, max_rays=None, 
 
     primary_class = np.full(nx * ny, UNCHECKED, dtype=np.int8)
     primary_class[pixels] = cls
-    shadow_class = np.full(nx * ny, UNCHECKED, dtype=np.int8)
-    if len(shadow_pix):
-        rank = np.full(nx * ny, -1)
-        np.maximum.at(rank, shadow_pix, SEVERITY[shadow_cls])
-        from_rank = np.argsort(SEVERITY)
-        shadow_class[rank >= 0] = from_rank[rank[rank >= 0]]
+    shadow_class = worst_class_per_pixel(nx * ny, shadow_pix, shadow_cls)
     frac = np.full(nx * ny, np.nan)
     frac[pixels] = fraction
     report = VerifyReport(
@@ -954,27 +958,43 @@ def verify_result_steps(result, scene, depsgraph, settings=None, max_rays=None, 
         skipped=list(reading.skipped), unknown_objects=sorted(bl.unknown_objects),
         camera_mismatches=int(np.count_nonzero(~camera_ok)), shapes_traced=len(reading.sources),
     )
-    for name, problem in model.off_mesh:
-        report.notes.append(f"'{name}': {problem}, so no silhouette band is allowed for it")
-    if not settings.shadows:
-        report.notes.append("shadows are off in the settings: our tracer casts no shadow rays to verify")
-    elif not len(reading.data.lights):
-        report.notes.append("the scene has no lights: no shadow rays to verify")
-    elif not reading.data.casts_shadow.all():
-        report.notes.append("some objects cast no shadow (their shadow visibility is off): Blender's first hit "
-                            "cannot tell what blocks behind them, so shadow rays are not verified")
-    if not reading.data.lights.casts_shadow.all():
-        report.notes.append("lights whose shadow switch is off cast no shadow rays: nothing to verify for them")
-    if reading.data.materials.has_mirror or reading.data.materials.has_glass:
-        report.notes.append("reflected and refracted rays are not verified: only viewing and shadow rays are")
-    if any(reading.data.lights.is_soft(k) for k in range(len(reading.data.lights))):
-        report.notes.append("shadow rays are verified towards each light's centre (its 1-sample shadow)")
+    report.notes += report_notes(model, reading, settings)
     if np.isfinite(fraction).any():
         worst = int(np.nanargmax(fraction))
         report.worst_fraction = float(fraction[worst])
         report.worst_pixel = (int(pixels[worst] % nx), int(pixels[worst] // nx))
     report.time_verify = time.perf_counter() - start
     return report
+
+
+def worst_class_per_pixel(n_pixels, pixel, cls):
+    """Per pixel, the most severe class of its rays (`pixel`, `cls`: one entry a ray), UNCHECKED without."""
+    per_pixel = np.full(n_pixels, UNCHECKED, dtype=np.int8)
+    if len(pixel):
+        rank = np.full(n_pixels, -1)
+        np.maximum.at(rank, pixel, SEVERITY[cls])
+        from_rank = np.argsort(SEVERITY)
+        per_pixel[rank >= 0] = from_rank[rank[rank >= 0]]
+    return per_pixel
+
+
+def report_notes(model, reading, settings):
+    """What the report says it could not check, and why."""
+    notes = [f"'{name}': {problem}, so no silhouette band is allowed for it" for name, problem in model.off_mesh]
+    if not settings.shadows:
+        notes.append("shadows are off in the settings: our tracer casts no shadow rays to verify")
+    elif not len(reading.data.lights):
+        notes.append("the scene has no lights: no shadow rays to verify")
+    elif not reading.data.casts_shadow.all():
+        notes.append("some objects cast no shadow (their shadow visibility is off): Blender's first hit "
+                     "cannot tell what blocks behind them, so shadow rays are not verified")
+    if not reading.data.lights.casts_shadow.all():
+        notes.append("lights whose shadow switch is off cast no shadow rays: nothing to verify for them")
+    if reading.data.materials.has_mirror or reading.data.materials.has_glass:
+        notes.append("reflected and refracted rays are not verified: only viewing and shadow rays are")
+    if any(reading.data.lights.is_soft(k) for k in range(len(reading.data.lights))):
+        notes.append("shadow rays are verified towards each light's centre (its 1-sample shadow)")
+    return notes
 
 
 def verify_scene(scene=None, depsgraph=None, max_rays=None, image_name=IMAGE_NAME, **settings):

@@ -395,21 +395,51 @@ def format_explanation(ex, digits=6, misses=True):
     def n(x):
         return _n(x, digits)
 
-    lines = []
-    query = ex["query"]
+    lines = _camera_lines(ex, n)
+    step = _ray_lines(ex, n, lines)
+    step = _intersection_lines(ex, n, lines, misses, step)
+    step += 1
+    near = ex["nearest"]
+    if near is None:
+        lines.append(f"{step}. Nearest hit: none; the pixel gets the background {n(ex['colour'])}")
+    else:
+        root = near.get("root") or "renderer's root"
+        lines.append(
+            f"{step}. Nearest hit: {near['name']!r} at {root} = {n(near['t'])} "
+            f"(distance t |d| = {n(near['distance'])}), p = {n(near['p'])}"
+        )
+        step = _shading_lines(ex["shading"], n, lines, step)
+        step += 1
+        lines.append(f"{step}. Colour L = {n(ex['colour'])}")
+    if ex.get("samples", 1) > 1:
+        k = ex["samples"]
+        lines.append(f"   Pixel colour, the mean of its {k} x {k} samples = {n(ex['pixel_colour'])}")
+    for name, reason in ex.get("skipped", []):
+        lines.append(f"Not traced: {name!r}, {reason}")
+    for note in ex["notes"]:
+        lines.append(f"Note: {note}")
+    return "\n".join(lines)
+
+
+def _camera_lines(ex, n):
+    """The camera's frame and image plane (none for a ray without a camera)."""
     cam = ex.get("camera")
-    if cam is not None:
-        lines.append(
-            f"Camera ({cam['projection'].lower()}): e = {n(cam['e'])}, u = {n(cam['u'])}, "
-            f"v = {n(cam['v'])}, w = {n(cam['w'])}"
-        )
-        plane = f"l = {n(cam['l'])}, r = {n(cam['r'])}, b = {n(cam['b'])}, t = {n(cam['t'])}"
-        if cam["projection"] == "PERSPECTIVE":
-            plane += f", d = {n(cam['d'])}"
-        lines.append(
-            f"Image plane: {plane}; raster nx x ny = {cam['nx']} x {cam['ny']} "
-            f"(pixel {n(cam['pixel_width'])} x {n(cam['pixel_height'])})"
-        )
+    if cam is None:
+        return []
+    plane = f"l = {n(cam['l'])}, r = {n(cam['r'])}, b = {n(cam['b'])}, t = {n(cam['t'])}"
+    if cam["projection"] == "PERSPECTIVE":
+        plane += f", d = {n(cam['d'])}"
+    return [
+        f"Camera ({cam['projection'].lower()}): e = {n(cam['e'])}, u = {n(cam['u'])}, "
+        f"v = {n(cam['v'])}, w = {n(cam['w'])}",
+        f"Image plane: {plane}; raster nx x ny = {cam['nx']} x {cam['ny']} "
+        f"(pixel {n(cam['pixel_width'])} x {n(cam['pixel_height'])})",
+    ]
+
+
+def _ray_lines(ex, n, lines):
+    """The steps from the pixel (or the given ray) to d = s - e; returns the last step's number."""
+    query, cam = ex["query"], ex.get("camera")
     step = 1
     if query["kind"] == "pixel":
         i, j = query["i"], query["j"]
@@ -427,10 +457,26 @@ def format_explanation(ex, digits=6, misses=True):
         lines.append(f"{step}. Ray origin e = {n(ex['origin'])}, end point s = {n(ex['end'])}")
     step += 1
     lines.append(f"{step}. d = s - e = {n(ex['d'])}   (|d| = {n(ex['d_length'])})")
+    return step
+
+
+def _intersection_lines(ex, n, lines, misses, step):
+    """The ray against each sphere and each flat or convex mesh; returns the last step's number."""
     if ex["spheres"] or not ex.get("solids"):
         step += 1
         lines.append(f"{step}. Per sphere: A = d.d, B = 2 d.(e - c), C = (e - c).(e - c) - R^2, D = B^2 - 4AC")
         lines.append("   t1 = (-B + sqrt D) / 2A, t2 = (-B - sqrt D) / 2A, P1 = e + t1 d, P2 = e + t2 d")
+    _sphere_lines(ex, n, lines, misses)
+    if ex.get("solids"):
+        step += 1
+        lines.append(f"{step}. Per flat or convex mesh: its plane equation (or its faces' half-spaces), and "
+                     "the triangle met by Cramer's rule (FCG 4.4.2)")
+        lines.extend(format_solid_steps(ex["solids"], n))
+    return step
+
+
+def _sphere_lines(ex, n, lines, misses):
+    """Each sphere's A, B, C, D, t1, t2 (misses=False: those with D < 0 counted in one line)."""
     missed = 0
     for s in ex["spheres"]:
         if not misses and s["D"] < 0:
@@ -449,65 +495,49 @@ def format_explanation(ex, digits=6, misses=True):
         lines.append(f"      {s['status']}")
     if missed:
         lines.append(f"   ({missed} more sphere{'s' if missed > 1 else ''}: D < 0, missed)")
-    if ex.get("solids"):
-        step += 1
-        lines.append(f"{step}. Per flat or convex mesh: its plane equation (or its faces' half-spaces), and "
-                     "the triangle met by Cramer's rule (FCG 4.4.2)")
-        lines.extend(format_solid_steps(ex["solids"], n))
+
+
+def _shading_lines(sh, n, lines, step):
+    """The normal and every shading term at the nearest hit; returns the last step's number."""
     step += 1
-    near = ex["nearest"]
-    if near is None:
-        lines.append(f"{step}. Nearest hit: none; the pixel gets the background {n(ex['colour'])}")
-    else:
-        root = near.get("root") or "renderer's root"
+    rule = ("(p - c) / R" if sh["sphere"] else "M^-T M^-1 (p - c), normalised" if sh.get("solid") is None
+            else "the plane's n, facing the ray" if sh["solid"] == "flat" else "the met face's outward n")
+    lines.append(f"{step}. Unit normal n = {rule} = {n(sh['n'])}  (seen from {sh['seen_from']})")
+    step += 1
+    lines.append(f"{step}. Shading: kd = {n(sh['kd'])}; ambient kd * Ia = {n(sh['kd'])} * {n(sh['Ia'])} = {n(sh['ambient'])}")
+    for light in sh["lights"]:
+        _light_lines(light, sh, n, lines)
+    glass = sh.get("glass")
+    if glass is not None:
         lines.append(
-            f"{step}. Nearest hit: {near['name']!r} at {root} = {n(near['t'])} "
-            f"(distance t |d| = {n(near['distance'])}), p = {n(near['p'])}"
+            f"   glass: IOR {n(glass['ior'])}, relative index eta = {n(glass['eta'])} "
+            f"({'entering' if sh['seen_from'] == 'outside' else 'leaving'}); Fresnel F = {n(glass['F'])}"
+            + (" (total internal reflection)" if glass["F"] == 1.0 else "")
         )
-        sh = ex["shading"]
-        step += 1
-        rule = ("(p - c) / R" if sh["sphere"] else "M^-T M^-1 (p - c), normalised" if sh.get("solid") is None
-                else "the plane's n, facing the ray" if sh["solid"] == "flat" else "the met face's outward n")
-        lines.append(f"{step}. Unit normal n = {rule} = {n(sh['n'])}  (seen from {sh['seen_from']})")
-        step += 1
-        lines.append(f"{step}. Shading: kd = {n(sh['kd'])}; ambient kd * Ia = {n(sh['kd'])} * {n(sh['Ia'])} = {n(sh['ambient'])}")
-        for light in sh["lights"]:
-            arriving = n(light["P"])
-            if light["kind"] != "sun" and light["P"] is not None:
-                cone = " x cone" if light["kind"] == "spot" else ""
-                arriving = f"{n(light['P_source'])} / {n(light['distance'])}^2{cone} = {arriving}"
-            lines.append(
-                f"   light {light['index']} ({light['kind']}): l = {n(light['l'])}, n.l = {n(light['n_dot_l'])}, "
-                f"P = {arriving}"
-            )
-            lines.append(f"      {light['status']}")
-            if any(light["diffuse"]):
-                lines.append(f"      L += kd * P * max(0, n.l) = {n(light['diffuse'])}")
-            if any(light["specular"]):
-                lines.append(
-                    f"      L += ks * P * max(0, n.h)^p = {n(light['specular'])}  "
-                    f"(ks = {n(sh['ks'])}, p = {n(sh['phong_p'])})"
-                )
-        glass = sh.get("glass")
-        if glass is not None:
-            lines.append(
-                f"   glass: IOR {n(glass['ior'])}, relative index eta = {n(glass['eta'])} "
-                f"({'entering' if sh['seen_from'] == 'outside' else 'leaving'}); Fresnel F = {n(glass['F'])}"
-                + (" (total internal reflection)" if glass["F"] == 1.0 else "")
-            )
-        for bounce in sh.get("bounces", []):
-            rule = "r = d - 2 (d.n) n" if bounce["kind"] == "reflected" else "t = (d + cos_i n) / eta - cos_t n"
-            lines.append(
-                f"   {bounce['kind']}: {rule} = {n(bounce['direction'])} sees {bounce['sees']!r} "
-                f"(colour {n(bounce['colour'])}); L += {n(bounce['weight'])} * colour = {n(bounce['term'])}"
-            )
-        step += 1
-        lines.append(f"{step}. Colour L = {n(ex['colour'])}")
-    if ex.get("samples", 1) > 1:
-        k = ex["samples"]
-        lines.append(f"   Pixel colour, the mean of its {k} x {k} samples = {n(ex['pixel_colour'])}")
-    for name, reason in ex.get("skipped", []):
-        lines.append(f"Not traced: {name!r}, {reason}")
-    for note in ex["notes"]:
-        lines.append(f"Note: {note}")
-    return "\n".join(lines)
+    for bounce in sh.get("bounces", []):
+        rule = "r = d - 2 (d.n) n" if bounce["kind"] == "reflected" else "t = (d + cos_i n) / eta - cos_t n"
+        lines.append(
+            f"   {bounce['kind']}: {rule} = {n(bounce['direction'])} sees {bounce['sees']!r} "
+            f"(colour {n(bounce['colour'])}); L += {n(bounce['weight'])} * colour = {n(bounce['term'])}"
+        )
+    return step
+
+
+def _light_lines(light, sh, n, lines):
+    """One light's l, n.l, P, its status and its Lambert and Blinn-Phong terms."""
+    arriving = n(light["P"])
+    if light["kind"] != "sun" and light["P"] is not None:
+        cone = " x cone" if light["kind"] == "spot" else ""
+        arriving = f"{n(light['P_source'])} / {n(light['distance'])}^2{cone} = {arriving}"
+    lines.append(
+        f"   light {light['index']} ({light['kind']}): l = {n(light['l'])}, n.l = {n(light['n_dot_l'])}, "
+        f"P = {arriving}"
+    )
+    lines.append(f"      {light['status']}")
+    if any(light["diffuse"]):
+        lines.append(f"      L += kd * P * max(0, n.l) = {n(light['diffuse'])}")
+    if any(light["specular"]):
+        lines.append(
+            f"      L += ks * P * max(0, n.h)^p = {n(light['specular'])}  "
+            f"(ks = {n(sh['ks'])}, p = {n(sh['phong_p'])})"
+        )

@@ -304,40 +304,61 @@ def sample_light(lights, index, points, uv):
     kind = lights.kind[index]
     uv = np.asarray(uv, dtype=np.float64)
     if kind == AREA:
-        if lights.ellipse[index]:
-            x, y = concentric_disk(uv)
-        else:
-            x, y = 2.0 * uv[:, 0] - 1.0, 2.0 * uv[:, 1] - 1.0
-        target = lights.position[index] + x[:, None] * lights.axis_u[index] + y[:, None] * lights.axis_v[index]
-        to_light = target - points
-        distance = vectors.norm(to_light)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            l = to_light / distance[:, None]
-        return l, distance, light_P(lights, index, l, distance)
+        return _sample_area(lights, index, points, uv)
     if kind == SUN:
-        half = 0.5 * lights.angle[index]
-        axis = -lights.direction[index]
-        cos_half = np.cos(half)
-        l, _ = _cone_directions(np.broadcast_to(axis, points.shape), cos_half, uv)
-        P = np.broadcast_to(lights.P[index] * (2.0 / (1.0 + cos_half)), (len(points), 3))
-        return l, np.full(len(points), np.inf), P
+        return _sample_sun(lights, index, points, uv)
     centre_l, centre_distance = light_directions(lights, index, points)
     P = light_P(lights, index, centre_l, centre_distance)
-    R = lights.radius[index]
     if lights.lamp_disk[index]:
-        # A disk of radius R at the centre, facing the point, sampled by area: P0 cos_light / d^2.
+        return _sample_lamp_disk(lights, index, uv, centre_l, centre_distance, P)
+    return _sample_sphere_light(lights, index, uv, centre_l, centre_distance, P)
+
+
+def _sample_area(lights, index, points, uv):
+    """sample_light of an area light: a point of its rectangle (or ellipse), P0 cos(theta_light) / distance^2."""
+    if lights.ellipse[index]:
         x, y = concentric_disk(uv)
-        a, b = _across(centre_l)
-        to_light = (centre_l * centre_distance[:, None] + R * (x[:, None] * a + y[:, None] * b))
-        distance = vectors.norm(to_light)
+    else:
+        x, y = 2.0 * uv[:, 0] - 1.0, 2.0 * uv[:, 1] - 1.0
+    target = lights.position[index] + x[:, None] * lights.axis_u[index] + y[:, None] * lights.axis_v[index]
+    to_light = target - points
+    distance = vectors.norm(to_light)
+    with np.errstate(invalid="ignore", divide="ignore"):
         l = to_light / distance[:, None]
-        ratio = centre_distance / distance
-        factor = ratio * ratio * dot(l, centre_l)
-        if kind == SPOT and lights.spot_axis_cosine[index]:
-            # Cycles 3.x takes the spot's axis cosine along the sampled ray, not the centre's.
-            with np.errstate(invalid="ignore", divide="ignore"):
-                factor = factor * np.maximum(0.0, dot(l, lights.direction[index]) / dot(centre_l, lights.direction[index]))
-        return l, distance, P * factor[:, None]
+    return l, distance, light_P(lights, index, l, distance)
+
+
+def _sample_sun(lights, index, points, uv):
+    """sample_light of a sun: a direction in its cone, P0 * 2 / (1 + cos a)."""
+    half = 0.5 * lights.angle[index]
+    axis = -lights.direction[index]
+    cos_half = np.cos(half)
+    l, _ = _cone_directions(np.broadcast_to(axis, points.shape), cos_half, uv)
+    P = np.broadcast_to(lights.P[index] * (2.0 / (1.0 + cos_half)), (len(points), 3))
+    return l, np.full(len(points), np.inf), P
+
+
+def _sample_lamp_disk(lights, index, uv, centre_l, centre_distance, P):
+    """sample_light of a lamp as Cycles 3.x sees it: a disk of radius R at the centre, facing the
+    point, sampled by area: P0 cos_light / d^2."""
+    R = lights.radius[index]
+    x, y = concentric_disk(uv)
+    a, b = _across(centre_l)
+    to_light = (centre_l * centre_distance[:, None] + R * (x[:, None] * a + y[:, None] * b))
+    distance = vectors.norm(to_light)
+    l = to_light / distance[:, None]
+    ratio = centre_distance / distance
+    factor = ratio * ratio * dot(l, centre_l)
+    if lights.kind[index] == SPOT and lights.spot_axis_cosine[index]:
+        # Cycles 3.x takes the spot's axis cosine along the sampled ray, not the centre's.
+        with np.errstate(invalid="ignore", divide="ignore"):
+            factor = factor * np.maximum(0.0, dot(l, lights.direction[index]) / dot(centre_l, lights.direction[index]))
+    return l, distance, P * factor[:, None]
+
+
+def _sample_sphere_light(lights, index, uv, centre_l, centre_distance, P):
+    """sample_light of a sphere light: a direction in the cone it subtends, P0 / D^2 * 2 / (1 + cos a)."""
+    R = lights.radius[index]
     outside = centre_distance > R
     sin_half = np.where(outside, R / np.where(outside, centre_distance, 1.0), 0.0)
     cos_half = np.sqrt(1.0 - sin_half * sin_half)
