@@ -1,7 +1,7 @@
 """Hard cases of ray-sphere intersection and their exact hit distances.
 
-The cases are where the textbook quadratic loses its digits (facts.md,
-"Numerics of ray-sphere hits"): a small sphere far away (1e2 .. 1e7 units), a
+The cases are where the textbook quadratic loses its digits (docs/core-accuracy.md, "Ray-sphere roots:
+robust against textbook"): a small sphere far away (1e2 .. 1e7 units), a
 huge sphere close to the ray origin, and rays grazing a sphere's outline. Each
 case's inputs are float64 numbers, so they are exact rationals; the reference
 distance is computed from them with fractions and a 60-digit decimal square

@@ -21,7 +21,7 @@ from mathutils import Matrix, Vector
 from ..core.shading import POINT, SPOT, SUN
 from .convert import camera_settings, frame_matrix, glass_parameters, light_strength, principled_parameters
 
-# Fine enough that the mesh stays within 0.24 % of the analytic sphere (1 - d_min, facts.md),
+# Fine enough that the mesh stays within 0.24 % of the analytic sphere (1 - d_min, docs/scene.md),
 # which keeps verify's silhouette band thin.
 SEGMENTS, RINGS = 64, 32
 # Blender's smallest clip_start, and the far clip when nothing bounds the scene.

@@ -55,7 +55,7 @@ FLT_MAX = float(np.finfo(np.float32).max)
 # Blender's float32 slack, in ulps of every magnitude a cast involves: the
 # ray's origin and the object's place (both rounded to float32 world
 # coordinates, then moved into the object's space), and the distance travelled
-# and the radius (the triangle test). facts.md measured 3 ulps of the last two.
+# and the radius (the triangle test). 3 ulps of the last two held on 20,000 rays (docs/verify.md).
 SLACK_ULPS = 3.0
 # A face normal computed from float32 vertices turns by about (coordinate
 # rounding) / (edge length); this many ulps of radius / shortest edge bound it.

@@ -109,7 +109,7 @@ def add_light(scene, kind="POINT", name="Light", location=(0.0, 0.0, 0.0), rotat
 
 
 def uv_sphere_inner_fraction(segments, rings):
-    """d_min of a UV sphere from facts.md: c = cos(pi/S), h = pi/(2R)."""
+    """d_min of a UV sphere (docs/scene.md): c = cos(pi/S), h = pi/(2R)."""
     c, h = math.cos(math.pi / segments), math.pi / (2 * rings)
     if rings % 2:
         return c * math.cos(h)

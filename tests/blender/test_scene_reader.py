@@ -341,7 +341,7 @@ def test_visibility_in_a_render_depsgraph(empty_scene):
 
 
 def ray_cast_slack(origin, shapes, k):
-    """Blender's float32 ray cast: about 3 eps (|origin - centre| + r), facts.md."""
+    """Blender's float32 ray cast: about 3 eps (|origin - centre| + r), docs/verify.md."""
     return 3.0 * EPS32 * (np.linalg.norm(origin - shapes.centre[k]) + shapes.radius[k])
 
 
@@ -356,7 +356,7 @@ def unit_space(shapes, k, origin, direction):
 
 
 def compare_with_ray_cast(scene, result):
-    """Every pixel's ray through Blender's scene.ray_cast, judged by the UV-sphere bound of facts.md.
+    """Every pixel's ray through Blender's scene.ray_cast, judged by the UV-sphere bound of docs/verify.md.
 
     The evaluated mesh of shape k lies between the balls of radius d_min and 1
     (unit-sphere space), so: Blender never hits before our first hit; where our

@@ -94,7 +94,7 @@ def test_command_verifies_a_file(empty_scene, tmp_path, capsys):
 
 
 def test_command_exits_non_zero_on_a_genuine_mismatch(empty_scene, tmp_path, capsys):
-    """float32 textbook roots lose a radius-1 sphere 10,000 units away (facts.md: beyond ~4,096)."""
+    """float32 textbook roots lose a radius-1 sphere 10,000 units away (docs/core-accuracy.md: beyond ~4,096)."""
     scene = empty_scene
     scene.render.resolution_x, scene.render.resolution_y = 8, 8
     add_camera(scene, location=(0.0, -10000.0, 0.0), rotation=(np.pi / 2, 0.0, 0.0), lens=20000.0, clip_end=1e5)

@@ -29,7 +29,7 @@ def test_tracer_agrees_with_the_reference_on_a_well_conditioned_ray():
 
 
 def test_hard_cases_separate_the_formulas():
-    """The robust formula keeps float64 digits where the textbook one loses them (facts.md)."""
+    """The robust formula keeps float64 digits where the textbook one loses them (docs/core-accuracy.md)."""
     cases = hard_cases()
     exact = [exact_distance(c) for c in cases]
     assert all(t is not None for t in exact)  # every case is built to hit

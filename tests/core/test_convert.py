@@ -25,7 +25,7 @@ ALGEBRA = 1e-12
 
 
 def test_render_size_is_integer_arithmetic():
-    # Blender renders 33 px at 150 % as 49 px (checked by a render, facts.md).
+    # Blender renders 33 px at 150 % as 49 px (checked by a render, docs/scene.md).
     assert render_size(33, 20, 150) == (49, 30)
     assert render_size(4, 4, 25) == (1, 1)
     assert render_size(1, 1, 1) == (1, 1)  # never below one pixel
