@@ -841,6 +841,24 @@ def solid_shadow_origins(model, solid_check, k, p, n, n_out, l):
     return q, shift, leaving
 
 
+def shadow_classes(model, o, d, rays, skip, differ, bl, ours, k, shift, leaving):
+    """The class of each shadow ray `differ` (from o along d, of the ray batch `rays`) on which our
+    tracer and Blender's hits `bl` disagree, judged by the spheres' model; k: its own shape, shift:
+    how far Blender's cast was moved off the surface, leaving: whether that left our own mesh."""
+    t_min, t_max = rays.t_min[differ], rays.t_max[differ]
+    scan = scan_shapes(model, o, d, t_min, t_max, bl.shape[differ], np.full(len(differ), MISS),
+                       skip=skip[differ], extra_slack=shift)
+    t_b = np.einsum("ij,ij->i", bl.location[differ] - o, d)
+    with np.errstate(invalid="ignore"):
+        # ours blocked: some shape must meet the ray in range; ours clear: none surely does.
+        claim_ok = np.where(ours[differ], np.isfinite(scan.nearest_root) & (scan.nearest_root >= t_min),
+                            ~np.isfinite(scan.certain_root))
+    exact, loose = explain(scan, bl.shape[differ], t_b)
+    own = bl.shape[differ] == k
+    claim_ok &= ~(own & leaving)  # the offset must have left our own mesh behind
+    return class_of(exact, loose, claim_ok, bl.shape[differ])
+
+
 def check_shadows_steps(scene, depsgraph, reading, settings, model, pixels, result, skipped_names, solid_check=None):
     """check_shadows, yielding cast_steps' progress per light."""
     ny, nx = result.distance.shape
@@ -887,19 +905,8 @@ def check_shadows_steps(scene, depsgraph, reading, settings, model, pixels, resu
                                                            p[lit], k[lit])
             differ = np.setdiff1d(differ, involved)
         if len(differ):
-            o, dd = p[lit][differ], l_lit[differ]
-            t_min, t_max = rays.t_min[differ], rays.t_max[differ]
-            scan = scan_shapes(model, o, dd, t_min, t_max, bl.shape[differ], np.full(len(differ), MISS),
-                               skip=skip[differ], extra_slack=shift[differ])
-            t_b = np.einsum("ij,ij->i", bl.location[differ] - o, dd)
-            with np.errstate(invalid="ignore"):
-                # ours blocked: some shape must meet the ray in range; ours clear: none surely does.
-                claim_ok = np.where(ours[differ], np.isfinite(scan.nearest_root) & (scan.nearest_root >= t_min),
-                                    ~np.isfinite(scan.certain_root))
-            exact, loose = explain(scan, bl.shape[differ], t_b)
-            own = bl.shape[differ] == k[lit][differ]
-            claim_ok &= ~(own & leaving[differ])  # the offset must have left our own mesh behind
-            cls[differ] = class_of(exact, loose, claim_ok, bl.shape[differ])
+            cls[differ] = shadow_classes(model, p[lit][differ], l_lit[differ], rays, skip, differ, bl, ours,
+                                         k[lit][differ], shift[differ], leaving[differ])
         all_pix.append(pix[lit])
         all_cls.append(cls)
     if not all_pix:
