@@ -49,8 +49,7 @@ from .solid_paths import SolidPaths
 from .spheres import ROBUST_ROOTS, candidates_in_sweep, complete_hits, nearest_shapes, shape_distances
 
 # Up to this many shapes, testing every shape in turn for nearest hits costs less than sorting
-# rays into packets (measured on 100,000 incoherent rays: packets 0.11 s against 0.07 s at 8
-# spheres, 0.24 s against 0.28 s at 32; at 487 spheres of a One Weekend layout they win tenfold).
+# rays into packets (docs/speed.md, "Two thresholds keep small cases cheap").
 BRUTE_FORCE_SHAPES = 32
 # Up to this many (ray, shape) pairs, all pairs go through the pair test at once, no packets
 # (a few deep glass rays among hundreds of shapes).
@@ -162,8 +161,7 @@ class Aggregate:
         if isinstance(rays, (ParallelRays, RaysToPoint)):
             return self._light_occluded(rays, skip)
         # General shadow rays (to points sampled on lights) go to packets however few the casters:
-        # short and coherent, they cull well (bench.sweep's soft 3x3, 1 thread: 0.41 s against
-        # 1.9 s testing every caster at 25 casters, 0.35 against 0.39 at 2).
+        # short and coherent, they cull well (docs/speed.md, the sweep's soft lights).
         return packets.blocked(self.tree, rays, self.method, self.dtype, skip, None if self.all_cast else self._casts,
                                dense=n * len(self.casters) <= DENSE_PAIRS)
 
@@ -200,14 +198,16 @@ class Aggregate:
 
     def _rectangles(self, batch, bounds):
         """(shape, grid rows, grid columns) of each shape's raster rectangle within the block."""
-        b, k = bounds, batch.k
+        b, per_axis = bounds, batch.k  # samples per pixel along each axis
         overlap = np.flatnonzero((b[:, 0] < batch.i1) & (b[:, 1] > batch.i0)
                                  & (b[:, 2] < batch.j1) & (b[:, 3] > batch.j0))
         # Clipped to the block as arrays, then plain ints: per shape, Python work only to yield
-        # (10,000 spheres: 0.14 s a block when each shape's numpy ints were clipped one by one).
+        # (numpy ints clipped one by one cost more than tracing the block: docs/speed.md).
         b = b[overlap]
-        r0, r1 = (np.maximum(b[:, 2], batch.j0) - batch.j0) * k, (np.minimum(b[:, 3], batch.j1) - batch.j0) * k
-        c0, c1 = (np.maximum(b[:, 0], batch.i0) - batch.i0) * k, (np.minimum(b[:, 1], batch.i1) - batch.i0) * k
+        r0 = (np.maximum(b[:, 2], batch.j0) - batch.j0) * per_axis
+        r1 = (np.minimum(b[:, 3], batch.j1) - batch.j0) * per_axis
+        c0 = (np.maximum(b[:, 0], batch.i0) - batch.i0) * per_axis
+        c1 = (np.minimum(b[:, 1], batch.i1) - batch.i0) * per_axis
         for s, *ends in zip(overlap.tolist(), r0.tolist(), r1.tolist(), c0.tolist(), c1.tolist()):
             yield s, slice(ends[0], ends[1]), slice(ends[2], ends[3])
 

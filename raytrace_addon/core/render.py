@@ -19,22 +19,13 @@ from .hit import MISS
 from .integrator import Integrator
 from .shading import light_strata
 
-# Samples across a block: large enough that numpy's per-call cost is shared by
-# many rays and two tile threads seldom wait for each other's Python steps
-# (the GIL), small enough to keep the per-block arrays modest. Chosen by wall
-# time with the default 2 threads, 1 spp, medians of 3, alternating 256 / 384 /
-# 512 twice each in fresh processes, quiet machine (docs/speed.md): field 100
-# 0.195-0.208 / 0.168-0.176 / 0.150 s; mirrors 100 0.600-0.623 / 0.516-0.555 /
-# 0.442-0.503; One Weekend 0.954-1.071 / 0.929-1.095 / 0.775-0.876; volume 100
-# 0.460-0.495 / 0.314-0.349 / 0.319-0.343; volume 1000 0.530-0.605 /
-# 0.485-0.540 / 0.565-0.589. (1 thread's CPU seconds favour 256: smaller
-# arrays stay nearer the cache, but two threads then contend for the GIL.)
+# Samples across a block: large enough that numpy's per-call cost is shared by many rays and two
+# tile threads seldom wait for each other's Python steps (the GIL), small enough to keep the
+# per-block arrays modest. 256, 384 and 512 measured: docs/speed.md, "Reverted to 512".
 BLOCK_SIDE = 512
-# What a pixel on a mirror or on glass costs, in pixels whose ray stops at its
-# first hit: its reflected and refracted rays are general rays (packets), and
-# glass sends a tree of them. An order of magnitude only, from One Weekend's
-# blocks at 1 thread (0.6 us a plain pixel; the block of its two big bouncing
-# balls 1.5 times its plain cost more): it decides only the order of the tiles.
+# What a pixel on a mirror or on glass costs, in pixels whose ray stops at its first hit (its
+# reflected and refracted rays are general rays): an order of magnitude only, for the order of
+# the tiles (docs/speed.md, "Scheduling").
 BOUNCE_PIXEL_COST = 10
 
 

@@ -70,9 +70,7 @@ class SphereFrames:
 
 # A sphere whose raster rectangle holds at most this many grid samples is tested with the other
 # small ones in one pass of (sample, sphere) pairs: per sphere, the loop's dozen numpy calls cost
-# more than the arithmetic of a few hundred samples (10,000 spheres of 2 x 2 pixels at 160 x 90
-# spent 0.4 s in 9,000 calls of robust_tau). 256 of 0, 64, 256 and 1024 measured (docs/speed.md):
-# 1024 gained a little more on 10,000 spheres and nothing on the families.
+# more than the arithmetic of a few hundred samples (0, 64, 256, 1024 measured: docs/speed.md).
 SMALL_RECTANGLE = 256
 
 
