@@ -463,12 +463,12 @@ def field_rows(blender_side, scene, reading, plan, n, nx, ny):
         if (n, nx, ny, shadows) == TARGET_SCENE:
             configs.append(("float64", "robust", 1, 1))
         for config in configs:
-            dtype, method, k = config[:3]
+            dtype, method, samples = config[:3]
             threads = config[3] if len(config) > 3 else None
-            settings = settings_of(dtype, method, k, shadows, threads)
+            settings = settings_of(dtype, method, samples, shadows, threads)
             times = timed(lambda: render(camera, data, settings), plan.runs)
             row = scene_row("ours", "ours", n, nx, ny, shadows, times, dtype=dtype, method=method,
-                            samples=k, threads=threads)
+                            samples=samples, threads=threads)
             rows.append(row)
             log(f"  {n} spheres {nx}x{ny} shadows {shadows}: {report.config_label(row)} "
                 f"{row['median']:.3f} s (spread {row['spread']:.2f})")

@@ -613,6 +613,7 @@ class _InstanceWalk:
         self.visible_objects = render_visible_objects(depsgraph.view_layer)
         self.meshes = {}  # evaluated mesh address -> index: stable while the depsgraph lives
         self.mesh_fits = []  # per mesh: fits (or SolidFits, or NotASphere, or None until fitted)
+        self.empty = set()  # evaluated mesh addresses of geometry-nodes objects that output only instances
         self.blocks = []  # per mesh: the evaluated mesh (its triangles are read only if it is not a sphere)
         self.pending = {}  # geometry key -> (the meshes of that geometry, MeshArrays), each geometry fitted once
         self.terms = {}  # material address (0: none) -> (kd, ks, p, km): spheres often share materials
@@ -661,11 +662,15 @@ class _InstanceWalk:
         """A mesh object's instance, its mesh's fits found once (or pending) and its slots' material terms."""
         mesh = obj.data
         address = mesh.as_pointer()
-        if address not in self.meshes:
-            self.meshes[address] = len(self.mesh_fits)
-            self.blocks.append(mesh)
-            self.mesh_fits.append(_fits_of(obj, original, mesh, len(self.mesh_fits), self.pending))
-        if self.mesh_fits[self.meshes[address]] is _EMPTY:
+        if address not in self.meshes and address not in self.empty:
+            if not len(mesh.vertices) and not _in_edit_mode(original):
+                self.empty.add(address)
+            else:
+                self.meshes[address] = len(self.mesh_fits)
+                self.blocks.append(mesh)
+                self.mesh_fits.append(None)
+                self.find_fits(obj, mesh, self.meshes[address])
+        if address in self.empty:
             return  # a geometry-nodes object whose output is only instances: nothing of its own to render
         slot_terms = []
         for material in [slot.material for slot in obj.material_slots] or [object_material(obj, 0)]:
@@ -681,6 +686,36 @@ class _InstanceWalk:
                               "the tracer's reflected and refracted rays still see it")
         self.instances.append(_MeshInstance(name, original, matrix, self.meshes[address], tuple(slot_terms),
                                             bool(getattr(obj, "visible_shadow", True))))
+
+    def find_fits(self, obj, mesh, index):
+        """Mesh number `index`'s fits into mesh_fits when known (the cache, or an edit geometry with
+        no vertices), else its geometry queued in `pending` (meshes of one geometry, such as copies of
+        one sphere by Shift+D, queued once).
+
+        An object in edit mode has an empty evaluated mesh until something asks for
+        it: to_mesh() gives the edit geometry that F12 renders (and to_mesh_clear frees it).
+        """
+        if not len(mesh.vertices):
+            mesh = obj.to_mesh()
+            try:
+                if not len(mesh.vertices):
+                    self.mesh_fits[index] = NotASphere("in edit mode, and its edit geometry has no vertices")
+                    return
+                arrays = mesh_arrays(mesh, *geometry_of(mesh))
+                arrays.triangles, arrays.triangle_faces = loop_triangles(mesh)  # the mesh is freed below
+                self.pending[_EditGeometry(index)] = ([index], arrays)
+            finally:
+                obj.to_mesh_clear()
+            return
+        geometry = geometry_of(mesh)
+        key = FitCache.key(*geometry, len(mesh.polygons))
+        fits = FITS.get(key)
+        if fits is not None:
+            self.mesh_fits[index] = fits
+        elif key in self.pending:
+            self.pending[key][0].append(index)
+        else:
+            self.pending[key] = ([index], mesh_arrays(mesh, *geometry))
 
     def fit_pending(self):
         """Fit every geometry met for the first time, all in one fit_meshes call; what is no sphere
@@ -699,7 +734,6 @@ class _InstanceWalk:
 
 
 MATERIAL_FIELDS = ("kd", "ks", "p", "km", "transmission", "ior", "kt", "kr")
-_EMPTY = "empty"
 _TYPE_WORDS = {"META": "metaball", "CURVE": "curve", "SURFACE": "NURBS surface", "FONT": "text object",
                "CURVES": "hair curves object", "POINTCLOUD": "point cloud", "VOLUME": "volume",
                "GPENCIL": "grease pencil object", "GREASEPENCIL": "grease pencil object"}
@@ -709,37 +743,9 @@ class _EditGeometry(int):
     """The key in read_scene's pending fits of an edit mesh (its mesh index): edits change, so it is not cached."""
 
 
-def _fits_of(obj, original, mesh, index, pending):
-    """The cached fits of evaluated mesh number `index`, or None after queueing it in `pending` (meshes of one
-    geometry, such as copies of one sphere by Shift+D, queued once).
-
-    An object in edit mode has an empty evaluated mesh until something asks for
-    it: to_mesh() gives the edit geometry that F12 renders (and to_mesh_clear frees it).
-    """
-    edit_mode = not len(mesh.vertices) and original.type == "MESH" and original.data.is_editmode
-    if not len(mesh.vertices) and not edit_mode:
-        return _EMPTY
-    if edit_mode:
-        mesh = obj.to_mesh()
-        try:
-            if not len(mesh.vertices):
-                return NotASphere("in edit mode, and its edit geometry has no vertices")
-            arrays = mesh_arrays(mesh, *geometry_of(mesh))
-            arrays.triangles, arrays.triangle_faces = loop_triangles(mesh)  # the mesh is freed below
-            pending[_EditGeometry(index)] = ([index], arrays)
-        finally:
-            obj.to_mesh_clear()
-        return None
-    geometry = geometry_of(mesh)
-    key = FitCache.key(*geometry, len(mesh.polygons))
-    fits = FITS.get(key)
-    if fits is not None:
-        return fits
-    if key in pending:
-        pending[key][0].append(index)
-    else:
-        pending[key] = ([index], mesh_arrays(mesh, *geometry))
-    return None
+def _in_edit_mode(original):
+    """Whether the original object is a mesh in edit mode (its evaluated mesh is then empty)."""
+    return original.type == "MESH" and original.data.is_editmode
 
 
 def _reading(scene, camera, out, instances, mesh_fits):

@@ -30,18 +30,22 @@ from .vectors import dot
 _INSIDE_START_ULPS = 1e3
 
 
-def secondary_rays(points, directions, normal_out, object_index, t_max, dtype, leaving=None):
-    """Rays leaving hit points, with the object each may ignore.
+def secondary_rays(points, directions, normal_out, object_index, t_max, dtype):
+    """Rays leaving hit points (normal_out: the outward normal there), with the object each may ignore:
+    rays_from_surface, each leaving its shape where direction . normal_out > 0."""
+    return rays_from_surface(points, directions, dot(directions, normal_out) > 0, object_index, t_max, dtype)
+
+
+def rays_from_surface(points, directions, leaving, object_index, t_max, dtype):
+    """Rays from points on shapes, with the object each may ignore; leaving: per ray, whether it
+    leaves its shape through the outside.
 
     A ray leaving a convex shape through its outside cannot meet that shape
     again, so it skips it and starts at t = 0: no offset, no acne, and no thin
     gap between two shapes is jumped. A ray going into its shape keeps it,
     starts just past the t ~ 0 root, and is marked as running inside it
-    (SurfaceRays.inside). leaving: direction . normal_out > 0 per ray, when
-    the caller knows it already (then normal_out is not used).
+    (SurfaceRays.inside).
     """
-    if leaving is None:
-        leaving = dot(directions, normal_out) > 0
     t_min = np.zeros(len(points))
     entering = np.flatnonzero(~leaving)
     if len(entering):
@@ -250,7 +254,7 @@ class Integrator:
 
         leaving: whether each ray leaves its shape through the outside (l . n_out > 0).
         """
-        shadow, skip = secondary_rays(points, towards, None, k, distance, self.settings.float_type, leaving)
+        shadow, skip = rays_from_surface(points, towards, leaving, k, distance, self.settings.float_type)
         lights = self.scene.lights
         if sampled:
             return shadow, skip
