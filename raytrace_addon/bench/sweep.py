@@ -305,7 +305,7 @@ def counted_render(camera, scene, settings, repeats):
     and shadow rays: every batch the tracer's aggregate is asked about)."""
     times, rays = [], 0
     for _ in range(repeats):
-        tracer = TileTracer(camera, scene, replace(settings, threads=1))
+        tracer = TileTracer(camera, scene, replace(settings, threads=1, processes=False))  # counted here
         asked = {"hits_only": 0, "occluded": 0}
         for name in asked:
             def counting(batch, skip=None, answer=getattr(tracer.aggregate, name), name=name):

@@ -57,11 +57,12 @@ def settings_from_scene(scene):
 
 
 def scene_settings(scene, overrides=None, film=False):
-    """convert.resolve_settings for `scene`: its scene.raytrace, then `overrides` (TypeError for unknown
+    """convert.resolve_settings for `scene`: its scene.raytrace and Performance > Threads (render.threads:
+    the cores with threads_mode AUTO, as Cycles counts them), then `overrides` (TypeError for unknown
     names). film: a render's (F12, the rendered viewport, Render to Image, the command line), whose
     transparency is the film's (Film > Transparent)."""
     return resolve_settings(getattr(scene, "raytrace", None), overrides,
-                            scene.render.film_transparent if film else None)
+                            scene.render.film_transparent if film else None, threads=scene.render.threads)
 
 
 def skipped_message(skipped, limit=5):

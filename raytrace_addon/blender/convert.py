@@ -531,9 +531,10 @@ def scene_setting_keys(props):
     }
 
 
-def resolve_settings(props=None, overrides=None, film_transparent=None):
+def resolve_settings(props=None, overrides=None, film_transparent=None, threads=None):
     """The core.Settings of a trace: scene.raytrace (props; None where the add-on is not
-    registered), then the render's film transparency (engine renders only), then `overrides`.
+    registered), then the render's film transparency (engine renders only) and the scene's
+    Performance > Threads (`threads`: worker processes), then `overrides`.
 
     The one place where settings are resolved: the API, the engine, verify and
     explain all call it. Raises SettingTypeError (a TypeError) for an unknown
@@ -544,4 +545,6 @@ def resolve_settings(props=None, overrides=None, film_transparent=None):
     keys = scene_setting_keys(props)
     if film_transparent is not None:
         keys["transparent"] = bool(film_transparent)
+    if threads is not None:
+        keys["threads"] = int(threads)
     return Settings(**{**keys, **overrides})

@@ -39,6 +39,9 @@ def add_arguments(parser):
                              "(default: the file's render size; 640 360 for the demo)")
     parser.add_argument("--quiet", action="store_true",
                         help="no progress on stderr (skipped objects, notes and errors are still printed)")
+    parser.add_argument("--threads", type=int,
+                        help="worker processes tracing tiles (default: the file's Performance > Threads; "
+                             "2 for the demo without bpy)")
 
 
 def film_encoding(file_format):
@@ -60,12 +63,20 @@ def check_arguments(args):
     file_format = output_format(args.output)
     if args.samples is not None:
         check_count("--samples", args.samples, 1, MAX_SAMPLES)
+    if args.threads is not None:
+        check_count("--threads", args.threads, 1)
     if args.resolution and not all(MIN_RESOLUTION <= n <= MAX_RESOLUTION for n in args.resolution):
         nx, ny = args.resolution
         raise SettingError(f"--resolution {nx} {ny}: Blender renders {MIN_RESOLUTION} to {MAX_RESOLUTION} pixels a side")
     if file_format != "PNG":
         require_bpy(f"writing {file_format} images")
     return file_format
+
+
+def overrides(args, samples=None):
+    """The settings the command line sets (samples, threads) over the file's."""
+    chosen = {"samples": args.samples if samples is None else samples, "threads": args.threads}
+    return {name: value for name, value in chosen.items() if value is not None}
 
 
 def read_demo(args, memory):
@@ -77,16 +88,15 @@ def read_demo(args, memory):
 
         print("raytrace_addon render: no bpy module: the demo scene through the numpy core alone", file=sys.stderr)
         check_render_size(nx, ny, colour_bytes=memory[0], extra_bytes_per_pixel=memory[1])
-        return demo_camera(nx, ny), demo_scene(DEMO_GROUND), Settings(samples=samples)
+        return demo_camera(nx, ny), demo_scene(DEMO_GROUND), Settings(**overrides(args, samples))
     from ..blender.demo import build_demo_scene
 
-    return read_frame(build_demo_scene(nx, ny), {"samples": samples}, "demo scene", memory)
+    return read_frame(build_demo_scene(nx, ny), overrides(args, samples), "demo scene", memory)
 
 
 def read_blend(args, memory):
     scene = open_blend(args.blend, "rendering a .blend file", args.resolution)
-    settings = {} if args.samples is None else {"samples": args.samples}
-    return read_frame(scene, settings, args.blend, memory)
+    return read_frame(scene, overrides(args), args.blend, memory)
 
 
 def read_frame(scene, overrides, label, memory):
@@ -138,5 +148,7 @@ def run(args):
         if not args.quiet:
             print(f"raytrace_addon render: writing {args.output}", file=sys.stderr, flush=True)
         write(temp, result, file_format, args.output)
+    for note in result.notes:  # how it was traced, when not as asked (no interpreter for the workers)
+        print(f"raytrace_addon render: note: {note}", file=sys.stderr)
     print(f"wrote {args.output}")
     return 0

@@ -18,7 +18,7 @@ alone (distance and object_index, 12 bytes a pixel): position, normal, direction
 and origin are computed on first access, by the formulas the render itself uses.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -57,40 +57,57 @@ class RenderResult:
     tiles_done: int = 0
     tiles_total: int = 0
     rgba8: np.ndarray = None
+    notes: list = field(default_factory=list)  # one line each: how the render was made, when not as asked
 
     @property
     def complete(self):
         return self.tiles_done == self.tiles_total
 
 
-class Film:
-    """The image and passes of one camera's raster, filled block by block."""
+def film_buffers(camera, outputs, encoding):
+    """The buffers a Film of `outputs` and `encoding` allocates: {name: (shape, dtype, fill)} (a
+    perspective camera's origin pass is one point broadcast, no buffer). Refuses unknown names,
+    and a frame that cannot fit in memory."""
+    if encoding not in ENCODINGS:
+        raise SettingError(f"unknown film encoding {encoding!r}; choose from {ENCODINGS}")
+    ny, nx = camera.ny, camera.nx
+    unknown = [name for name in outputs if name not in AUX_OUTPUTS]
+    if unknown:
+        raise SettingError(f"unknown render output {unknown[0]!r}; choose from {AUX_OUTPUTS}")
+    # A SettingError now, not a MemoryError half-way through allocating.
+    check_render_size(nx, ny, outputs, colour_bytes=COLOUR_BYTES[encoding])
+    buffers = {"rgba": ((ny, nx, 4), np.float32, 0)} if encoding == LINEAR else {"rgba8": ((ny, nx, 4), np.uint8, 0)}
+    for name in outputs:
+        if name == "distance":
+            buffers[name] = ((ny, nx), np.float64, np.inf)
+        elif name == "object_index":
+            buffers[name] = ((ny, nx), np.int32, MISS)
+        elif not (name == "origin" and camera.is_perspective):
+            buffers[name] = ((ny, nx, 3), np.float64, np.nan)
+    return buffers
 
-    def __init__(self, camera, outputs=(), encoding=LINEAR, tiles_total=0):
-        if encoding not in ENCODINGS:
-            raise SettingError(f"unknown film encoding {encoding!r}; choose from {ENCODINGS}")
-        ny, nx = camera.ny, camera.nx
-        # A SettingError now, not a MemoryError half-way through allocating.
-        check_render_size(nx, ny, outputs, colour_bytes=COLOUR_BYTES[encoding])
+
+def filled(name, shape, dtype, fill):
+    """A Film's allocator: a new array of `shape` and `dtype` holding `fill` (name: which buffer)."""
+    return np.zeros(shape, dtype=dtype) if fill == 0 else np.full(shape, fill, dtype=dtype)
+
+
+class Film:
+    """The image and passes of one camera's raster, filled block by block.
+
+    allocate(name, shape, dtype, fill) makes each buffer (default: filled, in this process's
+    memory; the worker pool's hands out views of memory shared with the workers).
+    """
+
+    def __init__(self, camera, outputs=(), encoding=LINEAR, tiles_total=0, allocate=filled):
+        buffers = film_buffers(camera, outputs, encoding)
         self.encoding = encoding
         self.outputs = tuple(outputs)
         self.result = RenderResult(tiles_total=tiles_total)
-        if encoding == LINEAR:
-            self.result.rgba = np.zeros((ny, nx, 4), dtype=np.float32)
-        else:
-            self.result.rgba8 = np.zeros((ny, nx, 4), dtype=np.uint8)
-        for name in self.outputs:
-            if name not in AUX_OUTPUTS:
-                raise SettingError(f"unknown render output {name!r}; choose from {AUX_OUTPUTS}")
-            if name == "distance":
-                buffer = np.full((ny, nx), np.inf)
-            elif name == "object_index":
-                buffer = np.full((ny, nx), MISS, dtype=np.int32)
-            elif name == "origin" and camera.is_perspective:
-                buffer = np.broadcast_to(camera.e, (ny, nx, 3))
-            else:
-                buffer = np.full((ny, nx, 3), np.nan)
-            setattr(self.result, name, buffer)
+        for name, (shape, dtype, fill) in buffers.items():
+            setattr(self.result, name, allocate(name, shape, dtype, fill))
+        if "origin" in self.outputs and "origin" not in buffers:
+            self.result.origin = np.broadcast_to(camera.e, (camera.ny, camera.nx, 3))
 
     def pixels(self, region):
         """A float32 (h, w, 4) linear buffer for the block `region` (row slice, column slice), to fill

@@ -3,7 +3,8 @@
 The raster is cut into tiles so memory stays bounded whatever the resolution.
 Each block of a tile is one CameraRays batch; the aggregate finds its hits
 (core.aggregate) and the integrator their colours, for the hit rays only.
-Tiles run on a small thread pool: numpy releases the GIL. core.reference is
+Tiles run in worker processes (core.workers.pool), or on threads of this process
+(numpy releases the GIL, but its Python-side work holds it). core.reference is
 the same loop with every step the plainest one.
 """
 
@@ -14,10 +15,12 @@ import numpy as np
 
 from .aggregate import Aggregate
 from .camera import CameraRays, sphere_raster_bounds
-from .film import LINEAR, Film
+from .film import LINEAR, Film, film_buffers, filled
 from .hit import MISS
 from .integrator import Integrator
 from .shading import light_strata
+from .workers import pool
+from .workers.interpreter import InterpreterError
 
 # Samples across a block: large enough that numpy's per-call cost is shared by many rays and two
 # tile threads seldom wait for each other's Python steps (the GIL), small enough to keep the
@@ -68,34 +71,30 @@ def tile_costs(camera, scene, tiles):
     return cost
 
 
-class TileTracer:
-    """The tile scheduler: renders the tiles of one camera and scene onto one Film.
+def block_side(samples_per_axis):
+    """Pixels across a block of about BLOCK_SIDE x BLOCK_SIDE samples."""
+    return max(1, BLOCK_SIDE // samples_per_axis)
 
-    outputs: the passes to keep (film.AUX_OUTPUTS); encoding: the film's
-    (film.LINEAR float32, or film.SRGB8 bytes for an 8-bit file).
-    """
 
-    def __init__(self, camera, scene, settings, outputs=(), encoding=LINEAR):
+class TileRenderer:
+    """What traces tiles of one camera and scene onto a Film: the shapes' aggregate, the
+    integrator, the blocks. The same in this process and in a worker (core.workers.worker),
+    so a tile's pixels are the same wherever it is traced; no state passes between tiles.
+    aggregate: one already built for these shapes, method and float type, or None."""
+
+    def __init__(self, camera, scene, settings, film, tile_size, aggregate=None):
         self.camera = camera
         self.scene = scene
         self.settings = settings
-        self.outputs = tuple(outputs)
+        self.film = film
+        self.outputs = film.outputs
         self.samples_per_axis = int(settings.samples)
-        self.aggregate = Aggregate(scene.shapes, settings.root_method, settings.float_type,
-                                   shadow_casters=scene.casts_shadow, solids=scene.solids)
+        self.aggregate = aggregate or Aggregate(scene.shapes, settings.root_method, settings.float_type,
+                                                shadow_casters=scene.casts_shadow, solids=scene.solids)
         self.integrator = Integrator(scene, settings, self.aggregate)
         lights = scene.lights
         # Lights with an extent are sampled, one point per sample, only when there are k x k > 1 samples.
         self.samples_lights = self.samples_per_axis > 1 and any(lights.is_soft(index) for index in range(len(lights)))
-        tile_size = int(settings.tile_size or self.block_side)
-        self.tiles = tiles_of(camera, tile_size)
-        if settings.threads > 1 and len(self.tiles) > settings.threads:
-            # Costliest first (longest processing time first): a costly tile left for last
-            # keeps one thread busy while the others have nothing to do.
-            costs = tile_costs(camera, scene, self.tiles)
-            self.tiles = [self.tiles[k] for k in np.argsort(-costs, kind="stable")]
-        self.film = Film(camera, self.outputs, encoding, len(self.tiles))
-        self.result = self.film.result
         # One row of a tile's pixels before anything is hit: background, and alpha 0 when transparent.
         empty = np.append(np.asarray(scene.background, dtype=np.float32), 0.0 if settings.transparent else 1.0)
         self.empty_pixels = np.tile(empty.astype(np.float32), (tile_size, 1))
@@ -175,41 +174,141 @@ class TileTracer:
         values["object_index"][rows] = hit.object_index
         self.film.write_outputs(region, values)
 
-    @property
-    def block_side(self):
-        """Pixels across a block of about BLOCK_SIDE x BLOCK_SIDE samples."""
-        return max(1, BLOCK_SIDE // self.samples_per_axis)
-
     def render_tile(self, tile):
         """Render one tile, in blocks of about BLOCK_SIDE x BLOCK_SIDE samples."""
-        side = self.block_side
+        side = block_side(self.samples_per_axis)
         for j0 in range(tile.j0, tile.j1, side):
             for i0 in range(tile.i0, tile.i1, side):
                 self.render_block(Tile(i0, min(i0 + side, tile.i1), j0, min(j0 + side, tile.j1)))
         return tile
 
+
+
+class TileTracer:
+    """The tile scheduler: renders the tiles of one camera and scene onto one Film.
+
+    outputs: the passes to keep (film.AUX_OUTPUTS); encoding: the film's
+    (film.LINEAR float32, or film.SRGB8 bytes for an 8-bit file). With settings.processes
+    the tiles go to the worker pool (core.workers.pool: settings.threads processes, the film
+    in memory shared with them); without, or when no interpreter passes the check, to
+    settings.threads threads of this process (the reason then in result.notes).
+    run() traces every tile, blocking; step() hands out and collects tiles without blocking,
+    for a caller on Blender's main thread.
+    """
+
+    def __init__(self, camera, scene, settings, outputs=(), encoding=LINEAR):
+        self.camera = camera
+        self.scene = scene
+        self.settings = settings
+        self.outputs = tuple(outputs)
+        self.samples_per_axis = int(settings.samples)
+        self.tile_size = int(settings.tile_size or block_side(self.samples_per_axis))
+        self.tiles = tiles_of(camera, self.tile_size)
+        if settings.threads > 1 and len(self.tiles) > settings.threads:
+            # Costliest first (longest processing time first): a costly tile left for last
+            # keeps one worker busy while the others have nothing to do.
+            costs = tile_costs(camera, scene, self.tiles)
+            self.tiles = [self.tiles[k] for k in np.argsort(-costs, kind="stable")]
+        self.film_arena = None
+        allocate = filled
+        if settings.processes and pool.enabled and pool.unavailable() is None:
+            self.film_arena = pool.film_arena(film_buffers(camera, self.outputs, encoding))
+            allocate = pool.arena_allocator(self.film_arena)
+        self.film = Film(camera, self.outputs, encoding, len(self.tiles), allocate=allocate)
+        self.result = self.film.result
+        self._renderer = None
+        self._job = None
+        self._next_tile = 0
+        self.cancelled = False
+
+    @property
+    def renderer(self):
+        """The TileRenderer of this process (made on first use)."""
+        if self._renderer is None:
+            self._renderer = TileRenderer(self.camera, self.scene, self.settings, self.film, self.tile_size)
+        return self._renderer
+
+    @property
+    def aggregate(self):
+        return self.renderer.aggregate
+
+    def render_tile(self, tile):
+        """Render one tile in this process."""
+        return self.renderer.render_tile(tile)
+
+    @property
+    def in_workers(self):
+        """Whether the tiles go to worker processes (known once the first step has started them)."""
+        return bool(self._job)
+
+    @property
+    def finished(self):
+        """Every tile traced, or the render cancelled: nothing more to do."""
+        return self.cancelled or self.result.tiles_done == len(self.tiles)
+
+    def _start(self):
+        """The pool's job for this render, or None: tiles traced here (settings, or no interpreter)."""
+        if self._job is None:
+            self._job = False
+            if self.settings.processes and pool.enabled:
+                try:
+                    if self.film_arena is None:
+                        raise InterpreterError(pool.unavailable())
+                    self._job = pool.PoolJob(self)
+                except InterpreterError as error:
+                    self.result.notes.append(f"traced in Blender's own process, not in worker processes: {error}")
+        return self._job or None
+
+    def step(self, timeout=0.0):
+        """The tiles finished since the last call. In the pool: those the workers finished, waiting at
+        most `timeout` s (None: until one is); in this process: the next tile, traced now."""
+        if self.finished:
+            return []
+        job = self._start()
+        if job is None:
+            tile = self.tiles[self._next_tile]
+            self._next_tile += 1
+            done = [self.render_tile(tile)]
+        else:
+            done = [self.tiles[index] for index in job.step(timeout)]
+            if job.done:
+                job.close()
+        self.result.tiles_done += len(done)
+        return done
+
+    def cancel(self, wait=True):
+        """Stop: each worker finishes the tile it is tracing, the rest are not traced. wait: return
+        once they have (nothing writes into the film after); without, at once."""
+        self.cancelled = True
+        if self._job:
+            self._job.close(wait)
+
     def run(self):
         """Render every tile; yields each finished Tile (stop early by not iterating on)."""
         threads = max(1, int(self.settings.threads))
-        if threads == 1:
-            for tile in self.tiles:
-                done = self.render_tile(tile)
-                self.result.tiles_done += 1
-                yield done
+        if self._start() is None and threads > 1:
+            yield from self._run_threads(threads)
             return
-        with ThreadPoolExecutor(max_workers=threads) as pool:
+        try:
+            while not self.finished:
+                yield from self.step(timeout=None)
+        finally:
+            self.cancel()
+
+    def _run_threads(self, threads):
+        with ThreadPoolExecutor(max_workers=threads) as executor:
             # A small window of tiles in flight, so stopping early wastes little.
             pending = []
             queue = iter(self.tiles)
             for tile in queue:
-                pending.append(pool.submit(self.render_tile, tile))
+                pending.append(executor.submit(self.render_tile, tile))
                 if len(pending) >= 2 * threads:
                     break
             while pending:
                 done = pending.pop(0).result()
                 nxt = next(queue, None)
                 if nxt is not None:
-                    pending.append(pool.submit(self.render_tile, nxt))
+                    pending.append(executor.submit(self.render_tile, nxt))
                 self.result.tiles_done += 1
                 try:
                     yield done

@@ -71,7 +71,8 @@ class Settings:
     reflection_depth: int = 2
     transmission_depth: int = 12  # refractions a path may take (Cycles' default transmission bounces)
     tile_size: int = None
-    threads: int = 2
+    threads: int = 2  # worker processes (processes=True) or threads of this process tracing tiles
+    processes: bool = True  # tiles traced in worker processes (core.workers); False: in this process
     transparent: bool = False  # alpha = coverage instead of 1
 
     def __post_init__(self):
@@ -88,6 +89,7 @@ class Settings:
                                               MAX_TRANSMISSION_DEPTH),
             "tile_size": None if self.tile_size is None else check_count("tile_size", self.tile_size, 1),
             "threads": check_count("threads", self.threads, 1),
+            "processes": check_flag("processes", self.processes),
             "transparent": check_flag("transparent", self.transparent),
         }
         for name, value in checked.items():

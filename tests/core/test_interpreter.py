@@ -9,7 +9,7 @@ import sys
 
 import pytest
 
-from raytrace_addon.core.workers import bootstrap, interpreter
+from raytrace_addon.core.workers import bootstrap, interpreter, pool
 
 # Ask an interpreter directly (not through the check) what it runs.
 PROBE = ("import json, os, sys, numpy; print(json.dumps({'python': sys.version, 'numpy': numpy.__version__, "
@@ -38,6 +38,7 @@ def test_child_runs_the_parents_interpreter_numpy_and_core():
     try:
         mine = interpreter.parent_identity()
         assert {k: child.identity[k] for k in bootstrap.CHECKED} == {k: mine[k] for k in bootstrap.CHECKED}
+        child.channel.send(("config", pool.PACKAGE, 60.0))
         child.channel.send(("ping",))
         kind, pid, threads = child.channel.recv()
         assert kind == "pong" and pid == child.process.pid != os.getpid()

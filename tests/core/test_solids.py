@@ -184,10 +184,11 @@ def test_a_scene_of_solids_alone_renders():
 def test_a_scene_of_spheres_runs_no_solid_code():
     before = solid_hits.CALLS["solid"]
     scene = demo_scene()
-    render(demo_camera(64, 36), scene, Settings(samples=2), outputs=("normal",))
+    # In this process: the counter is this process's.
+    render(demo_camera(64, 36), scene, Settings(samples=2, processes=False), outputs=("normal",))
     assert Aggregate(scene.shapes).solid_paths is None
     assert solid_hits.CALLS["solid"] == before
-    render(demo_camera(16, 9), mixed_scene(), Settings())
+    render(demo_camera(16, 9), mixed_scene(), Settings(processes=False))
     assert solid_hits.CALLS["solid"] > before  # the counter counts
 
 

@@ -29,6 +29,8 @@ _HEADER = struct.Struct("<Q")
 class Channel:
     """Length-prefixed frames over two file descriptors: bytes, or pickles of plain values."""
 
+    closed = False
+
     def __init__(self, read_fd, write_fd):
         self.read_fd, self.write_fd = read_fd, write_fd
 
@@ -97,11 +99,11 @@ def main():
     # The protocol owns the original stdout; anything printed goes to stderr instead.
     channel = Channel(0, os.dup(1))
     os.dup2(2, 1)
-    channel.send(identity(os.path.join(root, package)))
     try:
+        channel.send(identity(os.path.join(root, package)))
         entry = channel.recv()
-    except EOFError:
-        return  # refused
+    except (EOFError, BrokenPipeError):
+        return  # refused, or the parent has gone
     import importlib
 
     importlib.import_module(f"{package}.{entry}").main(channel)

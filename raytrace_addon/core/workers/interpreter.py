@@ -26,6 +26,9 @@ PACKAGE = os.path.basename(PACKAGE_DIR)
 blender_binary = None
 _accepted = []  # the interpreter that passed last, tried first next time
 _parent_identity = []
+# The core's sources as this process imported them (this module comes with the core): a file changed
+# on disk since (an add-on updated while Blender runs) is not the code the parent runs.
+CORE_HASH = bootstrap.source_hash(PACKAGE_DIR)
 
 
 class InterpreterError(UserError):
@@ -33,9 +36,9 @@ class InterpreterError(UserError):
 
 
 def parent_identity():
-    """identity() of this process, computed once (the core's sources as first checked)."""
+    """identity() of this process, computed once (the core's sources as imported)."""
     if not _parent_identity:
-        _parent_identity.append(bootstrap.identity(PACKAGE_DIR))
+        _parent_identity.append(dict(bootstrap.identity(PACKAGE_DIR), core=CORE_HASH))
     return _parent_identity[0]
 
 

@@ -1,0 +1,331 @@
+"""The pool of worker processes that trace tiles with the core.
+
+Each worker is a process of the interpreter Blender runs (interpreter.start_checked_children)
+running core.workers.worker. Per scene change the scene's arrays go once into shared memory
+(arena.flatten_tree: generic over the scene's dataclasses); per render a small job message (the
+camera, the settings, where the film lies); per tile only its bounds (TILE), and back its index
+(REPLY). The film is shared: workers write their tiles into it, the parent copies nothing.
+
+No thread of the parent's: the parent hands out tiles and collects replies over pipes it polls
+(PoolJob.step), so Blender's main thread can do it in steps; a worker keeps DEPTH tiles in
+hand so it never waits for the parent. A pool stays warm between renders and is closed after
+IDLE_SECONDS unused (at its next use, or by close_idle()), by close_all() (unregister, file
+load, and atexit), and a worker leaves by itself WORKER_IDLE_SECONDS after its last message or
+at end of file on its pipe (the parent closed it, or died: no orphan survives a killed Blender).
+A worker that dies mid-render ends the render with WorkerDied; the next render starts a new pool.
+"""
+
+import atexit
+import pickle
+import signal
+import struct
+import threading
+import time
+from collections import deque
+
+from ..errors import UserError
+from . import arena as shared
+from .channel import wait_readable
+from .interpreter import InterpreterError, start_checked_children
+
+IDLE_SECONDS = 120.0
+WORKER_IDLE_SECONDS = IDLE_SECONDS + 30.0  # later than the parent's, so it never sends to a leaving worker
+DEPTH = 2  # tiles a worker holds: one it traces, one waiting
+TILE = struct.Struct("<ciiiiii")  # b"T", job, tile index, i0, i1, j0, j1
+REPLY = struct.Struct("<cii")  # b"D" (done) or b"S" (skipped: its job was cancelled), job, tile index
+PACKAGE = __name__.rsplit(".core.", 1)[0]
+ENTRY = "core.workers.worker"
+
+# False: every render traces in this process (code that patches the core's functions, which no
+# worker process would see, turns the workers off for itself).
+enabled = True
+_lock = threading.Lock()  # F12 (Blender's render thread) and the window may both want a pool
+_idle = []  # pools not in use, most recently used last
+_every = []  # every open pool, in use or not (closed at exit)
+_unavailable = []  # why no interpreter passed, once found (until close_all)
+
+
+class WorkerDied(UserError):
+    """A worker process ended during a render (killed, or out of memory)."""
+
+
+class WorkerFailed(RuntimeError):
+    """An error inside a worker that is not the user's: a bug; carries the worker's traceback."""
+
+
+def _died_message(process):
+    try:
+        code = process.wait(2.0)
+    except Exception:  # still running: it closed its pipe
+        code = None
+    if code is not None and code < 0:
+        try:
+            how = f"killed by {signal.Signals(-code).name}"
+        except ValueError:
+            how = f"killed by signal {-code}"
+    else:
+        how = "its pipe closed" if code is None else f"exit status {code}"
+    return (f"a worker process ended during the render ({how}); the render stopped, "
+            "and the next render starts new workers")
+
+
+class Pool:
+    """count worker processes, and what they hold: the scene (by key) and the tiles in hand."""
+
+    def __init__(self, count):
+        self.children = []
+        self.scene_key, self.scene_arena = None, None
+        self.jobs = 0
+        self.broken = False
+        self.resize(count)
+
+    @property
+    def size(self):
+        return len(self.children)
+
+    def resize(self, count):
+        """Start or close workers until there are `count`."""
+        while len(self.children) > count:
+            self.children.pop().close()
+        if len(self.children) < count:
+            added = start_checked_children(ENTRY, count - len(self.children))
+            config = pickle.dumps(("config", PACKAGE, WORKER_IDLE_SECONDS))
+            for child in added:
+                child.in_hand = 0
+                self.send(child, config)
+            self.children += added
+            self.scene_key = None  # the new workers need the scene too
+
+    def close(self):
+        for child in self.children:
+            child.channel.close()
+        for child in self.children:
+            child.close()
+        self.children = []
+        self.scene_arena = None
+
+    def send(self, child, data):
+        child.sent = time.monotonic()
+        try:
+            child.channel.send_bytes(data)
+        except OSError:
+            self.fail(child)
+
+    def idle_for(self):
+        """Seconds since the last message to any worker (each leaves WORKER_IDLE_SECONDS after its last)."""
+        return time.monotonic() - min((child.sent for child in self.children), default=time.monotonic())
+
+    def fail(self, child):
+        self.broken = True
+        message = _died_message(child.process)
+        self.close()
+        raise WorkerDied(message)
+
+    def share_scene(self, scene):
+        """Send the scene to every worker, unless they hold an equal one already."""
+        arrays, skeleton, key = shared.flatten_tree(scene)
+        if key == self.scene_key:
+            return
+        self.scene_arena = shared.share_arrays(arrays)
+        a = self.scene_arena
+        message = pickle.dumps(("scene", key, a.path, a.size, a.layout, skeleton), protocol=pickle.HIGHEST_PROTOCOL)
+        for child in self.children:
+            self.send(child, message)
+        self.scene_key = key
+
+    def receive(self, timeout):
+        """Every reply the workers have sent, waiting at most `timeout` s for one."""
+        replies = []
+        ready = wait_readable([child.channel for child in self.children], timeout)
+        for child in [c for c in self.children if c.channel in ready]:
+            while True:
+                try:
+                    frame = child.channel.recv_bytes()
+                except (EOFError, OSError):
+                    self.fail(child)
+                if frame[:1] in (b"D", b"S"):
+                    child.in_hand -= 1
+                    replies.append(REPLY.unpack(frame))
+                else:
+                    replies.append(pickle.loads(frame))
+                if not wait_readable([child.channel], 0):
+                    break
+        return replies
+
+
+class PoolJob:
+    """One render's tiles in the pool (tracer: a core.render.TileTracer with a film arena)."""
+
+    def __init__(self, tracer):
+        self.tiles = tracer.tiles
+        self.film_arena = tracer.film_arena
+        self.queue = deque(range(len(self.tiles)))
+        self.remaining = len(self.tiles)
+        self.attached = 0
+        self.open = True
+        self.id = 0
+        self.pool = acquire(int(tracer.settings.threads))
+        try:
+            pool = self.pool
+            pool.share_scene(tracer.scene)
+            pool.jobs += 1
+            self.id = pool.jobs
+            f = self.film_arena
+            message = pickle.dumps(("job", self.id, tracer.camera, tracer.settings, tracer.film.outputs,
+                                    tracer.film.encoding, tracer.tile_size, f.path, f.size, f.layout),
+                                   protocol=pickle.HIGHEST_PROTOCOL)
+            for child in pool.children:
+                self.pool.send(child, message)
+        except BaseException:
+            self.close()
+            raise
+
+    @property
+    def done(self):
+        return self.remaining == 0
+
+    def _hand_out(self):
+        for child in self.pool.children:
+            while self.queue and child.in_hand < DEPTH:
+                index = self.queue.popleft()
+                t = self.tiles[index]
+                self.pool.send(child, TILE.pack(b"T", self.id, index, t.i0, t.i1, t.j0, t.j1))
+                child.in_hand += 1
+
+    def step(self, timeout):
+        """Hand out tiles, then the indices of the tiles finished, waiting at most `timeout` s for one
+        (None: until one is)."""
+        try:
+            finished = []
+            deadline = None if timeout is None else time.monotonic() + timeout
+            while not finished and self.remaining:
+                self._hand_out()
+                wait = None if deadline is None else max(0.0, deadline - time.monotonic())
+                for reply in self.pool.receive(wait):
+                    finished += self._take(reply)
+                if deadline is not None and time.monotonic() >= deadline:
+                    break
+            self._hand_out()
+        except BaseException:
+            self.close()
+            raise
+        self.remaining -= len(finished)
+        return finished
+
+    def _take(self, reply):
+        kind, job = reply[0], reply[1]
+        if job != self.id:
+            return []  # a cancelled render's tile
+        if kind == b"D":
+            return [reply[2]]
+        if kind == "attached":
+            self.attached += 1
+            if self.attached == self.pool.size:
+                # Every worker has mapped the film and the scene: their names can go.
+                self.film_arena.unlink()
+                if self.pool.scene_arena is not None:
+                    self.pool.scene_arena.unlink()
+        elif kind == "error":
+            _, _, user, message, trace = reply
+            raise UserError(message) if user else WorkerFailed(f"{message}\n(in a worker process)\n{trace}")
+        return []
+
+    def close(self, wait=True):
+        """End the job (finished or not): workers skip its tiles still in hand, and the pool goes back.
+        wait: until the workers are through the tile each is tracing (at most one each), so nothing
+        writes into the film after; without, a caller that drops the film need not wait."""
+        if not self.open:
+            return
+        self.open = False
+        pool = self.pool
+        try:
+            if not self.done:
+                for child in pool.children:
+                    pool.send(child, pickle.dumps(("cancel", self.id)))
+                while wait and any(child.in_hand for child in pool.children):
+                    pool.receive(None)
+        except WorkerDied:
+            pass  # the pool is closed; the next render starts another
+        finally:
+            self.film_arena.unlink()
+            release(pool)
+
+
+def unavailable():
+    """Why no interpreter passed the check (InterpreterError's message), or None if none has failed."""
+    return _unavailable[0] if _unavailable else None
+
+
+def film_arena(buffers):
+    """An arena for a film's buffers (film.film_buffers), each holding its fill value."""
+    arena = shared.Arena.create({name: (shape, dtype, "C") for name, (shape, dtype, _) in buffers.items()})
+    for name, (_, _, fill) in buffers.items():
+        if fill != 0:  # the file's pages are zero already
+            arena.arrays[name][...] = fill
+    return arena
+
+
+def arena_allocator(arena):
+    """A Film allocator handing out the arena's buffers."""
+    return lambda name, shape, dtype, fill: arena.arrays[name]
+
+
+def acquire(count):
+    """A pool of `count` workers for one render (release() it after): an idle one, resized if need
+    be, or a new one. Raises InterpreterError (and remembers why) when no interpreter passes."""
+    with _lock:
+        for pool in [p for p in _idle if p.broken or p.idle_for() > IDLE_SECONDS]:
+            _close(pool)
+        pool = next((p for p in reversed(_idle) if p.size == count), _idle[-1] if _idle else None)
+        if pool is not None:
+            _idle.remove(pool)
+        elif _unavailable:
+            raise InterpreterError(_unavailable[0])
+    try:
+        if pool is None:
+            pool = Pool(count)
+            with _lock:
+                _every.append(pool)
+        else:
+            pool.resize(count)
+    except InterpreterError as error:
+        _unavailable[:] = [str(error)]
+        raise
+    return pool
+
+
+def release(pool):
+    with _lock:
+        if pool.broken:
+            _close(pool)
+        else:
+            _idle.append(pool)
+
+
+def _close(pool):
+    pool.close()
+    for group in (_idle, _every):
+        if pool in group:
+            group.remove(pool)
+
+
+def close_idle():
+    """Close the pools unused for IDLE_SECONDS (a timer's call)."""
+    with _lock:
+        for pool in [p for p in _idle if p.idle_for() > IDLE_SECONDS]:
+            _close(pool)
+
+
+def close_all():
+    """Close every pool (unregister, file load, exit); one a render is using closes when that render
+    lets it go. The next render starts afresh, the interpreter checked again."""
+    with _lock:
+        for pool in list(_every):
+            if pool in _idle:
+                _close(pool)
+            else:
+                pool.broken = True  # release() closes it
+        _unavailable.clear()
+
+
+atexit.register(close_all)
