@@ -162,6 +162,8 @@ class RaytraceRenderEngine(bpy.types.RenderEngine):
                     break
         finally:
             tiles.close()
+        for note in tracer.result.notes:  # traced in Blender's process: no interpreter passed the check
+            self.report({"WARNING"}, note)
 
     def write_tile(self, tracer, tile, view_layer, pass_index):
         """One tile of every pass into the Render Result."""

@@ -30,9 +30,10 @@ _OUTPUTS = {
 
 # How long one timer tick may trace before handing the UI back (seconds).
 _TICK_BUDGET = 0.1
-# The modal run's tiles: one thread, so the window answers between two tiles (a 128 x 128 tile of
-# 100 spheres at 2 x 2 samples took about 50 ms; the image is the same whatever the tile size).
-_MODAL_SETTINGS = {"threads": 1, "tile_size": 128}
+# The modal run's tiles: the window hands them to the worker processes and collects them between two
+# of its events; where the workers cannot run, it traces them itself, a few 128 x 128 tiles a tick
+# (one of 100 spheres at 2 x 2 samples took about 50 ms; the image is the same whatever the tile size).
+_MODAL_SETTINGS = {"tile_size": 128}
 
 
 def scene_poll(cls, context):
@@ -63,7 +64,6 @@ class RenderJob:
         self.reading = reading
         self.view_mode = view_mode
         self.tracer = TileTracer(reading.camera, reading.data, scene_settings(scene, settings, film=True), _OUTPUTS[view_mode])
-        self.tiles = self.tracer.run()
         self.total = len(self.tracer.tiles)
         # Created now, so an Image Editor can show it filling in.
         self.data = view_mode in images.DATA_VIEWS
@@ -75,10 +75,17 @@ class RenderJob:
         return self.tracer.result.tiles_done
 
     def step(self, budget=None):
-        """Trace tiles for about `budget` seconds (all of them if None); True when finished."""
-        deadline = None if budget is None else time.perf_counter() + budget
-        for _ in self.tiles:
-            if deadline is not None and time.perf_counter() > deadline:
+        """Trace tiles for about `budget` seconds (all of them if None); True when finished. With the
+        worker processes a step hands out tiles and collects those finished, waiting for them at most
+        until the budget is spent."""
+        if budget is None:
+            for _ in self.tracer.run():
+                pass
+            return True
+        deadline = time.perf_counter() + budget
+        while not self.tracer.finished:
+            self.tracer.step(timeout=max(0.0, deadline - time.perf_counter()))
+            if time.perf_counter() > deadline:
                 return False
         return True
 
@@ -87,7 +94,7 @@ class RenderJob:
         return images.write_image(self.image_name, images.view_rgba(self.tracer.result, self.view_mode), self.data)
 
     def cancel(self):
-        self.tiles.close()
+        self.tracer.cancel()  # back once each worker is through its tile: the film holds whole tiles only
 
 
 class RAYTRACE_OT_render_image(bpy.types.Operator):

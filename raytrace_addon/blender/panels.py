@@ -2,6 +2,7 @@
 
 import bpy
 
+from ..core.workers import pool as workers
 from . import construction, exercise, notes
 from .engine_id import ENGINE_ID
 
@@ -97,6 +98,29 @@ class FilmSection:
     def draw(self, context):
         # The tracer reads it: alpha becomes the pixel's coverage, the background transparent.
         split(self.layout).prop(context.scene.render, "film_transparent", text="Transparent")
+
+
+class PerformanceSection:
+    bl_label = "Performance"
+    bl_options = {"DEFAULT_CLOSED"}
+
+    def draw(self, context):
+        pass  # its sections say it all, as Cycles' Performance
+
+
+class PerformanceThreadsSection:
+    bl_label = "Threads"
+    bl_description = "Worker processes tracing the tiles: Blender's own setting, as Cycles reads it"
+
+    def draw(self, context):
+        render = context.scene.render
+        column = split(self.layout)
+        column.prop(render, "threads_mode")
+        fixed = column.column(align=True)
+        fixed.enabled = render.threads_mode == "FIXED"
+        fixed.prop(render, "threads")
+        if workers.unavailable() is not None:
+            column.label(text="In Blender's process: no interpreter passed the check", icon="ERROR")
 
 
 class VerifySection:
@@ -254,6 +278,14 @@ class RENDER_PT_raytrace_film(FilmSection, RenderPropertiesPanel, bpy.types.Pane
     pass
 
 
+class RENDER_PT_raytrace_performance(PerformanceSection, RenderPropertiesPanel, bpy.types.Panel):
+    pass
+
+
+class RENDER_PT_raytrace_performance_threads(PerformanceThreadsSection, RenderPropertiesPanel, bpy.types.Panel):
+    bl_parent_id = "RENDER_PT_raytrace_performance"
+
+
 class RENDER_PT_raytrace_verify(VerifySection, RenderPropertiesPanel, bpy.types.Panel):
     pass
 
@@ -310,6 +342,14 @@ class VIEW3D_PT_raytrace_film(FilmSection, SidebarPanel, bpy.types.Panel):
     bl_parent_id = "VIEW3D_PT_raytrace"
 
 
+class VIEW3D_PT_raytrace_performance(PerformanceSection, SidebarPanel, bpy.types.Panel):
+    bl_parent_id = "VIEW3D_PT_raytrace"
+
+
+class VIEW3D_PT_raytrace_performance_threads(PerformanceThreadsSection, SidebarPanel, bpy.types.Panel):
+    bl_parent_id = "VIEW3D_PT_raytrace_performance"
+
+
 class VIEW3D_PT_raytrace_verify(VerifySection, SidebarPanel, bpy.types.Panel):
     bl_parent_id = "VIEW3D_PT_raytrace"
 
@@ -337,14 +377,16 @@ class VIEW3D_PT_raytrace_notes(NotesSection, SidebarPanel, bpy.types.Panel):
 RENDER_PANELS = (
     RENDER_PT_raytrace_sampling, RENDER_PT_raytrace_sampling_advanced, RENDER_PT_raytrace_light_paths,
     RENDER_PT_raytrace_max_bounces, RENDER_PT_raytrace_simplify, RENDER_PT_raytrace_simplify_viewport,
-    RENDER_PT_raytrace_simplify_render, RENDER_PT_raytrace_film, RENDER_PT_raytrace_verify,
+    RENDER_PT_raytrace_simplify_render, RENDER_PT_raytrace_film, RENDER_PT_raytrace_performance,
+    RENDER_PT_raytrace_performance_threads, RENDER_PT_raytrace_verify,
     RENDER_PT_raytrace_verify_legend, RENDER_PT_raytrace_teaching, RENDER_PT_raytrace_construction,
     RENDER_PT_raytrace_exercise, RENDER_PT_raytrace_notes,
 )
 SIDEBAR_PANELS = (
     VIEW3D_PT_raytrace_sampling, VIEW3D_PT_raytrace_sampling_advanced, VIEW3D_PT_raytrace_light_paths,
     VIEW3D_PT_raytrace_max_bounces, VIEW3D_PT_raytrace_simplify, VIEW3D_PT_raytrace_simplify_viewport,
-    VIEW3D_PT_raytrace_simplify_render, VIEW3D_PT_raytrace_film, VIEW3D_PT_raytrace_verify,
+    VIEW3D_PT_raytrace_simplify_render, VIEW3D_PT_raytrace_film, VIEW3D_PT_raytrace_performance,
+    VIEW3D_PT_raytrace_performance_threads, VIEW3D_PT_raytrace_verify,
     VIEW3D_PT_raytrace_verify_legend, VIEW3D_PT_raytrace_teaching, VIEW3D_PT_raytrace_construction,
     VIEW3D_PT_raytrace_exercise, VIEW3D_PT_raytrace_notes,
 )

@@ -2,6 +2,7 @@
 
 import bpy
 
+from ..core.workers import interpreter, pool
 from . import construction, engine, exercise, operators, panels, pick, properties, verify_ops
 
 # In dependency order: the PropertyGroup before what reads it, panels last.
@@ -14,14 +15,26 @@ _register_classes, _unregister_classes = bpy.utils.register_classes_factory(
 )
 
 
+@bpy.app.handlers.persistent
+def close_workers(*_):
+    """A file is loaded: its scenes start their own workers (atexit closes them when Blender quits,
+    which unregisters no add-on)."""
+    pool.close_all()
+
+
 def register():
     _register_classes()
     engine.register_engine()
     properties.register()
     engine.register()
+    interpreter.blender_binary = bpy.app.binary_path  # its bundled Python, the last candidate
+    bpy.app.handlers.load_pre.append(close_workers)
 
 
 def unregister():
+    if close_workers in bpy.app.handlers.load_pre:
+        bpy.app.handlers.load_pre.remove(close_workers)
+    pool.close_all()
     engine.unregister()
     properties.unregister()
     _unregister_classes()

@@ -1,8 +1,9 @@
 """bpy-free half of the rendered viewport: a 3D View's matrices as the textbook's
 camera, and the progressive trace, stepped a tile at a time.
 
-The trace runs on Blender's main thread, a few tiles per timer call, and no
-Python thread of ours runs beside Blender: Debian's Blender 3.4 (Python 3.11)
+The main thread hands the tiles to the worker processes (core.workers) and collects
+them, a step per timer call (where no interpreter passes, it traces a few tiles per
+call itself), and no Python thread of ours runs beside Blender: Debian's Blender 3.4 (Python 3.11)
 looks up Python objects on its main thread without the GIL whenever another
 Python thread runs, and its window crashed (SIGSEGV in PyDict_GetItemString and
 PyErr_Format, seen with gdb in the window test) while a worker thread traced.
@@ -91,7 +92,7 @@ class ProgressiveTrace:
     def __init__(self, camera, scene, settings, divisors=PASS_DIVISORS, tile_size=VIEWPORT_TILE):
         self.camera = camera
         self.scene = scene
-        self.settings = dataclasses.replace(settings, tile_size=tile_size, threads=1)
+        self.settings = dataclasses.replace(settings, tile_size=tile_size)
         self.divisors = divisors
         self.image = None
         self.pass_number = 0
@@ -101,6 +102,7 @@ class ProgressiveTrace:
         self.progress = 0.0
         self.cancelled = False
         self.cancelled_at = self.stopped_at = None  # time.perf_counter() of cancel() and of the trace's end
+        self._until = 0.0  # when the current step() hands back
         self._tiles = self._trace()
 
     def step(self, seconds):
@@ -108,10 +110,10 @@ class ProgressiveTrace:
         so each pass is drawn once whole; False once the trace has ended."""
         if self.stopped_at is not None:
             return False
-        until = time.perf_counter() + seconds
+        self._until = until = time.perf_counter() + seconds
         number = self.pass_number or 1  # the first pass begins with the first step
-        for _ in self._tiles:
-            if time.perf_counter() >= until or self.pass_number != number:
+        for progressed in self._tiles:
+            if not progressed or time.perf_counter() >= until or self.pass_number != number:
                 return True
         return False
 
@@ -137,21 +139,24 @@ class ProgressiveTrace:
         return len(self.divisors) + (self.settings.samples > 1)
 
     def _trace(self):
-        """Yields after each finished tile."""
+        """Yields True after each finished tile or tiles, False when the step's time (self._until) ran
+        out waiting for the worker processes."""
         try:
             for number, (camera, settings) in enumerate(self.passes(), 1):
                 tracer = TileTracer(camera, self.scene, settings)
                 if self.image is not None:
                     tracer.result.rgba[...] = upsampled(self.image, camera.ny, camera.nx)
                 self.image, self.pass_number = tracer.result.rgba, number
-                tiles = tracer.run()
                 try:
-                    for done, _ in enumerate(tiles, 1):
-                        self.version += 1
-                        self.progress = done / len(tracer.tiles)
-                        yield
+                    while not tracer.finished:
+                        if tracer.step(timeout=max(0.0, self._until - time.perf_counter())):
+                            self.version += 1
+                            self.progress = tracer.result.tiles_done / len(tracer.tiles)
+                            yield True
+                        else:
+                            yield False  # the step's time is up, the workers still tracing
                 finally:
-                    tiles.close()
+                    tracer.cancel(wait=False)
             self.done = True
         except UserError as error:
             self.error = str(error)

@@ -150,7 +150,7 @@ def test_a_stopped_job_leaves_whole_tiles(threads):
     size = 8  # 5 x 3 tiles at 40 x 24
     job = RenderJob(scene, bpy.context.evaluated_depsgraph_get(), "SHADED", "Partial", tile_size=size, threads=threads)
     assert job.total == 15
-    assert not job.step(budget=0.0)  # a zero budget stops after the first tile
+    assert not job.step(budget=0.0)  # a zero budget hands tiles out (or traces one) and stops
     job.cancel()
     image = pixels(job.publish())
     full = raytrace_addon.trace_scene(scene, tile_size=size, threads=1).rgba
@@ -162,8 +162,8 @@ def test_a_stopped_job_leaves_whole_tiles(threads):
                 whole += 1
             else:  # a tile never traced: untouched, transparent black
                 assert not image[block].any(), (i0, j0)
-    # One tile was handed back; with a thread pool, tiles already in flight finish too.
-    assert whole == 1 if threads == 1 else 1 <= whole <= 1 + 2 * threads
+    # In the workers, the tiles in a worker's hand (pool.DEPTH) when cancel() came may be traced too.
+    assert job.done <= whole <= job.done + 2 * threads
     assert job.step() is True  # nothing more to do once cancelled
 
 
