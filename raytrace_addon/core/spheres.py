@@ -190,6 +190,28 @@ ROOT_METHODS = {method.name: method for method in (ROBUST_ROOTS, TEXTBOOK_ROOTS)
 METHODS = tuple(ROOT_METHODS)
 
 
+def _product_3x3(x, y):
+    """x @ y for (n, 3, 3) stacks, written out (numpy's matmul of small stacks goes to BLAS)."""
+    return np.stack([np.stack([x[:, i, 0] * y[:, 0, j] + x[:, i, 1] * y[:, 1, j] + x[:, i, 2] * y[:, 2, j]
+                               for j in range(3)], axis=1) for i in range(3)], axis=1)
+
+
+def inverse_3x3(m):
+    """The inverses of (n, 3, 3) matrices in closed form: the columns of M^-1 are (b x c, c x a,
+    a x b) / det M for M's rows a, b, c, then one step of refinement X + X (I - M X), which takes the
+    adjugate's error (growing as cond(M)^2) to within 4 cond(M) eps of LAPACK's
+    (tests/core/test_ellipsoids.py). np.linalg.inv hands each 3x3 to LAPACK, whose BLAS threads
+    waited 0.16-1.7 s for a busy core on 487 matrices (docs/speed.md). Spheres never use it."""
+    a, b, c = m[:, 0], m[:, 1], m[:, 2]
+    columns = []
+    for x, y in ((b, c), (c, a), (a, b)):
+        columns.append(np.stack((x[:, 1] * y[:, 2] - x[:, 2] * y[:, 1], x[:, 2] * y[:, 0] - x[:, 0] * y[:, 2],
+                                 x[:, 0] * y[:, 1] - x[:, 1] * y[:, 0]), axis=1))
+    det = a[:, 0] * columns[0][:, 0] + a[:, 1] * columns[0][:, 1] + a[:, 2] * columns[0][:, 2]
+    inverse = np.stack(columns, axis=2) / det[:, None, None]
+    return inverse + _product_3x3(inverse, np.eye(3) - _product_3x3(m, inverse))
+
+
 @dataclass(frozen=True)
 class Shapes:
     """n spheres or ellipsoids: world point = matrix @ unit-sphere point + centre.
@@ -217,7 +239,7 @@ class Shapes:
         object.__setattr__(self, "radius", radius)
         # cond(M) = s_max / s_min: how much an ellipsoid's exact test rounds beyond a sphere's (1 for one).
         object.__setattr__(self, "condition", singular[:, 0] / singular[:, -1] if len(matrix) else np.zeros(0))
-        inverse = np.linalg.inv(matrix) if len(matrix) else np.zeros((0, 3, 3))
+        inverse = inverse_3x3(matrix)
         object.__setattr__(self, "inverse", inverse)
         # Normals go by the inverse transpose: n ~ M^-T M^-1 (p - c).
         object.__setattr__(self, "normal_matrix", np.einsum("nji,njk->nik", inverse, inverse))

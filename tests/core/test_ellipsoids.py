@@ -27,7 +27,7 @@ import pytest
 from highprec import ellipsoid_roots
 from raytrace_addon.core.camera import Rays
 from raytrace_addon.core.hit import MISS
-from raytrace_addon.core.spheres import Shapes, nearest_hit, shape_distances
+from raytrace_addon.core.spheres import Shapes, inverse_3x3, nearest_hit, shape_distances
 
 BOUND_ULPS = 16
 
@@ -191,3 +191,47 @@ def test_mirrored_scale_keeps_distances_and_outward_normals():
     bound = 2 * BOUND_ULPS * eps * cond**2 + kappa * np.abs(mirrored.distance - plain.distance)
     assert (np.linalg.norm(mirrored.normal - plain.normal, axis=1) <= bound).all()
     assert (np.einsum("ij,ij->i", mirrored.normal, d) < 0).all()
+
+
+def test_the_closed_form_inverse_is_within_4_cond_eps_of_lapacks():
+    """spheres.inverse_3x3 (the adjugate over the determinant, then one step of refinement) against
+    np.linalg.inv: every element within 4 cond(M) eps of the largest (the adjugate alone is off by
+    up to 13,800 cond eps at cond 1e6, its error growing as cond^2; refined, 2.84 at most measured
+    over 800,000 random rotations times scales of 1e-3 to 1e3, Gaussian matrices, uniform scales
+    and scaled rotations)."""
+    rng = np.random.default_rng(1)
+    n = 20_000
+    q = np.linalg.qr(rng.normal(size=(n, 3, 3)))[0]
+    scales = 10.0 ** rng.uniform(-3, 3, (n, 3))
+    cases = [q @ (scales[:, :, None] * np.linalg.qr(rng.normal(size=(n, 3, 3)))[0]),
+             rng.normal(size=(n, 3, 3)) * 10.0 ** rng.uniform(-3, 3, (n, 1, 1)),
+             np.eye(3) * 10.0 ** rng.uniform(-3, 3, (n, 1, 1)), q * 10.0 ** rng.uniform(-3, 3, (n, 1, 1))]
+    for m in cases:
+        lapack = np.linalg.inv(m)
+        gap = np.abs(inverse_3x3(m) - lapack).max(axis=(1, 2))
+        assert (gap <= 4 * np.linalg.cond(m) * np.finfo(float).eps * np.abs(lapack).max(axis=(1, 2))).all()
+
+
+@pytest.mark.parametrize("kind", ["ellipsoids", "ellipsoids f32", "ellipsoids f32 textbook"])
+def test_images_with_the_closed_form_inverse_are_lapacks(kind):
+    """The image of every ellipsoid kind of bench.sweep (and the demo's egg, test_pool) is bit for bit
+    the one LAPACK's inverse gives; the distance pass moves by ulps (float64: 61 eps at most measured
+    at 320 x 180): a last-bit change of M^-1 moves t by the root's conditioning times it, so 2^-40
+    relative is stated here, far above that and far below anything a pixel shows."""
+    from dataclasses import replace
+
+    from raytrace_addon.bench.sweep import KINDS
+    from raytrace_addon.core import Settings, render
+
+    build, settings = KINDS[kind]
+    camera, scene = build(160, 90)
+    settings = replace(settings, processes=False, threads=1)
+    ours = render(camera, scene, settings, outputs=("distance", "object_index"))
+    shapes = scene.shapes
+    inverse = np.linalg.inv(shapes.matrix)
+    object.__setattr__(shapes, "inverse", inverse)
+    object.__setattr__(shapes, "normal_matrix", np.einsum("nji,njk->nik", inverse, inverse))
+    theirs = render(camera, scene, settings, outputs=("distance", "object_index"))
+    np.testing.assert_array_equal(ours.rgba, theirs.rgba)
+    np.testing.assert_array_equal(ours.object_index, theirs.object_index)
+    np.testing.assert_allclose(ours.distance, theirs.distance, rtol=2.0 ** -40)
