@@ -99,6 +99,9 @@ class Worker:
         self.job, self.renderer = job, None
         try:
             self.film_arena = self.map(path, size, layout)
+        except FileNotFoundError:
+            return  # the render was over (its film let go) before this worker came to it
+        try:
             film = Film(camera, outputs, encoding, allocate=lambda name, *_: self.film_arena.arrays[name])
             key = (self.scene_key, settings.method, settings.dtype)
             self.renderer = TileRenderer(camera, self.scene, settings, film, tile_size, self.aggregates.get(key))
