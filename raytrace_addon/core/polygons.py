@@ -15,6 +15,7 @@ be convex.
 
 import numpy as np
 
+from . import vectors
 from .vectors import dot
 
 def plane_t(normal, h, origin, direction):
@@ -50,14 +51,18 @@ def inside_outline(edges, x, y):
 def flat_distances(normal, h, frame, edges, origin, direction, t_min, t_max):
     """Distance along each ray to the polygon (inf where it is missed or out of [t_min, t_max])."""
     n = len(direction)
-    origin = np.broadcast_to(origin, (n, 3))
-    t = plane_t(normal, h, origin, direction)
+    origin = np.asarray(origin)
+    # Rays from one point (a camera's, a broadcast origin): that point once, the same arithmetic.
+    one_point = origin.ndim == 1 or origin.strides[0] == 0
+    start = origin.reshape(-1, 3)[0] if one_point else origin
+    t = plane_t(normal, h, start, direction)
+    t = np.broadcast_to(t, n)
     in_range = np.flatnonzero((t >= t_min) & (t <= t_max))
     out = np.full(n, np.inf)
     if len(in_range) == 0:
         return out
     t_in = t[in_range]
-    points = origin[in_range] + t_in[:, None] * direction[in_range]
+    points = (start if one_point else vectors.rows(origin, in_range)) + t_in[:, None] * vectors.rows(direction, in_range)
     met = inside_outline(edges, *frame_coordinates(frame, points))
     out[in_range[met]] = t_in[met]
     return out
