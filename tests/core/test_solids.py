@@ -236,3 +236,14 @@ def test_explain_a_pixel_on_a_cube_prints_its_half_spaces_and_triangle():
     np.testing.assert_allclose(step["cramer"]["t"], step["t_enter"], rtol=1e-12)
     np.testing.assert_allclose(ex["nearest"]["t"], step["t_enter"], rtol=1e-12)
     assert "Cramer's rule" in format_explanation(ex) and "t_enter" in format_explanation(ex)
+
+
+def test_worker_processes_trace_the_solids_as_this_process_does():
+    """The pool ships the scene's arrays generically (core.workers.arena): Solids among them."""
+    scene, camera = mixed_scene(), demo_camera(48, 27)
+    outputs = ("object_index", "normal")
+    pooled = render(camera, scene, Settings(threads=2, processes=True), outputs=outputs)
+    here = render(camera, scene, Settings(threads=1, processes=False), outputs=outputs)
+    np.testing.assert_array_equal(pooled.rgba, here.rgba)
+    np.testing.assert_array_equal(pooled.object_index, here.object_index)
+    assert (here.object_index >= len(scene.shapes)).any()
