@@ -149,7 +149,9 @@ def test_render_writes_through_a_link_to_a_file_of_its_format(tmp_path, capsys):
 
 def test_a_name_of_255_bytes_is_written_and_a_longer_one_refused_first(tmp_path, capsys):
     longest = tmp_path / ("n" * 251 + ".png")
-    assert main(["render", "-o", str(longest), "--resolution", "8", "6", "--samples", "1"]) == 0, capsys.readouterr()
+    status = main(["render", "-o", str(longest), "--resolution", "8", "6", "--samples", "1"])
+    written = capsys.readouterr().err  # its progress lines are not the refusal's
+    assert status == 0, written
     assert sorted(os.listdir(tmp_path)) == [longest.name]
     refused(["render", "-o", tmp_path / ("n" * 252 + ".png"), "--resolution", 8, 6], capsys, tmp_path,
             "longer than the 255 bytes")
