@@ -313,3 +313,46 @@ def test_flat_meshes_grid_circle_and_a_grid_with_a_hole_agree_with_ray_cast():
     eye = np.array(scene.camera.matrix_world.translation)
     names, _, _ = ours(scene, eye[None], (hole - eye)[None])
     assert names == [None] and blenders(scene, eye[None], (hole - eye)[None])[0] == [None]
+
+
+def saved_startup(tmp_path, nx=32, ny=18):
+    """The factory startup file (cube, camera, light) at nx x ny, saved as tmp_path/scene.blend; the
+    pixels on the cube by our own trace of it."""
+    scene = default_startup(nx, ny)
+    scene.render.image_settings.file_format = "PNG"
+    bpy.ops.wm.save_as_mainfile(filepath=str(tmp_path / "scene.blend"), copy=True)
+    return trace_scene(scene, outputs=("object_index",)).passes.get("object_index") == 0
+
+
+def png_pixels(path):
+    image = bpy.data.images.load(str(path))
+    pixels = np.array(image.pixels[:]).reshape(image.size[1], image.size[0], 4)
+    bpy.data.images.remove(image)
+    return pixels
+
+
+def assert_cube_drawn(pixels, on_cube):
+    assert on_cube.sum() > 20
+    background = pixels[~on_cube][:, :3].mean(axis=0)
+    assert np.abs(pixels[on_cube][:, :3] - background).max(axis=1).min() > 0.02
+
+
+def test_the_default_cube_renders_from_the_command_line(tmp_path):
+    import subprocess
+    import sys
+    if __import__("os").environ.get("RAYTRACE_INSIDE_BLENDER"):
+        pytest.skip("python -m raytrace_addon needs the bpy module; inside Blender, blender -b (below)")
+    on_cube = saved_startup(tmp_path)
+    run = subprocess.run([sys.executable, "-m", "raytrace_addon", "render", str(tmp_path / "scene.blend"), "-o",
+                          str(tmp_path / "out.png"), "--quiet"], capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0 and "Skipped" not in run.stderr, run.stderr
+    assert_cube_drawn(png_pixels(tmp_path / "out.png"), on_cube)
+
+
+def test_the_default_cube_renders_with_blender_b(tmp_path):
+    from test_engine import blender_binary, headless
+    blender_binary()
+    on_cube = saved_startup(tmp_path)
+    run = headless(tmp_path, "-E", "RAYTRACE_EUVW", "-o", "//out_####", "-f", "1")
+    assert run.returncode == 0, run.stderr
+    assert_cube_drawn(png_pixels(tmp_path / "out_0001.png"), on_cube)
