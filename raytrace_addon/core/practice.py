@@ -154,11 +154,17 @@ def practice3():
     )
 
 
-def exercise1():
+def _exercise_ray():
+    """The ray (1, 1, 1) + t(-1, -1, -1) of the textbook's exercises 1 and 2, and the camera they are
+    given: at e looking at the origin (up z, perspective, l = b = -1, r = t = 1, d = 1, 11 x 11)."""
     e = np.array([1.0, 1.0, 1.0])
     d = np.array([-1.0, -1.0, -1.0])
     u, v, w = look_at(e, (0.0, 0.0, 0.0))
-    camera = Camera(e, u, v, w, -1.0, 1.0, -1.0, 1.0, 11, 11)
+    return e, d, w, Camera(e, u, v, w, -1.0, 1.0, -1.0, 1.0, 11, 11)
+
+
+def exercise1():
+    e, d, w, camera = _exercise_ray()
     return Practice(
         name="exercise1",
         statement=(
@@ -180,10 +186,7 @@ def exercise1():
 
 
 def exercise2():
-    e = np.array([1.0, 1.0, 1.0])
-    d = np.array([-1.0, -1.0, -1.0])
-    u, v, w = look_at(e, (0.0, 0.0, 0.0))
-    camera = Camera(e, u, v, w, -1.0, 1.0, -1.0, 1.0, 11, 11)
+    e, d, w, camera = _exercise_ray()
     triangle = faces_part(FLAT, np.eye(3), [(0, 1, 2)])
     scene = SceneData(
         Shapes.spheres(np.zeros((0, 3)), np.zeros(0)), Materials(kd=[(1.0, 1.0, 1.0)]),
