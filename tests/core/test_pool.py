@@ -325,3 +325,16 @@ def test_exit_leaves_no_worker_and_no_file():
 def test_processes_is_a_flag():
     with pytest.raises(UserError, match="processes"):
         Settings(processes="yes")
+
+
+def test_renders_of_1_and_2_workers_in_turn_start_no_process():
+    """A pool never shrinks: a render of fewer workers uses the first ones (a worker started per
+    render would cost seconds on a busy machine)."""
+    pool.close_all()
+    camera, scene = demo_camera(40, 24), demo_scene()
+    first = render(camera, scene, Settings(threads=2, tile_size=8))
+    pids = worker_pids()
+    for threads in (1, 2, 1):
+        result = render(camera, scene, Settings(threads=threads, tile_size=8))
+        assert result.complete and not result.notes and np.array_equal(result.rgba, first.rgba)
+    assert worker_pids() == pids and len(pids) == 2

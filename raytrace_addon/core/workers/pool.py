@@ -77,24 +77,22 @@ class Pool:
         self.scene_key, self.scene_arena = None, None
         self.jobs = 0
         self.broken = False
-        self.resize(count)
+        self.grow(count)
 
     @property
     def size(self):
         return len(self.children)
 
-    def resize(self, count):
-        """Start or close workers until there are `count`."""
-        while len(self.children) > count:
-            self.children.pop().close()
+    def grow(self, count):
+        """Start workers until there are at least `count` (a render of fewer uses the first ones:
+        a pool never shrinks, so renders of 1 and 2 workers in turn start no process)."""
         if len(self.children) < count:
             added = start_checked_children(ENTRY, count - len(self.children))
             config = pickle.dumps(("config", PACKAGE, WORKER_IDLE_SECONDS))
             for child in added:
-                child.in_hand = 0
+                child.in_hand, child.scene_key = 0, None
                 self.send(child, config)
             self.children += added
-            self.scene_key = None  # the new workers need the scene too
 
     def close(self):
         for child in self.children:
@@ -102,6 +100,8 @@ class Pool:
         for child in self.children:
             child.close()
         self.children = []
+        if self.scene_arena is not None:
+            self.scene_arena.unlink()
         self.scene_arena = None
 
     def send(self, child, data):
@@ -121,17 +121,23 @@ class Pool:
         self.close()
         raise WorkerDied(message)
 
-    def share_scene(self, scene):
-        """Send the scene to every worker, unless they hold an equal one already."""
+    def share_scene(self, scene, children):
+        """Send the scene to those of `children` that do not hold an equal one already. Its file keeps
+        its name while it is the pool's scene (a worker that joins a later render maps it then); a
+        worker that outlives a killed parent removes it."""
         arrays, skeleton, key = shared.flatten_tree(scene)
-        if key == self.scene_key:
-            return
-        self.scene_arena = shared.share_arrays(arrays)
-        a = self.scene_arena
-        message = pickle.dumps(("scene", key, a.path, a.size, a.layout, skeleton), protocol=pickle.HIGHEST_PROTOCOL)
-        for child in self.children:
-            self.send(child, message)
-        self.scene_key = key
+        if key != self.scene_key:
+            if self.scene_arena is not None:
+                self.scene_arena.unlink()
+            self.scene_arena = shared.share_arrays(arrays)
+            a = self.scene_arena
+            self.scene_message = pickle.dumps(("scene", key, a.path, a.size, a.layout, skeleton),
+                                              protocol=pickle.HIGHEST_PROTOCOL)
+            self.scene_key = key
+        for child in children:
+            if child.scene_key != key:
+                self.send(child, self.scene_message)
+                child.scene_key = key
 
     def receive(self, timeout):
         """Every reply the workers have sent, waiting at most `timeout` s for one."""
@@ -165,16 +171,17 @@ class PoolJob:
         self.open = True
         self.id = 0
         self.pool = acquire(int(tracer.settings.threads))
+        self.children = self.pool.children[:int(tracer.settings.threads)]  # this render's workers
         try:
             pool = self.pool
-            pool.share_scene(tracer.scene)
+            pool.share_scene(tracer.scene, self.children)
             pool.jobs += 1
             self.id = pool.jobs
             f = self.film_arena
             message = pickle.dumps(("job", self.id, tracer.camera, tracer.settings, tracer.film.outputs,
                                     tracer.film.encoding, tracer.tile_size, f.path, f.size, f.layout),
                                    protocol=pickle.HIGHEST_PROTOCOL)
-            for child in pool.children:
+            for child in self.children:
                 self.pool.send(child, message)
         except BaseException:
             self.close()
@@ -185,7 +192,7 @@ class PoolJob:
         return self.remaining == 0
 
     def _hand_out(self):
-        for child in self.pool.children:
+        for child in self.children:
             while self.queue and child.in_hand < DEPTH:
                 index = self.queue.popleft()
                 t = self.tiles[index]
@@ -220,11 +227,8 @@ class PoolJob:
             return [reply[2]]
         if kind == "attached":
             self.attached += 1
-            if self.attached == self.pool.size:
-                # Every worker has mapped the film and the scene: their names can go.
-                self.film_arena.unlink()
-                if self.pool.scene_arena is not None:
-                    self.pool.scene_arena.unlink()
+            if self.attached == len(self.children):
+                self.film_arena.unlink()  # every worker of this render has mapped it
         elif kind == "error":
             _, _, user, message, trace = reply
             raise UserError(message) if user else WorkerFailed(f"{message}\n(in a worker process)\n{trace}")
@@ -240,9 +244,9 @@ class PoolJob:
         pool = self.pool
         try:
             if not self.done:
-                for child in pool.children:
+                for child in self.children:
                     pool.send(child, pickle.dumps(("cancel", self.id)))
-                while wait and any(child.in_hand for child in pool.children):
+                while wait and any(child.in_hand for child in self.children):
                     pool.receive(None)
         except WorkerDied:
             pass  # the pool is closed; the next render starts another
@@ -271,12 +275,14 @@ def arena_allocator(arena):
 
 
 def acquire(count):
-    """A pool of `count` workers for one render (release() it after): an idle one, resized if need
-    be, or a new one. Raises InterpreterError (and remembers why) when no interpreter passes."""
+    """A pool of at least `count` workers for one render (release() it after): the smallest idle one
+    that has them, else the largest, grown, else a new one. Raises InterpreterError (and remembers
+    why) when no interpreter passes."""
     with _lock:
         for pool in [p for p in _idle if p.broken or p.idle_for() > IDLE_SECONDS]:
             _close(pool)
-        pool = next((p for p in reversed(_idle) if p.size == count), _idle[-1] if _idle else None)
+        enough = [p for p in _idle if p.size >= count]
+        pool = min(enough, key=lambda p: p.size) if enough else max(_idle, key=lambda p: p.size, default=None)
         if pool is not None:
             _idle.remove(pool)
         elif _unavailable:
@@ -287,7 +293,7 @@ def acquire(count):
             with _lock:
                 _every.append(pool)
         else:
-            pool.resize(count)
+            pool.grow(count)
     except InterpreterError as error:
         _unavailable[:] = [str(error)]
         raise
