@@ -227,7 +227,9 @@ FAMILY_TITLES = {
     "volume": "random volume in front of the camera, one point light",
     "weekend": "Ray Tracing in One Weekend rebuild (published layout, our seed), one sun",
     "mirrors": "field with every other sphere a mirror, one sun",
+    "volume_lit": "random volume with its point light among the spheres",
 }
+PARALLEL_COLUMNS = ("ours 1 worker", "ours", "in-process 1 thread", "in-process 2 threads")
 
 
 def _family_ratios(entry):
@@ -271,6 +273,22 @@ def families_markdown(families):
                      f"{_seconds(e['read']['median'])} | {_timing(times['Cycles'])} | {_timing(times['Workbench'])} | "
                      + " | ".join(cells) + " |")
     return "\n".join(lines)
+
+
+def parallel_markdown(families):
+    """Every family end to end at 1 and 2 worker processes beside 1 and 2 threads of one process, timed
+    side by side in the same rounds; "2 / 1": how much faster the second worker (thread) made it."""
+    lines = ["| scene | spheres | raster | 1 worker s | 2 workers s | 2 / 1 | 1 thread s | 2 threads s | 2 / 1 |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for e in families.values():
+        times = e["times"]
+        if not all(name in times for name in PARALLEL_COLUMNS):
+            continue  # a run from before the worker processes
+        w1, w2, t1, t2 = (times[name] for name in PARALLEL_COLUMNS)
+        lines.append(f"| {FAMILY_TITLES.get(e['family'], e['family'])} | {e['spheres']} | {e['nx']}x{e['ny']} | "
+                     f"{_timing(w1)} | {_timing(w2)} | {w1['median'] / w2['median']:.2f}x | {_timing(t1)} | "
+                     f"{_timing(t2)} | {t1['median'] / t2['median']:.2f}x |")
+    return "\n".join(lines) if len(lines) > 2 else ""
 
 
 def terms_markdown(terms):
@@ -324,6 +342,12 @@ def families_section(results):
              "float64 robust, shadows, Blinn-Phong, mirror depth 2); Cycles on the CPU at 1 sample with its "
              "default bounces, no denoising; Workbench with anti-aliasing off. Ratios above 1: ours is faster.",
              "", families_markdown(families), ""]
+    parallel = parallel_markdown(families)
+    if parallel:
+        parts += ["### Worker processes against threads", "",
+                  "The same families, end to end, ours traced by 1 and 2 worker processes (the default: "
+                  "2 on this 2-core machine) and by 1 and 2 threads of one process, in the same rounds.", "",
+                  parallel, ""]
     for paragraph in reading_paragraphs(families):
         parts += [paragraph, ""]
     if results.get("terms"):

@@ -51,7 +51,8 @@ FULL = Plan(
     shadows=(True, False), configs=ALL_CONFIGS, runs=3, ray_cast_rays=40_000, bvh_rays=200_000,
     verify_rays=10_000, chart_scene=TARGET_SCENE,
     families=(("field", 100, 1920, 1080), ("volume", 100, 1920, 1080), ("volume", 1000, 1920, 1080),
-              ("volume", 10000, 1920, 1080), ("weekend", 11, 1200, 675), ("mirrors", 100, 1920, 1080)),
+              ("volume", 10000, 1920, 1080), ("volume_lit", 100, 1920, 1080), ("volume_lit", 1000, 1920, 1080),
+              ("weekend", 11, 1200, 675), ("mirrors", 100, 1920, 1080)),
     family_rounds=3,
     terms=(("shadows", "volume", 1000, 1920, 1080), ("mirrors", "mirrors", 100, 1920, 1080),
            ("glass", "weekend", 11, 1200, 675)),
@@ -61,8 +62,8 @@ QUICK = Plan(
     configs=(("float64", "robust", 1), ("float32", "robust", 1), ("float64", "textbook", 1),
              ("float32", "textbook", 1), ("float64", "robust", 2)),
     runs=3, ray_cast_rays=10_000, bvh_rays=50_000, verify_rays=4_000, chart_scene=(100, 640, 480, True),
-    families=(("field", 100, 480, 270), ("volume", 100, 480, 270), ("weekend", 3, 400, 225),
-              ("mirrors", 100, 480, 270)),
+    families=(("field", 100, 480, 270), ("volume", 100, 480, 270), ("volume_lit", 100, 480, 270),
+              ("weekend", 3, 400, 225), ("mirrors", 100, 480, 270)),
     family_rounds=1,
     terms=(("shadows", "volume", 100, 480, 270), ("mirrors", "mirrors", 100, 480, 270),
            ("glass", "weekend", 3, 400, 225)),
@@ -70,8 +71,11 @@ QUICK = Plan(
 # From this many spheres a family scene is timed once per renderer without a warm-up
 # (the volume of 10000: about a minute per renderer on 2 cores), to keep the full run short.
 HEAVY_SPHERES = 10_000
-# What ours traces in the families: the add-on's default settings (as F12 renders).
+# What ours traces in the families: the add-on's default settings (as F12 renders on 2 cores).
 FAMILY_SETTINGS = Settings()
+# Ours again, end to end, in the other ways of tracing tiles: "ours" is 2 worker processes.
+PARALLEL_SETTINGS = {"ours 1 worker": Settings(threads=1), "in-process 1 thread": Settings(processes=False, threads=1),
+                     "in-process 2 threads": Settings(processes=False, threads=2)}
 # The families' targets (issue 12), on the full run's scenes.
 WEEKEND_SCENE = ("weekend", 11, 1200, 675)
 VOLUME_SCENE, BIG_VOLUME_SCENE = ("volume", 100, 1920, 1080), ("volume", 1000, 1920, 1080)
@@ -245,14 +249,15 @@ def measure_family(blender_side, read_scene, spec, rounds):
     built = time.perf_counter() - start
     read_times, last = [], {}
 
-    def ours():
+    def ours(settings=FAMILY_SETTINGS):
         t0 = time.perf_counter()
         reading = read_scene(scene, blender_side.evaluated_depsgraph())
         read_times.append(time.perf_counter() - t0)
         last["reading"] = reading
-        render(reading.camera, reading.data, FAMILY_SETTINGS)
+        render(reading.camera, reading.data, settings)
 
     jobs = {"ours": ours}
+    jobs.update({name: lambda settings=settings: ours(settings) for name, settings in PARALLEL_SETTINGS.items()})
     for name, engine in FAMILY_ENGINES:
         jobs[name] = lambda engine=engine: blender_side.render_seconds(scene, engine, True)
     heavy = len(bench.data.shapes) >= HEAVY_SPHERES
@@ -330,6 +335,17 @@ def measure_families(blender_side, read_scene, plan):
                 log(f"    cost of {term}")
                 terms.append(measure_term(term, bench, reading, plan.family_rounds))
     return families, terms
+
+
+def second_worker_target(families):
+    """Issue 22's: a second worker makes every family whose 1-worker render takes >= 0.3 s 1.8x faster."""
+    ratios = {key: e["times"]["ours 1 worker"]["median"] / e["times"]["ours"]["median"]
+              for key, e in families.items() if "ours 1 worker" in e["times"]
+              and e["times"]["ours 1 worker"]["median"] >= 0.3}
+    worst = min(ratios, key=ratios.get) if ratios else None
+    return {"target": "a second worker process: 1-worker / 2-worker time >= 1.8 on every family of >= 0.3 s",
+            "measured": f"worst {worst}: {ratios[worst]:.2f}x" if worst else "no family of >= 0.3 s",
+            "met": (ratios[worst] >= 1.8) if worst else None}
 
 
 def family_targets(families):
@@ -515,7 +531,8 @@ def run(plan, out_dir, docs_dir=None, readme=None):
     results = {"mode": plan.mode, "runs": plan.runs, "machine": info, "rows": rows,
                "hard_case_errors": errors, "verify": verify, "memory": memory,
                "interleaved": interleaved, "families": families, "terms": terms,
-               "targets": targets(rows, memory, interleaved) + family_targets(families), "notes": run_notes(plan),
+               "targets": targets(rows, memory, interleaved) + family_targets(families) + [second_worker_target(families)],
+               "notes": run_notes(plan),
                "chart_scene": list(plan.chart_scene)}
     write_outputs(results, out_dir, docs_dir, readme)
     return results

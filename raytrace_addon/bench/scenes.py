@@ -13,6 +13,8 @@ are one scene (tests/blender/test_bench_scenes.py reads the Blender half back).
 - weekend: Ray Tracing in One Weekend's book-1 final scene (published layout, our
   seed), rotated from the book's y-up to Blender's z-up, one sun.
 - mirrors: the field of 100 spheres with every other sphere a perfect mirror.
+- volume_lit: the random volume with its point light in the middle of the slab, among the
+  spheres: shadow rays go every way from it, and most are long.
 """
 
 from dataclasses import dataclass, field
@@ -177,6 +179,19 @@ def volume_scene(n, nx, ny):
     return BenchScene("volume", n, camera, data, *_segments(n))
 
 
+def lit_volume_scene(n, nx, ny):
+    """The random volume with its point light among the spheres: the slab's middle, moved along z
+    out of any sphere that would hold it."""
+    bench = volume_scene(n, nx, ny)
+    position = np.array([0.0, 0.5 * sum(VOLUME_DEPTHS), 0.0])
+    centres, radii = bench.data.shapes.centre, bench.data.shapes.radius
+    while (np.linalg.norm(centres - position, axis=1) <= radii).any():
+        position[2] += VOLUME_RADIUS
+    lights = Lights.from_list([{"kind": "POINT", "P": VOLUME_P, "position": tuple(position)}])
+    data = SceneData(bench.data.shapes, bench.data.materials, lights, ambient=BACKGROUND, background=BACKGROUND)
+    return BenchScene("volume_lit", n, bench.camera, data, bench.segments, bench.rings)
+
+
 def covered_image_areas(camera, shapes):
     """The spheres' projected areas summed, in image areas (small-angle: pi (R d / depth)^2)."""
     depth = (camera.e - shapes.centre) @ camera.w  # along -w
@@ -280,7 +295,7 @@ def weekend_scene(nx, ny, span=WEEKEND_SPAN, ground="sphere"):
     return BenchScene("weekend", span, camera, data, segments, rings, glass=glass, mirrors=mirrors)
 
 
-FAMILIES = {"field": field_scene, "volume": volume_scene, "mirrors": mirrors_scene,
+FAMILIES = {"field": field_scene, "volume": volume_scene, "volume_lit": lit_volume_scene, "mirrors": mirrors_scene,
             "weekend": lambda span, nx, ny: weekend_scene(nx, ny, span)}
 
 

@@ -13,7 +13,7 @@ import pytest
 pytest.importorskip("bpy")
 
 from raytrace_addon.bench.report import README_BEGIN, README_END, FAMILY_TITLES  # noqa: E402
-from raytrace_addon.bench.runner import QUICK, family_key  # noqa: E402
+from raytrace_addon.bench.runner import PARALLEL_SETTINGS, QUICK, family_key  # noqa: E402
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 # A None entry in sys.modules makes `import matplotlib` raise ImportError, as if it were not installed.
@@ -46,11 +46,14 @@ def test_quick_run_without_matplotlib_writes_every_table(quick_run):
     results = json.loads((out / "results.json").read_text())
     assert set(results["families"]) == {family_key(*spec) for spec in QUICK.families}
     for entry in results["families"].values():
-        assert set(entry["times"]) == {"ours", "Cycles", "Workbench"} and entry["skipped"] == 0
+        assert set(entry["times"]) == {"ours", "Cycles", "Workbench", *PARALLEL_SETTINGS} and entry["skipped"] == 0
         assert all(len(t["times"]) == QUICK.family_rounds for t in entry["times"].values())
     assert {t["term"] for t in results["terms"]} == {"shadows", "mirrors", "glass"}
     markdown = (out / "results.md").read_text()
     assert "![" not in markdown and "Every family, end to end" in markdown
+    # Every family at 1 and 2 worker processes beside 1 and 2 threads of one process.
+    assert "### Worker processes against threads" in markdown
+    assert markdown.count("| random volume with its point light among the spheres |") == 2
     readme = (folder / "README.md").read_text()
     assert readme.startswith("# Title\n") and readme.endswith(f"{README_END}\nafter\n") and "old" not in readme
     for family in FAMILY_TITLES.values():
