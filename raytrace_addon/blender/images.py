@@ -77,12 +77,25 @@ def write_image(name, rgba, data=False):
     return image
 
 
-def save_file(path, rgba, file_format, shown_name=None):
+# The view settings under which a file's 8-bit colour is plain sRGB (our own encoding, core.image).
+PLAIN_VIEW = {"view_transform": "Standard", "look": "None", "exposure": 0.0, "gamma": 1.0, "use_curve_mapping": False}
+
+
+def colour_managed(scene):
+    """Whether `scene`'s colour management turns linear colour into 8 bits otherwise than plain sRGB
+    (a view transform such as Filmic or AgX, a look, exposure, gamma, curves, another display)."""
+    view = scene.view_settings
+    return (scene.display_settings.display_device != "sRGB"
+            or any(getattr(view, key) != value for key, value in PLAIN_VIEW.items()))
+
+
+def save_file(path, rgba, file_format, shown_name=None, scene=None):
     """Write linear RGBA (ny, nx, 4) float32, row 0 at the bottom, as an image file through Blender.
 
     Float formats (EXR, HDR) keep the linear values; the others get 8-bit sRGB,
     converted here a band at a time (as core.image.write_png does), in place in
-    `rgba`, which is therefore consumed. The image datablock made for it is removed.
+    `rgba`, which is therefore consumed; or, given a `scene`, through that scene's own
+    colour management, as F12 writes its files. The image datablock made for it is removed.
     shown_name: the file's name in error messages (default: path).
     """
     shown_name = shown_name or path
@@ -90,7 +103,7 @@ def save_file(path, rgba, file_format, shown_name=None):
     if file_format not in available:
         raise ImageError(f"cannot write {shown_name}: this Blender has no {file_format} writer")
     ny, nx = rgba.shape[:2]
-    float_buffer = file_format in FLOAT_FORMATS
+    float_buffer = file_format in FLOAT_FORMATS or scene is not None
     if not float_buffer:
         for top, band in zip(range(ny, 0, -BAND_ROWS), bands_8bit(rgba)):
             rgba[max(0, top - BAND_ROWS):top] = band[::-1] / np.float32(255.0)  # Blender stores these bytes
@@ -98,8 +111,10 @@ def save_file(path, rgba, file_format, shown_name=None):
     try:
         image.pixels.foreach_set(np.ascontiguousarray(rgba, dtype=np.float32).reshape(-1))
         image.filepath_raw = path
-        if float_buffer:
+        if file_format in FLOAT_FORMATS:
             save_float(image, path, file_format)
+        elif scene is not None:
+            save_colour_managed(image, path, file_format, scene)
         else:
             image.file_format = file_format
             image.save()  # a byte image's bytes as they are
@@ -125,6 +140,19 @@ def save_float(image, path, file_format):
         image.save_render(path, scene=scene)
     finally:
         bpy.data.scenes.remove(scene)
+
+
+def save_colour_managed(image, path, file_format, scene):
+    """Save a float image's linear colour in 8 bits through `scene`'s view and display settings,
+    as F12 writes its output (its file format set to ours meanwhile)."""
+    image.alpha_mode = "PREMUL"
+    settings = scene.render.image_settings
+    kept = settings.file_format, settings.color_mode
+    settings.file_format = file_format  # Blender keeps the colour mode if the format has it
+    try:
+        image.save_render(path, scene=scene)
+    finally:
+        settings.file_format, settings.color_mode = kept
 
 
 def show_in_image_editor(image, window_manager):

@@ -566,6 +566,18 @@ def scene_depsgraph(scene, depsgraph=None):
     return depsgraph
 
 
+def rendered_view_layer(scene, active=None):
+    """The view layer whose picture F12 writes to its output file (measured with write_still in
+    Blender 3.4 and 5.0): with Render Single Layer the active one if it renders, else the last that
+    renders; otherwise the first that renders. A SceneError when none renders (F12 refuses too)."""
+    used = [layer for layer in scene.view_layers if layer.use]
+    if not used:
+        raise SceneError(f"scene '{scene.name}' renders no view layer: every one has Use for Rendering off")
+    if scene.render.use_single_layer and active is not None:
+        return active if active.use else used[-1]
+    return used[0]
+
+
 def own_depsgraph(scene):
     """The evaluated depsgraph of a scene that is not the window's: Blender evaluates it on request
     for a context whose scene and view layer are that scene's (Context.temp_override, Blender 3.2+)."""

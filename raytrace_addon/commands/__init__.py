@@ -51,7 +51,7 @@ def open_blend(path, purpose, resolution=None):
     bpy = require_bpy(purpose)
     try:
         with blender_quiet():
-            bpy.ops.wm.open_mainfile(filepath=os.path.abspath(path), load_ui=False)
+            bpy.ops.wm.open_mainfile(filepath=os.path.abspath(path), load_ui=True)  # the window's view layer, as blender -b
     except RuntimeError as error:
         message = str(error).strip().splitlines()[0]
         raise CommandError(f"cannot open {path}: {message.removeprefix('Error: ')}") from None
@@ -59,7 +59,45 @@ def open_blend(path, purpose, resolution=None):
     if resolution:
         scene.render.resolution_x, scene.render.resolution_y = resolution
         scene.render.resolution_percentage = 100
+    show_as_rendered(bpy, scene, label=path)
     return scene
+
+
+def show_as_rendered(bpy, scene, label):
+    """Make the window's depsgraph of the opened file (a copy in memory, never saved) hold what
+    F12 renders: the view layer F12 writes to its file (blender/scene.rendered_view_layer), objects
+    and collections hidden in the viewport shown (renders go by hide_render and the layer's
+    exclusions), modifiers and subdivision levels as renders use them."""
+    from ..blender.scene import rendered_view_layer
+    from ..core.errors import UserError
+
+    window = bpy.context.window
+    try:
+        layer = rendered_view_layer(scene, bpy.context.view_layer)
+    except UserError as error:
+        raise CommandError(f"{label}: {error}") from None
+    if window is not None and window.view_layer != layer:
+        window.view_layer = layer
+    for obj in scene.objects:
+        if obj.library is None:
+            obj.hide_viewport = False
+            for modifier in obj.modifiers:
+                modifier.show_viewport = modifier.show_render
+                if hasattr(modifier, "render_levels"):
+                    modifier.levels = modifier.render_levels
+    for obj in layer.objects:
+        if obj.hide_get(view_layer=layer):
+            obj.hide_set(False, view_layer=layer)
+    for collection in bpy.data.collections:
+        if collection.library is None:
+            collection.hide_viewport = False
+
+    def show(layer_collection):
+        layer_collection.hide_viewport = False
+        for child in layer_collection.children:
+            show(child)
+
+    show(layer.layer_collection)
 
 
 @contextlib.contextmanager

@@ -44,14 +44,18 @@ def add_arguments(parser):
                              "2 for the demo without bpy)")
 
 
-def film_encoding(file_format):
+def film_encoding(file_format, managed=False):
     """PNG: the film encodes 8 bits as tiles finish (core.film.SRGB8) and our writer takes them as they are;
-    Blender's writers take float32 (converted to 8 bits in place for 8-bit formats)."""
-    return SRGB8 if file_format == "PNG" else LINEAR
+    Blender's writers take float32 (converted to 8 bits in place for 8-bit formats, or by the file's
+    colour management when `managed`)."""
+    return SRGB8 if file_format == "PNG" and not managed else LINEAR
 
 
-def frame_memory(file_format):
-    """(colour bytes of the film, bytes Blender's image adds) per pixel for this output."""
+def frame_memory(file_format, managed=False):
+    """(colour bytes of the film, bytes Blender's image adds) per pixel for this output: a float image
+    and the 8 bits made from it when the file's colour management writes it."""
+    if managed and file_format not in FLOAT_FORMATS:
+        return COLOUR_BYTES[LINEAR], 16 + 4
     if file_format == "PNG":
         return COLOUR_BYTES[SRGB8], 0
     return COLOUR_BYTES[LINEAR], 16 if file_format in FLOAT_FORMATS else 4
@@ -94,9 +98,14 @@ def read_demo(args, memory):
     return read_frame(build_demo_scene(nx, ny), overrides(args, samples), "demo scene", memory)
 
 
-def read_blend(args, memory):
+def read_blend(args, file_format):
+    """(camera, scene data, settings, the scene whose colour management writes the file or None)."""
+    from ..blender.images import colour_managed
+
     scene = open_blend(args.blend, "rendering a .blend file", args.resolution)
-    return read_frame(scene, overrides(args), args.blend, memory)
+    managed = file_format not in FLOAT_FORMATS and colour_managed(scene)
+    return (*read_frame(scene, overrides(args), args.blend, frame_memory(file_format, managed)),
+            scene if managed else None)
 
 
 def read_frame(scene, overrides, label, memory):
@@ -125,11 +134,11 @@ def read_frame(scene, overrides, label, memory):
     return reading.camera, reading.data, settings
 
 
-def write(path, result, file_format, shown_name):
-    if file_format != "PNG":
+def write(path, result, file_format, shown_name, scene=None):
+    if file_format != "PNG" or scene is not None:
         from ..blender.images import save_file
 
-        save_file(path, result.rgba, file_format, shown_name)
+        save_file(path, result.rgba, file_format, shown_name, scene)
         return
     try:
         write_png(path, result.rgba8)
@@ -139,15 +148,18 @@ def write(path, result, file_format, shown_name):
 
 def run(args):
     file_format = check_arguments(args)
-    memory = frame_memory(file_format)
-    camera, data, settings = read_demo(args, memory) if args.blend is None else read_blend(args, memory)
+    if args.blend is None:
+        (camera, data, settings), scene = read_demo(args, frame_memory(file_format)), None
+    else:
+        camera, data, settings, scene = read_blend(args, file_format)
     # Everything is read and checked: the temporary file exists while the frame is traced and written.
     with atomic_output(args.output, FILE_FORMATS, (args.blend,), output_format) as temp:
         with Silent() if args.quiet else Progress("raytrace_addon render") as progress:
-            result = render(camera, data, settings, encoding=film_encoding(file_format), progress=progress.update)
+            result = render(camera, data, settings, encoding=film_encoding(file_format, scene is not None),
+                            progress=progress.update)
         if not args.quiet:
             print(f"raytrace_addon render: writing {args.output}", file=sys.stderr, flush=True)
-        write(temp, result, file_format, args.output)
+        write(temp, result, file_format, args.output, scene)
     for note in result.notes:  # how it was traced, when not as asked (no interpreter for the workers)
         print(f"raytrace_addon render: note: {note}", file=sys.stderr)
     print(f"wrote {args.output}")

@@ -46,6 +46,7 @@ def assert_clean_failure(run, words):
 def blend(tmp_path):
     scene = new_scene(30, 20, monkey=True)
     scene.raytrace.samples = 2  # saved with the file; the command must honour it
+    scene.view_settings.view_transform = "Standard"  # plain sRGB: our own 8-bit writers (another: test_cli_equals_f12)
     path = tmp_path / "scene.blend"
     bpy.ops.wm.save_as_mainfile(filepath=str(path), copy=True)
     return path
