@@ -447,6 +447,11 @@ def light_terms(light_type, colour, energy, exposure, matrix_world, spot_size=No
         return None, [f"light type {light_type} is not supported: it is left out"]
     P = np.asarray(colour, dtype=np.float64)[:3] * float(energy) * 2.0 ** float(exposure) * factor
     position, direction = m[:3, 3].copy(), -m[:3, 2]
+    if light_type != "POINT" and not np.linalg.norm(direction) > 0:
+        # Its object scaled to 0 along its axis: no direction to shine in.
+        return None, ["its object is scaled to 0, so it has no direction: the light is left out"]
+    # Blender stores 180 degrees as float32 pi, a little above float64 pi.
+    angle = min(float(angle), math.pi)
     if not normalize:
         P = P * unnormalized_factor(light_type, m, shape, size, size_y, angle, radius)
     entry = {"kind": light_type, "P": P, "casts_shadow": bool(casts_shadow)}

@@ -552,6 +552,7 @@ class _MeshInstance:
     mesh: int  # index into this read's meshes
     terms: tuple  # the material terms of each material slot (at least one)
     casts_shadow: bool
+    polygons: int  # of the mesh fitted: a geometry-nodes instance's is not its original object's
 
 
 def scene_depsgraph(scene, depsgraph=None):
@@ -662,8 +663,10 @@ class _InstanceWalk:
 
     def light(self, obj, name, matrix):
         entry, notes = light_entry(obj.data, matrix)
-        if entry is not None and not np.isfinite(entry["P"]).all():  # inf energy: NaN pixels
-            entry, notes = None, ["its power is not finite (energy inf): the light is left out"]
+        if entry is not None and not np.isfinite(entry["P"]).all():  # inf or nan energy: NaN pixels
+            colour = ", ".join(f"{c:g}" for c in tuple(obj.data.color)[:3])
+            entry, notes = None, [f"its power is not finite (energy {obj.data.energy:g}, colour ({colour})): "
+                                  "the light is left out"]
         for note in notes:
             self.out.note(f"light '{name}': {note}")
         if entry is not None:
@@ -697,7 +700,7 @@ class _InstanceWalk:
                 self.out.note(f"object '{name}': Blender hides it from {ray_kind} rays; "
                               "the tracer's reflected and refracted rays still see it")
         self.instances.append(_MeshInstance(name, original, matrix, self.meshes[address], tuple(slot_terms),
-                                            bool(getattr(obj, "visible_shadow", True))))
+                                            bool(getattr(obj, "visible_shadow", True)), len(mesh.polygons)))
 
     def find_fits(self, obj, mesh, index):
         """Mesh number `index`'s fits into mesh_fits when known (the cache, or an edit geometry with
@@ -806,7 +809,7 @@ def _placed_spheres(out, rows):
     entries = [({
         "name": instance.name, "object": instance.original, "matrix_world": instance.matrix, "kind": "sphere",
         "inner_radius_fraction": fit.inner_radius_fraction, "outer_radius_fraction": fit.outer_radius_fraction,
-        "faces": fit.faces,
+        "faces": fit.faces, "polygons": instance.polygons,
     }, instance.terms[min(fit.material_index, len(instance.terms) - 1)], instance.casts_shadow)
         for instance, fit in (rows[k] for k in keep)]
     m = len(keep)

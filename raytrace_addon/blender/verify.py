@@ -196,6 +196,9 @@ def shape_model(reading, depsgraph):
     for k, source in enumerate(sources):
         mesh = _mesh_faces(source["object"], depsgraph, cache)
         faces = source.get("faces")
+        if mesh is not None and (len(mesh[0]) != source.get("polygons", len(mesh[0])) or (
+                faces is not None and len(faces) and np.max(faces) >= len(mesh[0]))):
+            mesh = None  # a geometry-nodes instance: its object's own mesh is not the one fitted
         if mesh is None or faces is None:
             face_normals.append(None)
             face_rho.append(None)

@@ -91,8 +91,10 @@ def read_demo(args, memory):
         from ..core.demo import DEMO_GROUND, demo_camera, demo_scene
 
         print("raytrace_addon render: no bpy module: the demo scene through the numpy core alone", file=sys.stderr)
-        check_render_size(nx, ny, colour_bytes=memory[0], extra_bytes_per_pixel=memory[1])
-        return demo_camera(nx, ny), demo_scene(DEMO_GROUND), Settings(**overrides(args, samples))
+        settings = Settings(**overrides(args, samples))
+        check_render_size(nx, ny, colour_bytes=memory[0], extra_bytes_per_pixel=memory[1], samples=settings.samples,
+                          threads=settings.threads)
+        return demo_camera(nx, ny), demo_scene(DEMO_GROUND), settings
     from ..blender.demo import build_demo_scene
 
     return read_frame(build_demo_scene(nx, ny), overrides(args, samples), "demo scene", memory)
@@ -124,7 +126,7 @@ def read_frame(scene, overrides, label, memory):
             settings = scene_settings(scene, overrides, film=True)
         require_spheres(reading)
         check_render_size(reading.camera.nx, reading.camera.ny, colour_bytes=memory[0],
-                          extra_bytes_per_pixel=memory[1])
+                          extra_bytes_per_pixel=memory[1], samples=settings.samples, threads=settings.threads)
     except UserError as error:
         raise CommandError(f"{label}: {error}") from None
     if reading.skipped:

@@ -64,10 +64,11 @@ class RenderResult:
         return self.tiles_done == self.tiles_total
 
 
-def film_buffers(camera, outputs, encoding):
+def film_buffers(camera, outputs, encoding, samples=1, threads=1):
     """The buffers a Film of `outputs` and `encoding` allocates: {name: (shape, dtype, fill)} (a
     perspective camera's origin pass is one point broadcast, no buffer). Refuses unknown names,
-    and a frame that cannot fit in memory."""
+    and a frame that cannot fit in memory with the blocks in flight of `threads` tracing `samples`
+    (limits.working_bytes)."""
     if encoding not in ENCODINGS:
         raise SettingError(f"unknown film encoding {encoding!r}; choose from {ENCODINGS}")
     ny, nx = camera.ny, camera.nx
@@ -75,7 +76,7 @@ def film_buffers(camera, outputs, encoding):
     if unknown:
         raise SettingError(f"unknown render output {unknown[0]!r}; choose from {AUX_OUTPUTS}")
     # A SettingError now, not a MemoryError half-way through allocating.
-    check_render_size(nx, ny, outputs, colour_bytes=COLOUR_BYTES[encoding])
+    check_render_size(nx, ny, outputs, colour_bytes=COLOUR_BYTES[encoding], samples=samples, threads=threads)
     buffers = {"rgba": ((ny, nx, 4), np.float32, 0)} if encoding == LINEAR else {"rgba8": ((ny, nx, 4), np.uint8, 0)}
     for name in outputs:
         if name == "distance":
@@ -99,8 +100,8 @@ class Film:
     memory; the worker pool's hands out views of memory shared with the workers).
     """
 
-    def __init__(self, camera, outputs=(), encoding=LINEAR, tiles_total=0, allocate=filled):
-        buffers = film_buffers(camera, outputs, encoding)
+    def __init__(self, camera, outputs=(), encoding=LINEAR, tiles_total=0, allocate=filled, samples=1, threads=1):
+        buffers = film_buffers(camera, outputs, encoding, samples, threads)
         self.encoding = encoding
         self.outputs = tuple(outputs)
         self.result = RenderResult(tiles_total=tiles_total)

@@ -7,6 +7,7 @@ with the memory the machine has free, so a request that cannot fit is refused in
 one line instead of ending in a MemoryError half-way.
 """
 
+import math
 import os
 
 from .errors import SettingError
@@ -25,10 +26,21 @@ MAX_RESOLUTION = 65536
 # the 3-vectors float64 x 3 (origin costs nothing for a perspective camera; counted anyway).
 PASS_BYTES = {"distance": 8, "object_index": 4, "position": 24, "normal": 24, "origin": 24, "direction": 24}
 
-# An allowance besides the frame: the tiles in flight, Python, numpy and bpy themselves
-# (python -m raytrace_addon render at 7680 x 4320 peaked at 1.19 GiB of resident memory
-# with a 0.5 GiB float32 frame).
-WORKING_BYTES = 512 * 2**20
+# Samples are traced in blocks of about BLOCK_SIDE x BLOCK_SIDE (core/render.py's TileTracer):
+# a block of side BLOCK_SIDE // k pixels at k x k samples a pixel.
+BLOCK_SIDE = 512
+# What a sample of a block in flight takes while it is traced (its rays, hits and shading arrays),
+# besides the frame: at most 578 B measured (tracemalloc's peak less the frame; the demo scene,
+# shadows and mirrors, 1 to 4 samples a pixel, 1 and 2 threads); allowed about twice that.
+BYTES_PER_SAMPLE = 1024
+
+
+def working_bytes(nx, ny, samples=1, threads=1):
+    """Bytes the blocks in flight of an nx x ny render at k = samples take besides the frame: one block
+    a thread, each no larger than the raster. bpy, numpy and Python themselves are already resident:
+    the free memory that is compared with this excludes them."""
+    side = max(1, BLOCK_SIDE // max(1, int(samples)))
+    return max(1, int(threads)) * min(side, nx) * min(side, ny) * int(samples) ** 2 * BYTES_PER_SAMPLE
 
 
 def frame_bytes(nx, ny, outputs=(), colour_bytes=16):
@@ -49,9 +61,12 @@ def memory_limit():
         return None
     factor = {"K": 2**10, "M": 2**20, "G": 2**30}.get(text[-1].upper(), 1)
     try:
-        return int(float(text[:-1] if factor > 1 else text) * factor)
+        value = float(text[:-1] if factor > 1 else text) * factor
     except ValueError:
-        raise SettingError(f"{MEMORY_LIMIT_VARIABLE}={text!r} is not a number of bytes (such as 4G)") from None
+        value = math.nan
+    if not math.isfinite(value) or value < 1:  # inf, nan, 0 and negative sizes are no limit one can meet
+        raise SettingError(f"{MEMORY_LIMIT_VARIABLE}={text!r} is not a positive number of bytes (such as 4G)")
+    return int(value)
 
 
 def available_memory():
@@ -87,7 +102,9 @@ def check_memory(needed, what, available=None):
         raise SettingError(f"{what} needs about {_gib(needed)} of memory, and {_gib(available)} is available")
 
 
-def check_render_size(nx, ny, outputs=(), colour_bytes=16, extra_bytes_per_pixel=0):
-    """Refuse a raster whose buffers cannot fit in memory; say how much it needs."""
-    needed = frame_bytes(nx, ny, outputs, colour_bytes) + nx * ny * extra_bytes_per_pixel + WORKING_BYTES
+def check_render_size(nx, ny, outputs=(), colour_bytes=16, extra_bytes_per_pixel=0, samples=1, threads=1):
+    """Refuse a raster whose buffers and blocks in flight (working_bytes) cannot fit in memory; say how
+    much it needs."""
+    needed = (frame_bytes(nx, ny, outputs, colour_bytes) + nx * ny * extra_bytes_per_pixel
+              + working_bytes(nx, ny, samples, threads))
     check_memory(needed, f"a {nx} x {ny} render")

@@ -18,14 +18,15 @@ from .camera import CameraRays, sphere_raster_bounds
 from .film import LINEAR, Film, film_buffers, filled
 from .hit import MISS
 from .integrator import Integrator
+from .limits import BLOCK_SIDE
 from .shading import light_strata
 from .workers import pool
 from .workers.interpreter import InterpreterError
 
 # Samples across a block: large enough that numpy's per-call cost is shared by many rays and two
 # tile threads seldom wait for each other's Python steps (the GIL), small enough to keep the
-# per-block arrays modest. 256, 384 and 512 measured: docs/speed.md, "Reverted to 512".
-BLOCK_SIDE = 512
+# per-block arrays modest. 256, 384 and 512 measured: docs/speed.md, "Reverted to 512". BLOCK_SIDE = 512
+# is in core/limits.py, whose memory check counts the blocks in flight.
 # What a pixel on a mirror or on glass costs, in pixels whose ray stops at its first hit (its
 # reflected and refracted rays are general rays): an order of magnitude only, for the order of
 # the tiles (docs/speed.md, "Scheduling").
@@ -211,10 +212,11 @@ class TileTracer:
             self.tiles = [self.tiles[k] for k in np.argsort(-costs, kind="stable")]
         self.film_arena = None
         allocate = filled
+        in_flight = (self.samples_per_axis, min(max(1, int(settings.threads)), len(self.tiles)))  # limits.working_bytes
         if settings.processes and pool.enabled and pool.unavailable() is None:
-            self.film_arena = pool.film_arena(film_buffers(camera, self.outputs, encoding))
+            self.film_arena = pool.film_arena(film_buffers(camera, self.outputs, encoding, *in_flight))
             allocate = pool.arena_allocator(self.film_arena)
-        self.film = Film(camera, self.outputs, encoding, len(self.tiles), allocate=allocate)
+        self.film = Film(camera, self.outputs, encoding, len(self.tiles), allocate, *in_flight)
         self.result = self.film.result
         self._renderer = None
         self._job = None

@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .errors import check_choice, check_count, check_flag
-from .limits import MAX_REFLECTION_DEPTH, MAX_SAMPLES, MAX_TRANSMISSION_DEPTH
+from .limits import MAX_REFLECTION_DEPTH, MAX_RESOLUTION, MAX_SAMPLES, MAX_TRANSMISSION_DEPTH
 from .shading import Lights, Materials
 from .solids import KIND_NAMES, Solids
 from .spheres import METHODS, ROBUST, ROOT_METHODS, Shapes
@@ -59,7 +59,7 @@ class Settings:
     """How to trace. samples: k for k x k stratified samples per pixel.
 
     tile_size: the side of a tile in pixels; None: about 512 x 512 samples a
-    tile (512 pixels at 1 sample, 128 at 4 x 4; render.BLOCK_SIDE), so a tile takes about as long
+    tile (512 pixels at 1 sample, 128 at 4 x 4; limits.BLOCK_SIDE); at most a raster's largest side, so a tile takes about as long
     whatever the samples, and progress and Esc come as often.
     """
 
@@ -87,7 +87,8 @@ class Settings:
             "reflection_depth": check_count("reflection_depth", self.reflection_depth, 0, MAX_REFLECTION_DEPTH),
             "transmission_depth": check_count("transmission_depth", self.transmission_depth, 0,
                                               MAX_TRANSMISSION_DEPTH),
-            "tile_size": None if self.tile_size is None else check_count("tile_size", self.tile_size, 1),
+            "tile_size": None if self.tile_size is None else check_count("tile_size", self.tile_size, 1,
+                                                                               MAX_RESOLUTION),
             "threads": check_count("threads", self.threads, 1),
             "processes": check_flag("processes", self.processes),
             "transparent": check_flag("transparent", self.transparent),

@@ -94,6 +94,6 @@ def test_a_light_of_infinite_energy_is_left_out_with_a_note():
         warnings.simplefilter("error")  # no numpy RuntimeWarning either
         result = raytrace_addon.trace_scene(scene)
     assert np.isfinite(result.rgba).all()
-    assert "light 'Flash': its power is not finite (energy inf): the light is left out" in result.reading.notes
+    assert "light 'Flash': its power is not finite (energy inf, colour (1, 1, 1)): the light is left out" in result.reading.notes
     point.data.energy = 1000.0
     assert not np.array_equal(raytrace_addon.trace_scene(scene).rgba, result.rgba)

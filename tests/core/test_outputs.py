@@ -73,7 +73,7 @@ def test_the_memory_limit_variable(monkeypatch):
     with pytest.raises(SettingError, match=r"a 9000 x 9000 render needs about 1.7 GiB of memory, and 1.5 GiB is available"):
         TileTracer(camera(9000, 9000), demo_scene(), Settings())
     monkeypatch.setenv("RAYTRACE_MEMORY_LIMIT", "lots")
-    with pytest.raises(SettingError, match="RAYTRACE_MEMORY_LIMIT='lots' is not a number of bytes"):
+    with pytest.raises(SettingError, match="RAYTRACE_MEMORY_LIMIT='lots' is not a positive number of bytes"):
         available_memory()
 
 
