@@ -446,6 +446,8 @@ def light_terms(light_type, colour, energy, exposure, matrix_world, spot_size=No
     if factor is None:
         return None, [f"light type {light_type} is not supported: it is left out"]
     P = np.asarray(colour, dtype=np.float64)[:3] * float(energy) * 2.0 ** float(exposure) * factor
+    if (P < 0).any():
+        return None, [f"its power is negative (energy {float(energy):g}): the light is left out"]
     position, direction = m[:3, 3].copy(), -m[:3, 2]
     if light_type != "POINT" and not np.linalg.norm(direction) > 0:
         # Its object scaled to 0 along its axis: no direction to shine in.

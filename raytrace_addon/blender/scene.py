@@ -347,6 +347,7 @@ def material_inputs(material):
     of it, a hashable tuple whose first item says which surface it is: ("none",), ("diffuse",
     colour, noted), ("glass", node kind, colour, roughness, ior, noted), ("principled", other
     surface's label or None, base colour, metallic, roughness, F0, transmission, ior, noted), or
+    ("no surface",) for a tree whose Material Output has nothing linked, or
     ("viewport", other surface's label or None, diffuse colour, metallic, roughness, F0) for a
     material without a node tree or without a Principled BSDF in it."""
     if material is None:
@@ -364,6 +365,8 @@ def material_inputs(material):
             inputs = NodeInputs(surface, tree, _MATERIAL_INPUTS)
             return name, ("glass", kind, inputs.value(("Color",), WHITE), inputs.value(("Roughness",), 0.0),
                     inputs.value(("IOR",), 1.5), inputs.noted_values())
+        if surface is None:  # no surface linked to the Material Output (an emptied tree): Cycles renders black
+            return name, ("no surface",)
         principled = surface if kind == "ShaderNodeBsdfPrincipled" else None
         if principled is None:
             principled = next((n for n in tree.nodes if n.bl_idname == "ShaderNodeBsdfPrincipled"), None)
@@ -386,6 +389,9 @@ def material_from_inputs(inputs):
     kind = inputs[0]
     if kind == "none":  # no material: white diffuse
         terms, notes = _opaque(surface_terms(WHITE, 0.0, 1.0, 0.0)), []
+    elif kind == "no surface":
+        terms = _opaque(surface_terms((0.0, 0.0, 0.0), 0.0, 1.0, 0.0))
+        notes = ["its Material Output has no surface linked: black, as Cycles renders it"]
     elif kind == "diffuse":
         _, colour, noted = inputs
         terms, notes = _opaque(surface_terms(colour, 0.0, 1.0, 0.0)), material_note_texts(dict(noted))
@@ -414,7 +420,8 @@ def material_from_inputs(inputs):
 def _other_surface_note(label, used):
     if label is None:
         return []
-    return [f"its surface is a {label}, which the tracer does not model: {used} is used"]
+    article = "an" if label[:1].upper() in "AEIOU" else "a"
+    return [f"its surface is {article} {label}, which the tracer does not model: {used} is used"]
 
 
 def material_terms(material):
@@ -592,6 +599,17 @@ def own_depsgraph(scene):
         return bpy.context.evaluated_depsgraph_get()
 
 
+def scene_notes(scene):
+    """What of the scene as a whole the tracer leaves out: motion blur, libraries whose file is missing."""
+    notes = []
+    if scene.render.use_motion_blur:
+        notes.append("motion blur is on: the tracer renders the frame's own instant, without it")
+    for library in bpy.data.libraries:
+        if getattr(library, "is_missing", False):
+            notes.append(f"library '{library.filepath}' is missing: what the scene links from it is left out")
+    return notes
+
+
 def read_scene(scene, depsgraph=None, camera=None):
     """SceneReading of `scene` through `depsgraph` (default: the context's evaluated one).
 
@@ -653,6 +671,8 @@ class _InstanceWalk:
             self.light(obj, name, matrix)
         elif getattr(obj, "is_holdout", False):
             self.out.skip(name, "a holdout: the tracer has no holdouts")
+        elif getattr(obj, "is_shadow_catcher", False):
+            self.out.skip(name, "a shadow catcher: the tracer has no shadow catchers (nor the shadows it catches)")
         elif not getattr(obj, "visible_camera", True):
             self.out.skip(name, "invisible to camera rays")
         elif kind != "MESH":
@@ -784,7 +804,8 @@ def _reading(scene, camera, out, instances, mesh_fits):
     else:
         materials = Materials(np.zeros((0, 3)))
     background, note = world_colour(scene.world)
-    out.note(note)
+    for text in (note, *scene_notes(scene)):
+        out.note(text)
     sources = tuple(source for source, _, _ in entries)
     data = SceneData(
         shapes, materials, Lights.from_list(out.lights),

@@ -107,9 +107,9 @@ def test_a_surface_the_tracer_does_not_model_is_named(empty_scene):
     ball_with(empty_scene, bare, "Bare", (3.0, 0.0, 0.0))
     read = reading(empty_scene)
     assert notes_of(read, "Glow") == [
-        "material 'Glow': its surface is a Emission, which the tracer does not model: its Principled BSDF is used"]
+        "material 'Glow': its surface is an Emission, which the tracer does not model: its Principled BSDF is used"]
     assert notes_of(read, "Bare") == [
-        "material 'Bare': its surface is a Emission, which the tracer does not model: its viewport colour is used"]
+        "material 'Bare': its surface is an Emission, which the tracer does not model: its viewport colour is used"]
     np.testing.assert_allclose(read.data.materials.kd[1], (0.1, 0.2, 0.3), atol=FLOAT32)
 
 

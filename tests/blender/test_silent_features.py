@@ -1,0 +1,75 @@
+"""Scene features that changed the picture without a word (issue 21, cases 8 and 9), on real scenes:
+an emptied node tree renders black, as Cycles renders it; a shadow catcher is skipped with its
+reason; negative light energy, motion blur and a missing linked library each get a note."""
+
+import math
+
+import numpy as np
+import pytest
+
+bpy = pytest.importorskip("bpy")
+
+from conftest import add_camera, add_light, add_uv_sphere  # noqa: E402
+
+import raytrace_addon  # noqa: E402
+
+pytestmark = pytest.mark.usefixtures("registered")
+
+
+def lit_sphere(scene):
+    scene.render.resolution_x, scene.render.resolution_y = 16, 16
+    add_camera(scene, (0.0, -6.0, 0.0), (math.pi / 2, 0.0, 0.0))
+    add_light(scene, "SUN", "Sun", rotation=(math.radians(60.0), 0.0, 0.0), energy=3.0)
+    return add_uv_sphere(scene, "Ball", radius=1.5)
+
+
+def test_an_emptied_node_tree_renders_black(empty_scene):
+    ball = lit_sphere(empty_scene)
+    material = bpy.data.materials.new("Emptied")
+    if material.node_tree is None:  # Blender before 5.0 makes the tree on request
+        material.use_nodes = True
+    material.node_tree.nodes.clear()
+    material.diffuse_color = (1.0, 1.0, 1.0, 1.0)  # the viewport colour, which was rendered
+    ball.data.materials.append(material)
+    result = raytrace_addon.trace_scene(empty_scene, outputs=("object_index",))
+    on_ball = result.object_index >= 0
+    assert on_ball.sum() > 50
+    assert np.all(result.rgba[on_ball][:, :3] == 0.0)
+    assert "material 'Emptied': its Material Output has no surface linked: black, as Cycles renders it" \
+        in result.reading.notes
+
+
+def test_a_shadow_catcher_is_skipped_with_its_reason(empty_scene):
+    lit_sphere(empty_scene)
+    catcher = add_uv_sphere(empty_scene, "Catcher", location=(0.0, 2.0, -2.0), radius=1.0)
+    catcher.is_shadow_catcher = True
+    result = raytrace_addon.trace_scene(empty_scene)
+    assert ("Catcher", "a shadow catcher: the tracer has no shadow catchers (nor the shadows it catches)") \
+        in result.reading.skipped
+
+
+def test_negative_energy_and_motion_blur_are_noted(empty_scene):
+    lit_sphere(empty_scene)
+    add_light(empty_scene, "POINT", "Dark", location=(2.0, -2.0, 2.0), energy=-500.0)
+    empty_scene.render.use_motion_blur = True
+    notes = raytrace_addon.trace_scene(empty_scene).reading.notes
+    assert "light 'Dark': its power is negative (energy -500): the light is left out" in notes
+    assert "motion blur is on: the tracer renders the frame's own instant, without it" in notes
+
+
+def test_a_missing_library_is_noted(empty_scene, tmp_path):
+    library = tmp_path / "library.blend"
+    lit_sphere(empty_scene)
+    shared = add_uv_sphere(empty_scene, "Shared", location=(2.0, 0.0, 0.0), radius=0.5)
+    bpy.data.libraries.write(str(library), {shared}, fake_user=True)
+    bpy.data.objects.remove(shared)
+    with bpy.data.libraries.load(str(library), link=True) as (_, target):
+        target.objects = ["Shared"]
+    empty_scene.collection.objects.link(target.objects[0])
+    blend = tmp_path / "scene.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(blend))
+    library.unlink()
+    bpy.ops.wm.open_mainfile(filepath=str(blend))
+    notes = raytrace_addon.trace_scene(bpy.context.scene).reading.notes
+    assert any(note.startswith("library '") and note.endswith("is missing: what the scene links from it is left out")
+               for note in notes), notes
