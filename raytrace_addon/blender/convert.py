@@ -422,6 +422,15 @@ SPHERE_LIGHTS_FROM = (4, 0, 0)
 SOFT_FALLOFF_FROM = (4, 1, 0)
 
 
+def _left_out(light_type, P, energy, direction):
+    """Why a light is left out whole (a note), or None."""
+    if (P < 0).any():
+        return f"its power is negative (energy {float(energy):g}): the light is left out"
+    if light_type != "POINT" and not np.linalg.norm(direction) > 0:  # its object scaled to 0 along its axis
+        return "its object is scaled to 0, so it has no direction: the light is left out"
+    return None
+
+
 def light_terms(light_type, colour, energy, exposure, matrix_world, spot_size=None, spot_blend=None,
                 shape="SQUARE", size=0.0, size_y=0.0, angle=0.0, radius=0.0, casts_shadow=True,
                 spread=math.pi, soft_falloff=None, normalize=True, factors=None, blender_version=None):
@@ -446,14 +455,10 @@ def light_terms(light_type, colour, energy, exposure, matrix_world, spot_size=No
     if factor is None:
         return None, [f"light type {light_type} is not supported: it is left out"]
     P = np.asarray(colour, dtype=np.float64)[:3] * float(energy) * 2.0 ** float(exposure) * factor
-    if (P < 0).any():
-        return None, [f"its power is negative (energy {float(energy):g}): the light is left out"]
     position, direction = m[:3, 3].copy(), -m[:3, 2]
-    if light_type != "POINT" and not np.linalg.norm(direction) > 0:
-        # Its object scaled to 0 along its axis: no direction to shine in.
-        return None, ["its object is scaled to 0, so it has no direction: the light is left out"]
-    # Blender stores 180 degrees as float32 pi, a little above float64 pi.
-    angle = min(float(angle), math.pi)
+    left_out = _left_out(light_type, P, energy, direction)
+    if left_out:
+        return None, [left_out]
     if not normalize:
         P = P * unnormalized_factor(light_type, m, shape, size, size_y, angle, radius)
     entry = {"kind": light_type, "P": P, "casts_shadow": bool(casts_shadow)}
@@ -462,7 +467,7 @@ def light_terms(light_type, colour, energy, exposure, matrix_world, spot_size=No
     version = None if blender_version is None else tuple(blender_version)[:3]
     old = version is not None and version < SPHERE_LIGHTS_FROM  # None: the newest Blender's rules
     if light_type == "SUN":
-        entry.update(direction=direction, angle=float(angle))
+        entry.update(direction=direction, angle=min(float(angle), math.pi))  # 180 deg: float32 pi > pi
         if old:  # Cycles 3.x: the sun's cone delivers its mean cosine (1 + cos a) / 2 of the strength
             entry["P"] = P * 0.5 * (1.0 + math.cos(0.5 * float(angle)))
         return entry, notes

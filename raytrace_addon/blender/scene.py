@@ -20,6 +20,7 @@ from .convert import (
     WHITE, SceneError, camera_frame, glass_terms, image_window, light_terms, material_note_texts, principled_f0,
     projection_of, render_size, summarised_notes, surface_terms,
 )
+from ..core.face_materials import FaceMaterials
 from ..core.solids import KIND_NAMES, Solids
 from .fitting import MeshArrays, NotASphere, fit_meshes, world_shapes
 from .solid_fitting import SKIPPED, NotASolid, SolidFits, decide_solid, world_part
@@ -411,6 +412,9 @@ def material_from_inputs(inputs):
         _, other, colour, metallic, roughness, f0 = inputs
         terms = _opaque(surface_terms(colour, metallic, roughness, f0))
         notes = _other_surface_note(other, "its viewport colour")
+    if not all(np.isfinite(value).all() for value in terms.values()):  # a nan or inf colour: nan pixels
+        terms = _opaque(surface_terms((0.0, 0.0, 0.0), 0.0, 1.0, 0.0))
+        notes = ["its values are not all finite (a nan or inf colour, metallic, roughness or IOR): traced black"]
     for value in terms.values():
         if isinstance(value, np.ndarray):
             value.setflags(write=False)
@@ -560,6 +564,7 @@ class _MeshInstance:
     terms: tuple  # the material terms of each material slot (at least one)
     casts_shadow: bool
     polygons: int  # of the mesh fitted: a geometry-nodes instance's is not its original object's
+    face_data: tuple = None  # (normals, centres, material indices) of its faces when they wear several materials
 
 
 def scene_depsgraph(scene, depsgraph=None):
@@ -649,6 +654,7 @@ class _InstanceWalk:
         self.pending = {}  # geometry key -> (the meshes of that geometry, MeshArrays), each geometry fitted once
         self.terms = {}  # material address (0: none) -> (kd, ks, p, km): spheres often share materials
         self.instances = []
+        self.face_cache = {}  # evaluated mesh address -> _face_data
         self.seen = set()
 
     def read(self, instance):
@@ -719,8 +725,10 @@ class _InstanceWalk:
             if not getattr(obj, f"visible_{ray_kind}", True):
                 self.out.note(f"object '{name}': Blender hides it from {ray_kind} rays; "
                               "the tracer's reflected and refracted rays still see it")
+        face_data = _face_data(mesh, self.face_cache) if len({id(terms) for terms in slot_terms}) > 1 else None
         self.instances.append(_MeshInstance(name, original, matrix, self.meshes[address], tuple(slot_terms),
-                                            bool(getattr(obj, "visible_shadow", True)), len(mesh.polygons)))
+                                            bool(getattr(obj, "visible_shadow", True)), len(mesh.polygons),
+                                            face_data))
 
     def find_fits(self, obj, mesh, index):
         """Mesh number `index`'s fits into mesh_fits when known (the cache, or an edit geometry with
@@ -811,8 +819,48 @@ def _reading(scene, camera, out, instances, mesh_fits):
         shapes, materials, Lights.from_list(out.lights),
         ambient=background, background=background, names=tuple(s["name"] for s in sources),
         casts_shadow=np.array([casts for _, _, casts in entries], dtype=bool), solids=solids,
+        face_materials=_face_materials(shapes, sources[:len(shapes)]),
     )
     return SceneReading(camera, data, list(out.skipped.items()), sources, out.notes, tuple(out.light_names))
+
+
+def _face_data(mesh, cache):
+    """(normals, centres, material indices) of a mesh's faces, read once a read (face_materials)."""
+    key = mesh.as_pointer()
+    if key not in cache:
+        n = len(mesh.polygons)
+        cache[key] = (_read(mesh.polygons, "normal", n, 3, np.float32).astype(np.float64),
+                      _read(mesh.polygons, "center", n, 3, np.float32).astype(np.float64),
+                      _read(mesh.polygons, "material_index", n, 1, np.int32))
+    return cache[key]
+
+
+def _face_materials(shapes, sources):
+    """core FaceMaterials of the spheres whose part's faces wear more than one material: each face's
+    plane in the shape's unit frame, u = M^-1 (x - c), and its material (core/face_materials.py)."""
+    objects, start, normals, heights, rows, extra = [], [0], [], [], [], {}
+    for k, source in enumerate(sources):
+        if source["face_data"] is None:
+            continue
+        normal, centre, index = (array[source["faces"]] for array in source["face_data"])
+        terms = [source["slot_terms"][i] for i in np.minimum(index, len(source["slot_terms"]) - 1)]
+        if len({id(t) for t in terms}) < 2:
+            continue
+        world = np.asarray(source["matrix_world"], dtype=np.float64)
+        a_matrix = shapes.inverse[k] @ world[:3, :3]  # local -> unit: x_u = A x + a
+        offset = shapes.inverse[k] @ (world[:3, 3] - shapes.centre[k])
+        unit = normal @ np.linalg.inv(a_matrix)  # normals go by A^-T
+        unit /= np.maximum(np.linalg.norm(unit, axis=1), 1e-300)[:, None]
+        objects.append(k)
+        normals.append(unit)
+        heights.append(np.einsum("ij,ij->i", unit, centre @ a_matrix.T + offset))
+        rows.extend(extra.setdefault(id(t), (len(extra), t))[0] for t in terms)
+        start.append(start[-1] + len(terms))
+    if not objects:
+        return None
+    table = [t for _, t in sorted(extra.values(), key=lambda item: item[0])]
+    materials = Materials(**{key: np.array([t[key] for t in table], dtype=np.float64) for key in MATERIAL_FIELDS})
+    return FaceMaterials(objects, start, np.concatenate(normals), np.concatenate(heights), rows, materials)
 
 
 def _placed_spheres(out, rows):
@@ -830,7 +878,8 @@ def _placed_spheres(out, rows):
     entries = [({
         "name": instance.name, "object": instance.original, "matrix_world": instance.matrix, "kind": "sphere",
         "inner_radius_fraction": fit.inner_radius_fraction, "outer_radius_fraction": fit.outer_radius_fraction,
-        "faces": fit.faces, "polygons": instance.polygons,
+        "faces": fit.faces, "polygons": instance.polygons, "face_data": instance.face_data,
+        "slot_terms": instance.terms,
     }, instance.terms[min(fit.material_index, len(instance.terms) - 1)], instance.casts_shadow)
         for instance, fit in (rows[k] for k in keep)]
     m = len(keep)

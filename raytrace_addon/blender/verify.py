@@ -183,6 +183,15 @@ def _measure_part(shapes, k, source, mesh, singular):
     return unit, own, rho, outer, problem
 
 
+def _fitted_mesh(mesh, source):
+    """_mesh_faces of a shape's object if it is the mesh its sphere was fitted to, else None (a
+    geometry-nodes instance's mesh is not its instancer's own; then the fit's bounds apply)."""
+    faces = source.get("faces")
+    if mesh is None or len(mesh[0]) != source.get("polygons", len(mesh[0])):
+        return None
+    return None if faces is not None and len(faces) and np.max(faces) >= len(mesh[0]) else mesh
+
+
 def shape_model(reading, depsgraph):
     """ShapeModel of a SceneReading's shapes, each measured against its own mesh part."""
     shapes = reading.data.shapes
@@ -194,11 +203,8 @@ def shape_model(reading, depsgraph):
     face_normals, face_rho, parts, normal_slack, off_mesh = [], [], [], np.zeros(n), []
     cache = {}
     for k, source in enumerate(sources):
-        mesh = _mesh_faces(source["object"], depsgraph, cache)
+        mesh = _fitted_mesh(_mesh_faces(source["object"], depsgraph, cache), source)
         faces = source.get("faces")
-        if mesh is not None and (len(mesh[0]) != source.get("polygons", len(mesh[0])) or (
-                faces is not None and len(faces) and np.max(faces) >= len(mesh[0]))):
-            mesh = None  # a geometry-nodes instance: its object's own mesh is not the one fitted
         if mesh is None or faces is None:
             face_normals.append(None)
             face_rho.append(None)

@@ -18,6 +18,7 @@ import numpy as np
 
 from . import vectors
 from .aggregate import Aggregate
+from .face_materials import hit_material_rows
 from .rays import ParallelRays, RaysToPoint, SurfaceRays
 from .shading import (SUN, blinn_phong, lambert, light_directions, light_P, mirror_direction, refraction,
                       sample_light)
@@ -101,6 +102,7 @@ class Surface:
     d: np.ndarray
     kd: np.ndarray
     uv: np.ndarray = None
+    m: np.ndarray = None  # each hit's row in the scene's material table (its face's, or k)
 
 
 @dataclass
@@ -134,8 +136,9 @@ class Integrator:
         self.settings = settings
         self.aggregate = aggregate or Aggregate(scene.shapes, settings.root_method, settings.float_type,
                                                 shadow_casters=scene.casts_shadow, solids=scene.solids)
-        self.shiny = (scene.materials.ks > 0).any(axis=1)  # shapes with a Blinn-Phong highlight
-        self.highlights = settings.specular and scene.materials.has_specular
+        self.materials = scene.material_table  # indexed by each hit's material row, Surface.m
+        self.shiny = (self.materials.ks > 0).any(axis=1)  # materials with a Blinn-Phong highlight
+        self.highlights = settings.specular and self.materials.has_specular
 
     def shade(self, rays, hit, depth=0, transmissions=0, light_samples=None, recorder=NO_RECORDER):
         """Colour (n, 3) of rays with their nearest hits: the lecture's
@@ -158,7 +161,7 @@ class Integrator:
         recorder.surface(surface, L)
         for light in range(len(self.scene.lights)):
             self.add_light(L, surface, light, recorder)
-        if self.scene.materials.has_mirror or self.scene.materials.has_glass:
+        if self.materials.has_mirror or self.materials.has_glass:
             rows_depth = np.broadcast_to(depth, len(rays))[rows]
             self.add_bounces(L, surface, rows_depth, np.broadcast_to(transmissions, len(rays))[rows], recorder)
         recorder.total(L)
@@ -180,8 +183,9 @@ class Integrator:
             uv = light_samples if whole else light_samples[rows]
         # Shade the side the ray sees (the camera may be inside a sphere, a ray inside glass).
         n, sees_outside = here.facing(d)
-        kd = vectors.rows(self.scene.materials.kd, here.object_index)
-        return Surface(here.object_index, here.position, n, here.normal, sees_outside, d, kd, uv)
+        m = hit_material_rows(self.scene, here.object_index, here.position)
+        kd = vectors.rows(self.materials.kd, m)
+        return Surface(here.object_index, here.position, n, here.normal, sees_outside, d, kd, uv, m)
 
     def ambient(self, s):
         """The ambient term kd Ia."""
@@ -273,10 +277,10 @@ class Integrator:
     def blinn_phong(self, s, a):
         """ks P max(0, n . h)^p on the lit rows whose ks > 0 (elsewhere it is exactly 0: n . h is
         finite where n . l > 0): (those rows' positions in a.lit, the rows, their highlights)."""
-        materials = self.scene.materials
-        glossy = np.flatnonzero(self.shiny[s.k[a.lit]])
+        materials = self.materials
+        glossy = np.flatnonzero(self.shiny[s.m[a.lit]])
         rows = a.lit[glossy]
-        k = s.k[rows]
+        k = s.m[rows]
         P = np.broadcast_to(a.P[0], (len(rows), 3)) if a.sun else vectors.rows(a.P, rows)
         highlight = blinn_phong(vectors.rows(materials.ks, k), materials.p[k], P, vectors.rows(s.n, rows),
                                 vectors.rows(a.l, rows), -vectors.rows(s.d, rows))
@@ -285,7 +289,7 @@ class Integrator:
     def add_bounces(self, L, s, depth, transmissions, recorder):
         """The mirror and glass terms: the colours the reflected and refracted rays see, weighted, added to L."""
         bounces = secondary_bounces(self.scene, self.settings, s.p, s.d, s.n, s.n_out, s.k, s.sees_outside,
-                                    depth, transmissions)
+                                    depth, transmissions, s.m)
         if bounces is None:
             return
         bounce, skip, weight, to_row, bounce_depth, bounce_transmissions = bounces
@@ -310,21 +314,23 @@ def shade(scene, settings, rays, hit, depth=0, transmissions=0, light_samples=No
     return Integrator(scene, settings).shade(rays, hit, depth, transmissions, light_samples)
 
 
-def secondary_bounces(scene, settings, p, d, n, n_out, k, sees_outside, depth, transmissions):
+def secondary_bounces(scene, settings, p, d, n, n_out, k, sees_outside, depth, transmissions, m=None):
     """The rays that leave these hits, as one batch: mirror and glass reflections, glass refractions.
 
     Whitted's scheme: a mirror reflects km; glass of weight w reflects w F kr
     and refracts w (1 - F) kt (glass_terms). A reflection counts against
     reflection_depth, a refraction against transmission_depth. Returns (rays,
     skip, weight (m, 3), row of each ray, its depth, its transmissions), or
-    None when no ray goes on.
+    None when no ray goes on. k: each row's shape (the one its rays skip); m: its material row
+    (face_materials.hit_material_rows; default k).
     """
-    materials = scene.materials
+    m = k if m is None else m
+    materials = scene.material_table
     # Only rows on a mirror or on glass send rays on (the One Weekend ground, most hits, does not).
     bounces_off = (materials.km > 0).any(axis=1) | (materials.transmission > 0)
-    on = np.flatnonzero(bounces_off[k])
-    reflect_weight = vectors.rows(materials.km, k[on])
-    refract_rows, refracted, refract_weight = refraction_terms(scene, settings, d, n, k, sees_outside, transmissions,
+    on = np.flatnonzero(bounces_off[m])
+    reflect_weight = vectors.rows(materials.km, m[on])
+    refract_rows, refracted, refract_weight = refraction_terms(scene, settings, d, n, m, sees_outside, transmissions,
                                                           on, reflect_weight)
     reflecting = np.flatnonzero((vectors.largest(reflect_weight) > 0) & (depth[on] < settings.reflection_depth))
     reflect_rows = on[reflecting]
@@ -344,7 +350,7 @@ def secondary_bounces(scene, settings, p, d, n, n_out, k, sees_outside, depth, t
     return (rays, skip, weight, to_row, depth[to_row] + is_reflected, transmissions[to_row] + ~is_reflected)
 
 
-def refraction_terms(scene, settings, d, n, k, sees_outside, transmissions, on, reflect_weight):
+def refraction_terms(scene, settings, d, n, m, sees_outside, transmissions, on, reflect_weight):
     """Glass among the rows `on`: its Fresnel reflection w F kr added to reflect_weight (in place),
     and its refracted rays (rows, directions, weights w (1 - F) kt) that go on.
 
@@ -352,9 +358,9 @@ def refraction_terms(scene, settings, d, n, k, sees_outside, transmissions, on, 
     The glass is entered where the ray sees the outside (d . n_out < 0), so the relative index is
     IOR there and 1 / IOR inside.
     """
-    materials = scene.materials
+    materials = scene.material_table
     none = np.zeros(0, dtype=np.intp)
-    k_on = k[on]
+    k_on = m[on]
     glass = np.flatnonzero(materials.transmission[k_on] > 0) if materials.has_glass else none
     if len(glass) == 0:
         return none, None, None

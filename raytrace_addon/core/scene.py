@@ -9,6 +9,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .errors import check_choice, check_count, check_flag
+from .face_materials import FaceMaterials, material_table
 from .limits import MAX_REFLECTION_DEPTH, MAX_RESOLUTION, MAX_SAMPLES, MAX_TRANSMISSION_DEPTH
 from .shading import Lights, Materials
 from .solids import KIND_NAMES, Solids
@@ -28,6 +29,7 @@ class SceneData:
     names: tuple = ()
     casts_shadow: np.ndarray = None  # (n,) bool per object; None: every object casts shadows
     solids: Solids = None  # None: none
+    face_materials: FaceMaterials = None  # None: every object wears one material
 
     def __post_init__(self):
         if self.solids is None:
@@ -42,6 +44,15 @@ class SceneData:
         if not self.names:
             self.names = tuple(f"sphere_{k}" for k in range(len(self.shapes))) + tuple(
                 f"{KIND_NAMES[int(kind)]}_{s}" for s, kind in enumerate(self.solids.kind))
+
+    @property
+    def material_table(self):
+        """The materials a hit's row (face_materials.hit_material_rows) indexes: the objects', then
+        their faces' own; `materials` itself when every object wears one."""
+        table = self.__dict__.get("_material_table")
+        if table is None:
+            table = self.__dict__["_material_table"] = material_table(self.materials, self.face_materials)
+        return table
 
     @property
     def n_objects(self):

@@ -73,3 +73,16 @@ def test_a_missing_library_is_noted(empty_scene, tmp_path):
     notes = raytrace_addon.trace_scene(bpy.context.scene).reading.notes
     assert any(note.startswith("library '") and note.endswith("is missing: what the scene links from it is left out")
                for note in notes), notes
+
+
+def test_a_nan_colour_is_traced_black_with_a_note(empty_scene):
+    ball = lit_sphere(empty_scene)
+    material = bpy.data.materials.new("NotANumber")
+    material.diffuse_color = (float("nan"), 0.5, 0.5, 1.0)
+    if material.node_tree is None:
+        material.use_nodes = True
+    material.node_tree.nodes["Principled BSDF"].inputs["Base Color"].default_value = (float("nan"), 0.5, 0.5, 1.0)
+    ball.data.materials.append(material)
+    result = raytrace_addon.trace_scene(empty_scene)
+    assert np.isfinite(result.rgba).all()
+    assert any(note.startswith("material 'NotANumber': its values are not all finite") for note in result.reading.notes)
