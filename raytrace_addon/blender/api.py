@@ -10,7 +10,7 @@ import bpy
 import numpy as np
 
 from ..core import AUX_OUTPUTS, LINEAR, Camera, render
-from ..core.errors import SettingTypeError
+from ..core.errors import SettingError, SettingTypeError
 from ..core.film import FramePasses, record_outputs
 from .convert import SETTING_NAMES, check_setting_names, resolve_settings, scene_setting_keys  # noqa: F401  (API)
 from .scene import SceneError, SceneReading, read_scene
@@ -83,13 +83,30 @@ def require_spheres(reading):
 def resolve_scene(scene, depsgraph=None):
     """`scene`, or the context's when None; a TypeError naming the argument for anything but a Scene."""
     if scene is None:
-        scene = bpy.context.scene
+        scene = getattr(bpy.context, "scene", None)
+        if scene is None:
+            raise SettingTypeError("no scene given and the context has none: pass scene=bpy.data.scenes['Scene']")
     if not isinstance(scene, bpy.types.Scene):
         raise SettingTypeError(f"scene must be a bpy.types.Scene such as bpy.data.scenes['Scene'], "
                                f"not {type(scene).__name__} {scene!r}")
+    try:
+        scene.name
+    except ReferenceError:  # bpy.data.scenes.remove(scene) leaves the Python object behind
+        raise SettingError("scene was removed from bpy.data: pass a scene that exists") from None
     if depsgraph is not None and not isinstance(depsgraph, bpy.types.Depsgraph):
         raise SettingTypeError(f"depsgraph must be a bpy.types.Depsgraph or None, not {type(depsgraph).__name__}")
     return scene
+
+
+def output_names(outputs):
+    """outputs as a tuple of pass names: one name ("distance") is one pass, not its letters."""
+    if isinstance(outputs, str):
+        return (outputs,)
+    try:
+        return tuple(outputs)
+    except TypeError:
+        raise SettingTypeError(f"outputs must be pass names such as ('distance', 'normal') or (), "
+                               f"not {type(outputs).__name__} {outputs!r}") from None
 
 
 def trace_scene(scene=None, depsgraph=None, outputs=AUX_OUTPUTS, encoding=LINEAR, **settings):
@@ -104,7 +121,7 @@ def trace_scene(scene=None, depsgraph=None, outputs=AUX_OUTPUTS, encoding=LINEAR
     """
     scene = resolve_scene(scene, depsgraph)
     chosen = scene_settings(scene, settings)
-    outputs = tuple(outputs)
+    outputs = output_names(outputs)
     recorded = record_outputs(outputs)
     reading = read_scene(scene, depsgraph)
     result = render(reading.camera, reading.data, chosen, outputs=recorded, encoding=encoding)

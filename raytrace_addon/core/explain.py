@@ -360,6 +360,8 @@ def explain_ray(scene, origin, end, settings=None, camera=None, notes=()):
     settings = _settings(settings)
     origin = np.asarray(origin, dtype=np.float64).reshape(3)
     end = np.asarray(end, dtype=np.float64).reshape(3)
+    if not (np.isfinite(origin).all() and np.isfinite(end).all()):
+        raise SettingError("a ray needs a finite origin and end point (no nan or inf)")
     d = end - origin
     length = float(np.linalg.norm(d))
     if not (np.isfinite(length) and length > 0):

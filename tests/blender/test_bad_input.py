@@ -108,3 +108,34 @@ def test_a_huge_tile_size_is_a_value_error():
     scene = new_scene(24, 16)
     with pytest.raises(ValueError, match="tile_size must be at most 65536"):
         raytrace_addon.trace_scene(scene, tile_size=10**12)
+
+
+# Case 19: the API's arguments, each refused or read in the words a user expects.
+
+def test_one_output_name_is_one_pass_and_none_is_refused():
+    scene = new_scene(24, 16)
+    result = raytrace_addon.trace_scene(scene, outputs="distance")
+    assert result.distance.shape == (16, 24) and result.normal is None
+    with pytest.raises(TypeError, match=r"outputs must be pass names such as \('distance', 'normal'\) or \(\), not NoneType"):
+        raytrace_addon.trace_scene(scene, outputs=None)
+
+
+def test_a_removed_scene_and_a_context_without_one():
+    new_scene(24, 16)
+    other = bpy.data.scenes.new("Other")
+    bpy.data.scenes.remove(other)
+    with pytest.raises(SettingError, match="scene was removed from bpy.data"):
+        raytrace_addon.trace_scene(other)
+    with bpy.context.temp_override(scene=None) if hasattr(bpy.context, "temp_override") else pytest.skip("3.2+"):
+        if bpy.context.scene is not None:
+            pytest.skip("this Blender keeps a scene in an overridden context")
+        with pytest.raises(TypeError, match="no scene given and the context has none"):
+            raytrace_addon.trace_scene()
+
+
+# Case 18: a ray of NaN is not "an end point equal to its origin".
+
+def test_explain_a_ray_of_nan(capsys):
+    status = main(["explain", "--ray", "0", "0", "nan", "0", "1", "0"])
+    err = capsys.readouterr().err
+    assert status == 1 and "a ray needs a finite origin and end point (no nan or inf)" in err, err
