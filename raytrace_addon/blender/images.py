@@ -4,6 +4,12 @@ Everything here takes arrays over the ny x nx raster with row 0 at the bottom,
 which is also Blender's pixel order, so no flipping happens anywhere.
 """
 
+import contextlib
+import errno
+import os
+import sys
+import tempfile
+
 import bpy
 import numpy as np
 
@@ -108,21 +114,66 @@ def save_file(path, rgba, file_format, shown_name=None, scene=None):
         for top, band in zip(range(ny, 0, -BAND_ROWS), bands_8bit(rgba)):
             rgba[max(0, top - BAND_ROWS):top] = band[::-1] / np.float32(255.0)  # Blender stores these bytes
     image = bpy.data.images.new(".raytrace_addon output", nx, ny, alpha=True, float_buffer=float_buffer)
+    said = []  # what Blender's writers print on stderr, kept for our one line
     try:
         image.pixels.foreach_set(np.ascontiguousarray(rgba, dtype=np.float32).reshape(-1))
         image.filepath_raw = path
-        if file_format in FLOAT_FORMATS:
-            save_float(image, path, file_format)
-        elif scene is not None:
-            save_colour_managed(image, path, file_format, scene)
-        else:
-            image.file_format = file_format
-            image.save()  # a byte image's bytes as they are
+        with stderr_kept(said):
+            if file_format in FLOAT_FORMATS:
+                save_float(image, path, file_format)
+            elif scene is not None:
+                save_colour_managed(image, path, file_format, scene)
+            else:
+                image.file_format = file_format
+                image.save()  # a byte image's bytes as they are
     except RuntimeError as error:
-        message = str(error).strip().splitlines()[0] if str(error).strip() else "Blender could not save it"
-        raise ImageError(f"cannot write {shown_name}: {message.removeprefix('Error: ')}") from None
+        raise ImageError(f"cannot write {shown_name}: {write_failure(str(error), said, path)}") from None
     finally:
         bpy.data.images.remove(image)
+    if any(NO_SPACE in line for line in said) or disk_full(path):
+        # Blender's BMP, Targa and WebP writers leave a cut file without an error on a full disk.
+        raise ImageError(f"cannot write {shown_name}: {NO_SPACE}")
+
+
+NO_SPACE = os.strerror(errno.ENOSPC)
+
+
+def disk_full(path):
+    """Whether the file system of `path` has no block left for us (root may use the reserved ones)."""
+    try:
+        info = os.statvfs(os.path.dirname(os.path.abspath(path)))
+    except (AttributeError, OSError):  # no statvfs (Windows): the writers' own errors only
+        return False
+    return (info.f_bfree if os.geteuid() == 0 else info.f_bavail) == 0
+
+
+def write_failure(message, said, path):
+    """The reason of a failed save, in one line: the disk being full if it is (or Blender's writer
+    printed so), else Blender's own words ('internal error, see console' replaced by what it printed)."""
+    if any(NO_SPACE in line for line in said) or disk_full(path):
+        return NO_SPACE
+    message = (message.strip().splitlines() or ["Blender could not save it"])[0].removeprefix("Error: ")
+    printed = [line.strip() for line in said if line.strip()]
+    if "see console" in message and printed:
+        message = f"Blender could not write it ({printed[-1]})"
+    return message
+
+
+@contextlib.contextmanager
+def stderr_kept(lines):
+    """Lines written to the process's stderr (fd 2: Blender's C code) during the block, appended to
+    `lines` instead of shown: the command line says one line of its own."""
+    sys.stderr.flush()
+    saved = os.dup(2)
+    with tempfile.TemporaryFile() as kept:
+        os.dup2(kept.fileno(), 2)
+        try:
+            yield
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            kept.seek(0)
+            lines.extend(kept.read().decode("utf-8", "replace").splitlines())
 
 
 def save_float(image, path, file_format):

@@ -246,20 +246,24 @@ def small_disk(tmp_path):
         subprocess.run(["umount", str(disk)], check=True)
 
 
-@pytest.mark.parametrize("extension", [".png", ".jpg"])
+@pytest.mark.parametrize("extension", [".png", ".jpg", ".exr", ".hdr", ".tif", ".bmp", ".tga", ".webp", ".jp2"])
 def test_a_full_disk_loses_nothing(blend, small_disk, extension):
+    """And says so in one line of its own (issue 21, case 17): Blender's writers said 'Invalid argument',
+    'internal error, see console' or four lines of their own, and the BMP, Targa and WebP writers
+    left a cut file in place of the old one without an error."""
     before = folder_listing(small_disk)
     for name in (f"old{extension}", f"new{extension}"):
         old = small_disk / name
-        if extension == ".jpg" and name.startswith("old"):
-            old.write_bytes(b"old jpeg")
+        if extension != ".png" and name.startswith("old"):  # the disk's old.png is there already
+            old.write_bytes(b"old picture")
         expected = old.read_bytes() if old.exists() else None
         run = cli(blend, "-o", old, "--resolution", 400, 300)
         assert run.returncode == 1 and "Traceback" not in run.stderr
         (line,) = run.stderr.strip().splitlines()[-1:]
-        assert line.startswith(f"raytrace_addon render: cannot write {old}"), run.stderr
+        assert line == f"raytrace_addon render: cannot write {old}: No space left on device", run.stderr
+        assert run.stderr.count("No space left") == 1 and ".part" not in run.stderr, run.stderr
         assert (old.read_bytes() if old.exists() else None) == expected
-    assert folder_listing(small_disk) == sorted(before + ([] if extension == ".png" else ["old.jpg"]))
+    assert folder_listing(small_disk) == sorted(before + ([] if extension == ".png" else [f"old{extension}"]))
 
 
 @pytest.mark.parametrize("args, words", [
