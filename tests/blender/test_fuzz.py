@@ -5,7 +5,11 @@ orthographic, sometimes panoramic, missing or scaled to nothing), UV spheres of 
 resolution (some scaled unevenly into ellipsoids, some rotated), lights of every kind
 (sometimes of infinite or zero energy), a world or none, random settings, and now and
 then a broken object (a cube, a flattened sphere, an empty mesh, a dented sphere, a
-curve) or a bad setting. Each goes through trace_scene, verify_scene, explain_pixel and
+curve) or a bad setting; lights scaled to 0 and suns of 180 degrees, objects hidden with the
+eye icon, in viewports or in renders, a disabled first view layer; and render's output path is
+a new name, a file or a link to one of its format, or one it must refuse before reading (a FIFO
+or a link to one, a device made here, a link to another format, a read-only file, a symlink
+loop, a name of 256 bytes). Each goes through trace_scene, verify_scene, explain_pixel and
 the command line (render, verify or explain, in this process: main(argv)).
 
 Every outcome must be a result or a UserError of one line (the command line: exit 0
@@ -22,6 +26,7 @@ import contextlib
 import io
 import math
 import os
+import stat
 import time
 import warnings
 
@@ -136,6 +141,26 @@ def random_lights(scene, rng):
         obj.location = tuple(rng.uniform(-6.0, 6.0, 3))
         obj.rotation_euler = tuple(rng.uniform(-math.pi, math.pi, 3))
         scene.collection.objects.link(obj)
+        if rng.random() < 0.1:  # issue 21: a light scaled to nothing has no direction
+            obj.scale = (0.0, 0.0, 0.0)
+        if kind == "SUN" and rng.random() < 0.2:
+            light.angle = math.radians(180.0)  # stored as float32 pi, above float64 pi
+
+
+def random_visibility(scene, rng):
+    """Issue 21: objects hidden with the eye icon, in viewports or in renders, and a disabled first view
+    layer (the command line renders what F12 renders: the enabled layer, viewport-hidden objects)."""
+    for obj in scene.objects:
+        roll = rng.random()
+        if roll < 0.08:
+            obj.hide_set(True)
+        elif roll < 0.14:
+            obj.hide_viewport = True
+        elif roll < 0.18:
+            obj.hide_render = True
+    if rng.random() < 0.1:
+        scene.view_layers.new("Second")
+        scene.view_layers[0].use = False
 
 
 def random_settings(rng):
@@ -160,6 +185,7 @@ def build_scene(rng):
     random_spheres(scene, rng)
     broken = broken_object(scene, rng) if rng.random() < 0.3 else None
     random_lights(scene, rng)
+    random_visibility(scene, rng)
     bpy.context.view_layer.update()  # matrix_world as a user's scene has it before any call
     return scene, camera, broken
 
@@ -236,28 +262,73 @@ def check_command_line(scene, settings, bad, rng, tmp_path, outcomes, label, ind
         props.method = settings.get("method", props.method)
     bpy.ops.wm.save_as_mainfile(filepath=str(path), copy=True)
     command = str(rng.choice(["render", "render", "verify", "explain"]))
-    output = tmp_path / f"fuzz{index}.{rng.choice(['png', 'exr', 'jpg'])}"
+    output, refused = random_output(tmp_path, index, rng)
+    before = os.lstat(output) if os.path.lexists(output) else None
     args = {"render": ["render", str(path), "-o", str(output)],
             "verify": ["verify", str(path), "--max-rays", "20"],
             "explain": ["explain", str(path), "--pixel", str(int(rng.integers(0, 30))), "0"]}[command]
     if bad and rng.random() < 0.5 and command != "explain":
         args += ["--samples", str(rng.choice([0, 33, 100000]))]
-    stderr = io.StringIO()
-    with contextlib.redirect_stderr(stderr), contextlib.redirect_stdout(io.StringIO()):
+    stderr, stdout = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stderr(stderr), contextlib.redirect_stdout(stdout):
         status = main(args)
     lines = stderr.getvalue().strip().splitlines()
-    if status == 1:
+    if command == "render" and refused:  # refused before anything is read: the path as it was
+        assert status == 1 and f"cannot write {output}: " in lines[-1] and len(lines) == 1, f"{label}: {args}: {lines}"
+        after = os.lstat(output) if os.path.lexists(output) else None
+        assert (before and (before.st_ino, before.st_mode, before.st_size)) == (
+            after and (after.st_ino, after.st_mode, after.st_size)), f"{label}: {output} changed"
+        outcome = "refused output"
+    elif status == 1:
         info = (f"raytrace_addon {command}: note: ", f"raytrace_addon {command}: Skipped ")
         assert lines and all(line.startswith(info) for line in lines[:-1]), f"{label}: {args}: {lines}"
         assert lines[-1].startswith(f"raytrace_addon {command}: ") and "internal error" not in lines[-1]
-        assert command != "render" or not output.exists()
+        assert command != "render" or not output.exists() or output.read_bytes() == b"old picture"
         outcome = "user error"
     else:
-        assert status == 0 or (status == 3 and command == "verify" and traced_in_float32(settings)), \
-            f"{label}: {args} exited {status}: {lines}"
-        assert command != "render" or output.stat().st_size > 0
+        nothing_traced = "NOTHING TRACED" in stdout.getvalue()  # every sphere hidden from renders, say
+        genuine_allowed = command == "verify" and (traced_in_float32(settings) or nothing_traced)
+        assert status == 0 or (status == 3 and genuine_allowed), f"{label}: {args} exited {status}: {lines}"
+        assert command != "render" or (output.stat().st_size > 0 and output.read_bytes() != b"old picture")
         outcome = "result"
     outcomes.counts[(f"cli {command}", outcome)] = outcomes.counts.get((f"cli {command}", outcome), 0) + 1
+
+
+def random_output(tmp_path, index, rng):
+    """(an output path for render, whether it must be refused): a new name, a file or a link to one of
+    its format (written through), or one we may not replace: a link to a FIFO, a device, another
+    format or a read-only file, a FIFO, a symlink loop, a name too long (issue 21's output guard)."""
+    extension = str(rng.choice(["png", "exr", "jpg"]))
+    out = tmp_path / f"fuzz{index}.{extension}"
+    kind = str(rng.choice(["new", "new", "existing", "link", "fifo", "link to fifo", "device", "other format",
+                           "read-only", "loop", "longest", "too long"]))
+    if kind == "existing":
+        out.write_bytes(b"old picture")
+    elif kind == "link":
+        (tmp_path / f"target{index}.{extension}").write_bytes(b"old picture")
+        out.symlink_to(tmp_path / f"target{index}.{extension}")
+    elif kind in ("fifo", "link to fifo"):
+        os.mkfifo(out if kind == "fifo" else tmp_path / f"pipe{index}")
+        if kind == "link to fifo":
+            out.symlink_to(tmp_path / f"pipe{index}")
+    elif kind == "device":
+        if os.geteuid() != 0:  # mknod needs root: a FIFO stands in
+            os.mkfifo(out)
+        else:
+            os.mknod(out, 0o666 | stat.S_IFCHR, os.makedev(1, 3))  # made here, never the machine's /dev
+    elif kind == "other format":
+        (tmp_path / f"other{index}.tif").write_bytes(b"a TIFF")
+        out.symlink_to(tmp_path / f"other{index}.tif")
+    elif kind == "read-only":
+        out.write_bytes(b"old picture")
+        out.chmod(0o444)
+    elif kind == "loop":
+        out.symlink_to(tmp_path / f"loop{index}.{extension}")
+        (tmp_path / f"loop{index}.{extension}").symlink_to(out)
+    elif kind in ("longest", "too long"):
+        # 255 bytes, the most a name may have here, or 256 (the folder's NAME_MAX on Linux).
+        out = tmp_path / ("n" * (252 - len(extension) + (kind == "too long")) + f"{index:02d}"[-2:] + "." + extension)
+    return out, kind not in ("new", "existing", "link", "longest")
 
 
 def test_random_scenes_through_every_front_end(tmp_path, capsys):
