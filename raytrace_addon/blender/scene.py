@@ -8,6 +8,7 @@ formula used here.
 
 import functools
 import math
+import os
 from collections import OrderedDict
 from dataclasses import dataclass, field
 
@@ -610,7 +611,8 @@ def scene_notes(scene):
     if scene.render.use_motion_blur:
         notes.append("motion blur is on: the tracer renders the frame's own instant, without it")
     for library in bpy.data.libraries:
-        if getattr(library, "is_missing", False):
+        # Blender 3.4 does not flag a missing library (is_missing): its file is looked for.
+        if getattr(library, "is_missing", False) or not os.path.exists(bpy.path.abspath(library.filepath)):
             notes.append(f"library '{library.filepath}' is missing: what the scene links from it is left out")
     return notes
 
