@@ -3,8 +3,8 @@
 On a terminal: one status line redrawn in place, a bar, the tiles done, the time
 so far and an estimate of what is left (Blender's "Time" and "Remaining"). Into a
 file or a pipe (a log, CI): the same facts as a new line every LINE_EVERY seconds.
-Between two tiles, a tick of its own keeps the line coming, so a long tile does not
-look like a hang. --quiet prints none of it.
+Between two tiles, and while the file is written, a tick of its own keeps the line
+coming, so a long tile or a large file does not look like a hang. --quiet prints none of it.
 """
 
 import sys
@@ -40,12 +40,16 @@ class Progress:
         self.every = REDRAW_EVERY if self.terminal else LINE_EVERY
         self.start = clock()
         self.done, self.shown_at, self.closed = 0, None, False
+        self.writing_to = None
         self.lock = threading.Lock()
         self.stop = threading.Event()
         self.ticker = threading.Thread(target=self._tick, name="raytrace progress", daemon=True) if tick else None
 
     def text(self):
         elapsed = self.clock() - self.start
+        if self.writing_to is not None:
+            end = "\x1b[K" if self.terminal else "\n"
+            return f"{chr(13) if self.terminal else ''}{self.prefix}: writing {self.writing_to} | Time {clock_text(elapsed)}{end}"
         left = elapsed * (self.total - self.done) / self.done if self.done else None
         remaining = clock_text(left) if left is not None else "--:--.--"
         facts = f"Time {clock_text(elapsed)} | Remaining {remaining} | Tiles {self.done}/{self.total}"
@@ -74,6 +78,11 @@ class Progress:
         if first and self.ticker is not None:
             self.ticker.start()
 
+    def writing(self, name):
+        """The tiles are done and the file is being written: the line says so, and goes on ticking."""
+        self.writing_to = name
+        self.show(force=True)
+
     def _tick(self):
         while not self.stop.wait(self.every):
             self.show()
@@ -90,7 +99,7 @@ class Progress:
                     self.show(force=True)
                 self.stream.write("\n")
                 self.stream.flush()
-            elif not failed and self.done != self.total:
+            elif not failed and (self.done != self.total or self.writing_to is not None) and self.clock() != self.shown_at:
                 self.show(force=True)
         self.closed = True
 
@@ -105,6 +114,9 @@ class Silent:
     """Progress's interface, printing nothing (--quiet)."""
 
     def update(self, done, total=None):
+        pass
+
+    def writing(self, name):
         pass
 
     def close(self):

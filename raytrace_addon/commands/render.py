@@ -159,9 +159,8 @@ def run(args):
         with Silent() if args.quiet else Progress("raytrace_addon render") as progress:
             result = render(camera, data, settings, encoding=film_encoding(file_format, scene is not None),
                             progress=progress.update)
-        if not args.quiet:
-            print(f"raytrace_addon render: writing {args.output}", file=sys.stderr, flush=True)
-        write(temp, result, file_format, args.output, scene)
+            progress.writing(args.output)
+            write(temp, result, file_format, args.output, scene)
     for note in result.notes:  # how it was traced, when not as asked (no interpreter for the workers)
         print(f"raytrace_addon render: note: {note}", file=sys.stderr)
     print(f"wrote {args.output}")

@@ -72,3 +72,17 @@ def test_while_no_tile_finishes_its_own_tick_repeats_the_line():
     progress.close()
     lines = out.getvalue().splitlines()
     assert len(lines) >= 3 and all("Tiles 0/2" in line for line in lines), lines
+
+
+def test_while_the_file_is_written_the_line_says_so():
+    clock, out = Clock(), io.StringIO()
+    progress = Progress("render", stream=out, clock=clock, tick=False)
+    progress.update(0, 1)
+    clock.now += 0.5
+    progress.update(1)
+    progress.writing("big.png")
+    clock.now += 3.0
+    progress.show()
+    progress.close()
+    lines = out.getvalue().splitlines()
+    assert lines[2:] == ["render: writing big.png | Time 00:00.50", "render: writing big.png | Time 00:03.50"], lines
