@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 import bpy
 import numpy as np
 
-from ..core import AUX_OUTPUTS, LINEAR, Camera, render
+from ..core import AUX_OUTPUTS, LINEAR, Camera, TileTracer, render
 from ..core.errors import SettingError, SettingTypeError
 from ..core.film import FramePasses, record_outputs
 from .convert import SETTING_NAMES, check_setting_names, resolve_settings, scene_setting_keys  # noqa: F401  (API)
@@ -122,9 +122,37 @@ def trace_scene(scene=None, depsgraph=None, outputs=AUX_OUTPUTS, encoding=LINEAR
     scene = resolve_scene(scene, depsgraph)
     chosen = scene_settings(scene, settings)
     outputs = output_names(outputs)
-    recorded = record_outputs(outputs)
     reading = read_scene(scene, depsgraph)
-    result = render(reading.camera, reading.data, chosen, outputs=recorded, encoding=encoding)
+    result = render(reading.camera, reading.data, chosen, outputs=record_outputs(outputs), encoding=encoding)
+    return _trace_result(reading, outputs, result)
+
+
+# Seconds a step of trace_scene_steps waits for the worker processes' tiles.
+STEP_WAIT = 0.02
+
+
+def trace_scene_steps(scene=None, depsgraph=None, outputs=AUX_OUTPUTS, encoding=LINEAR, **settings):
+    """trace_scene in short steps, for a modal operator to hand the window back between two:
+    yields ("our trace", tiles done, tiles in all) after each; returns the TraceResult. A step
+    collects the worker processes' tiles (waiting STEP_WAIT s at most) or, in this process,
+    traces one tile (core.render.TileTracer.step): no thread of ours runs between two steps."""
+    scene = resolve_scene(scene, depsgraph)
+    chosen = scene_settings(scene, settings)
+    outputs = output_names(outputs)
+    reading = read_scene(scene, depsgraph)
+    tracer = TileTracer(reading.camera, reading.data, chosen, record_outputs(outputs), encoding)
+    total = len(tracer.tiles)
+    yield "our trace", 0, total
+    try:
+        while not tracer.finished:
+            tracer.step(timeout=STEP_WAIT)
+            yield "our trace", tracer.result.tiles_done, total
+    finally:
+        tracer.cancel()
+    return _trace_result(reading, outputs, tracer.result)
+
+
+def _trace_result(reading, outputs, result):
     return TraceResult(
         rgba=result.rgba, objects=reading.data.names, skipped=list(reading.skipped), camera=reading.camera,
         reading=reading, passes=FramePasses(reading.camera, reading.data.shapes, outputs, result,

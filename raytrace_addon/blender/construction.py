@@ -24,6 +24,7 @@ from ..core.explain import format_explanation
 from ..core.errors import UserError
 from .explain import explain_pixel, read_and_explain_pixel
 from .images import OWN_IMAGE
+from .notes import wrapped
 
 COLLECTION_NAME = "Raytrace Construction"
 TEXT_NAME = "Raytrace Explain"  # the Text datablock Explain Pixel writes its steps into
@@ -529,8 +530,10 @@ def show_text(context, text):
     return True
 
 
-def draw_pixel_panel(layout, scene):
-    """The Teaching panel: the pixel (i, j), the pick tool, Explain, and the last explanation in short."""
+def draw_pixel_panel(layout, scene, width=None):
+    """The Teaching panel: the pixel (i, j), the pick tool, Explain, and the last explanation in short,
+    its lines wrapped to `width` characters (notes.label_width of the panel's region; None: 60)."""
+
     props = getattr(scene, "raytrace", None)
     if props is not None:
         layout.use_property_split = True
@@ -550,8 +553,11 @@ def draw_pixel_panel(layout, scene):
         box = layout.box()
         column = box.column(align=True)
         for line in lines:
-            column.label(text=line)
-        column.label(text=f"All steps: Text Editor, '{TEXT_NAME}'", icon="TEXT")
+            for part in wrapped(line, width or 60):
+                column.label(text=part)
+        # Two short lines: the one line was cut at the sidebar's default width ("All steps: T…ace Explain'").
+        column.label(text="All steps: Text Editor,", icon="TEXT")
+        column.label(text=f"'{TEXT_NAME}'")
 
 
 def draw_construction_panel(layout):

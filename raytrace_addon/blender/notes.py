@@ -52,6 +52,12 @@ def wrapped(note, width):
     return textwrap.wrap(note, width=max(16, width), subsequent_indent="  ") or [""]
 
 
+def label_width(region_width=None, ui_scale=1.0):
+    """The characters a panel's label shows whole in a region `region_width` pixels wide (None: 60):
+    about 7 pixels a character at scale 1, less the box's margins."""
+    return 60 if region_width is None else int((region_width - 40 * ui_scale) / (7.0 * ui_scale))
+
+
 def draw(layout, scene, region_width=None, ui_scale=1.0):
     """The last render's skipped objects, then its notes, in a box, each wrapped to the panel's
     width (pixels, if known)."""
@@ -63,8 +69,7 @@ def draw(layout, scene, region_width=None, ui_scale=1.0):
     if not skipped and not notes:
         box.label(text="Last render: everything in the scene was modelled", icon="CHECKMARK")
         return
-    # About 7 pixels a character at scale 1, less the box's margins.
-    width = 60 if region_width is None else int((region_width - 40 * ui_scale) / (7.0 * ui_scale))
+    width = label_width(region_width, ui_scale)
     if skipped:
         box.label(text=f"Skipped {len(skipped)} object{'s' if len(skipped) != 1 else ''}", icon="ERROR")
         _lines(box.column(align=True), skipped, width)

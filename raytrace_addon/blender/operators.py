@@ -28,12 +28,17 @@ _OUTPUTS = {
     "OBJECT_ID": ("object_index",),
 }
 
-# How long one timer tick may trace before handing the UI back (seconds).
-_TICK_BUDGET = 0.1
+# How long one timer tick may trace, or wait for the workers' tiles, before handing the window
+# back (seconds): traced here, it stops after the tile that passes it.
+TRACE_BUDGET = 0.05
 # The modal run's tiles: the window hands them to the worker processes and collects them between two
 # of its events; where the workers cannot run, it traces them itself, a few 128 x 128 tiles a tick
 # (one of 100 spheres at 2 x 2 samples took about 50 ms; the image is the same whatever the tile size).
 _MODAL_SETTINGS = {"tile_size": 128}
+# Seconds between two copies of the image into Blender, each a tick of its own: a copy writes the
+# whole image (Image.pixels has no sub-rectangle), and the editor showing it uploads all of it
+# again; a copy every tick made a 1920 x 1080 render 3-5 times slower in a render window of its own.
+PUBLISH_EVERY = 0.5
 
 
 def scene_poll(cls, context):
@@ -157,11 +162,34 @@ class RAYTRACE_OT_render_image(bpy.types.Operator):
         except Exception as error:
             return self.internal_error(error)
         wm = context.window_manager
-        self.timer = wm.event_timer_add(0.05, window=context.window)
+        self.timer = wm.event_timer_add(0.02, window=context.window)
         wm.progress_begin(0, self.job.total)
         wm.modal_handler_add(self)
-        self.report({"INFO"}, "Rendering to image… (Esc to stop)")
+        self.started = self.published_at = time.perf_counter()
+        self.published = 0
+        self.show_progress(context)
         return {"RUNNING_MODAL"}
+
+    def show_progress(self, context):
+        """Tiles done in the status bar (as Verify and F12 show theirs) and the progress bar."""
+        job = self.job
+        context.window_manager.progress_update(job.done)
+        seconds = time.perf_counter() - self.started
+        context.workspace.status_text_set(
+            f"Render to Image: {job.done} of {job.total} tiles ({100 * job.done // max(job.total, 1)} %), "
+            f"{seconds:.1f} s, into '{job.image_name}' (Esc to stop)")
+
+    def tick(self, context):
+        """One timer tick: copy the image into Blender and show the progress if PUBLISH_EVERY has
+        passed since the last copy and tiles came in (each redraws what shows them), else trace
+        for TRACE_BUDGET. True when every tile is in."""
+        now = time.perf_counter()
+        if self.job.done > self.published and now - self.published_at >= PUBLISH_EVERY:
+            self.job.publish()
+            self.published, self.published_at = self.job.done, now
+            self.show_progress(context)
+            return False
+        return self.job.step(TRACE_BUDGET)
 
     def modal(self, context, event):
         if event.type == "ESC" and event.value == "PRESS":
@@ -173,8 +201,8 @@ class RAYTRACE_OT_render_image(bpy.types.Operator):
         if event.type != "TIMER":
             return {"PASS_THROUGH"}
         try:
-            finished = self.job.step(_TICK_BUDGET)
-            image = self.job.publish()
+            finished = self.tick(context)
+            image = self.job.publish() if finished else None
         except UserError as error:
             self.job.cancel()
             self.end_modal(context)
@@ -184,7 +212,6 @@ class RAYTRACE_OT_render_image(bpy.types.Operator):
             self.job.cancel()
             self.end_modal(context)
             return self.internal_error(error)
-        context.window_manager.progress_update(self.job.done)
         if not finished:
             return {"RUNNING_MODAL"}
         self.end_modal(context)
@@ -200,6 +227,8 @@ class RAYTRACE_OT_render_image(bpy.types.Operator):
         wm = context.window_manager
         wm.event_timer_remove(self.timer)
         wm.progress_end()
+        if context.workspace is not None:
+            context.workspace.status_text_set(None)
 
     def finish_report(self, job, image, context):
         if context.window_manager is not None:

@@ -123,19 +123,26 @@ class PerformanceThreadsSection:
             column.label(text="In Blender's process: no interpreter passed the check", icon="ERROR")
 
 
-class VerifySection:
-    bl_label = "Verify"
+class RenderToImageSection:
+    """The scene traced into an image datablock: what to write (a view) and where, and the button."""
+
+    bl_label = "Render to Image"
 
     def draw(self, context):
         settings = context.scene.raytrace
         col = split(self.layout)
         col.prop(settings, "view_mode")
         col.prop(settings, "image_name")
-        col = self.layout.column()
-        op = col.operator("raytrace.render_image", icon="RENDER_STILL")
+        op = self.layout.column().operator("raytrace.render_image", icon="RENDER_STILL")
         op.image_name = settings.image_name
         op.view_mode = settings.view_mode
-        col.operator("raytrace.verify", icon="CHECKMARK")
+
+
+class VerifySection:
+    bl_label = "Verify"
+
+    def draw(self, context):
+        self.layout.column().operator("raytrace.verify", icon="CHECKMARK")
 
 
 # Verify's picture, class by class (verify.error_image_rgba draws them).
@@ -169,7 +176,9 @@ class TeachingSection:
     bl_label = "Teaching"
 
     def draw(self, context):
-        construction.draw_pixel_panel(self.layout, context.scene)
+        region = context.region
+        width = notes.label_width(region.width if region is not None else None, context.preferences.system.ui_scale)
+        construction.draw_pixel_panel(self.layout, context.scene, width)
 
 
 class ConstructionSection:
@@ -286,6 +295,10 @@ class RENDER_PT_raytrace_performance_threads(PerformanceThreadsSection, RenderPr
     bl_parent_id = "RENDER_PT_raytrace_performance"
 
 
+class RENDER_PT_raytrace_render_to_image(RenderToImageSection, RenderPropertiesPanel, bpy.types.Panel):
+    pass
+
+
 class RENDER_PT_raytrace_verify(VerifySection, RenderPropertiesPanel, bpy.types.Panel):
     pass
 
@@ -350,6 +363,10 @@ class VIEW3D_PT_raytrace_performance_threads(PerformanceThreadsSection, SidebarP
     bl_parent_id = "VIEW3D_PT_raytrace_performance"
 
 
+class VIEW3D_PT_raytrace_render_to_image(RenderToImageSection, SidebarPanel, bpy.types.Panel):
+    bl_parent_id = "VIEW3D_PT_raytrace"
+
+
 class VIEW3D_PT_raytrace_verify(VerifySection, SidebarPanel, bpy.types.Panel):
     bl_parent_id = "VIEW3D_PT_raytrace"
 
@@ -378,7 +395,7 @@ RENDER_PANELS = (
     RENDER_PT_raytrace_sampling, RENDER_PT_raytrace_sampling_advanced, RENDER_PT_raytrace_light_paths,
     RENDER_PT_raytrace_max_bounces, RENDER_PT_raytrace_simplify, RENDER_PT_raytrace_simplify_viewport,
     RENDER_PT_raytrace_simplify_render, RENDER_PT_raytrace_film, RENDER_PT_raytrace_performance,
-    RENDER_PT_raytrace_performance_threads, RENDER_PT_raytrace_verify,
+    RENDER_PT_raytrace_performance_threads, RENDER_PT_raytrace_render_to_image, RENDER_PT_raytrace_verify,
     RENDER_PT_raytrace_verify_legend, RENDER_PT_raytrace_teaching, RENDER_PT_raytrace_construction,
     RENDER_PT_raytrace_exercise, RENDER_PT_raytrace_notes,
 )
@@ -386,7 +403,7 @@ SIDEBAR_PANELS = (
     VIEW3D_PT_raytrace_sampling, VIEW3D_PT_raytrace_sampling_advanced, VIEW3D_PT_raytrace_light_paths,
     VIEW3D_PT_raytrace_max_bounces, VIEW3D_PT_raytrace_simplify, VIEW3D_PT_raytrace_simplify_viewport,
     VIEW3D_PT_raytrace_simplify_render, VIEW3D_PT_raytrace_film, VIEW3D_PT_raytrace_performance,
-    VIEW3D_PT_raytrace_performance_threads, VIEW3D_PT_raytrace_verify,
+    VIEW3D_PT_raytrace_performance_threads, VIEW3D_PT_raytrace_render_to_image, VIEW3D_PT_raytrace_verify,
     VIEW3D_PT_raytrace_verify_legend, VIEW3D_PT_raytrace_teaching, VIEW3D_PT_raytrace_construction,
     VIEW3D_PT_raytrace_exercise, VIEW3D_PT_raytrace_notes,
 )

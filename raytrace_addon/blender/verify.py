@@ -1019,12 +1019,13 @@ def verify_scene(scene=None, depsgraph=None, max_rays=None, image_name=IMAGE_NAM
     settings: core.Settings fields for our trace (as trace_scene). Writes the
     class picture into the image `image_name` (None: no image). Returns a VerifyReport.
     """
-    return finish(verify_scene_steps(scene, depsgraph, max_rays, image_name, **settings))
+    return finish(verify_scene_steps(scene, depsgraph, max_rays, image_name, stepped=False, **settings))
 
 
-def verify_scene_steps(scene=None, depsgraph=None, max_rays=None, image_name=IMAGE_NAME, **settings):
-    """verify_scene step by step (see verify_result_steps); the first step is our own trace."""
-    from .api import resolve_scene, scene_settings, trace_scene
+def verify_scene_steps(scene=None, depsgraph=None, max_rays=None, image_name=IMAGE_NAME, stepped=True, **settings):
+    """verify_scene step by step (see verify_result_steps); the first steps are our own trace's
+    (api.trace_scene_steps; stepped=False: trace_scene, in one step, as verify_scene does)."""
+    from .api import resolve_scene, scene_settings, trace_scene, trace_scene_steps
     from .scene import scene_depsgraph
 
     scene = resolve_scene(scene, depsgraph)
@@ -1034,8 +1035,10 @@ def verify_scene_steps(scene=None, depsgraph=None, max_rays=None, image_name=IMA
     if image_name is not None and not isinstance(image_name, str):
         raise SettingTypeError(f"image_name must be a str or None, not {type(image_name).__name__}")
     start = time.perf_counter()
-    yield "our trace", 0, 1
-    result = trace_scene(scene, depsgraph, **settings)  # validates the settings' names
+    if stepped:
+        result = yield from trace_scene_steps(scene, depsgraph, **settings)  # validates the settings' names
+    else:
+        result = trace_scene(scene, depsgraph, **settings)
     traced = time.perf_counter() - start
     chosen = scene_settings(scene, settings)
     report = yield from verify_result_steps(result, scene, depsgraph, chosen, max_rays)

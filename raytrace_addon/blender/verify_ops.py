@@ -18,8 +18,12 @@ from ..core.errors import UserError, internal_error_message
 from .operators import scene_poll
 from .verify import IMAGE_NAME, verify_scene_steps
 
-# How long one timer tick may verify before handing the window back (seconds).
-TICK_BUDGET = 0.1
+# How long one timer tick may verify before handing the window back (seconds): it stops after the
+# step that passes it (one tile of our trace, one batch of Blender's ray casts).
+TICK_BUDGET = 0.05
+# The modal run's own trace in steps (api.trace_scene_steps), tiles of 64 x 64 so that one traced in
+# this process (no worker processes) is short (the picture is the same whatever the tile size).
+MODAL_SETTINGS = {"tile_size": 64}
 PROGRESS_STEPS = 1000
 
 
@@ -40,9 +44,9 @@ class RAYTRACE_OT_verify(bpy.types.Operator):
     def poll(cls, context):
         return scene_poll(cls, context)
 
-    def steps(self, context):
+    def steps(self, context, **settings):
         return verify_scene_steps(context.scene, context.evaluated_depsgraph_get(),
-                                  max_rays=self.max_rays or None, image_name=self.image_name or IMAGE_NAME)
+                                  max_rays=self.max_rays or None, image_name=self.image_name or IMAGE_NAME, **settings)
 
     def execute(self, context):
         steps = self.steps(context)
@@ -57,7 +61,7 @@ class RAYTRACE_OT_verify(bpy.types.Operator):
     def invoke(self, context, event):
         if bpy.app.background or context.window is None:
             return self.execute(context)
-        self.verifying = self.steps(context)
+        self.verifying = self.steps(context, **MODAL_SETTINGS)
         wm = context.window_manager
         self.timer = wm.event_timer_add(0.02, window=context.window)
         wm.progress_begin(0, PROGRESS_STEPS)

@@ -50,9 +50,10 @@ def test_verify_goes_step_by_step_and_a_stopped_run_writes_nothing():
     from raytrace_addon.blender import verify
 
     scene = new_scene(40, 30)
-    steps = verify.verify_scene_steps(scene, image_name="Stepped")
-    stages = [next(steps) for _ in range(2)]
-    assert stages[0] == ("our trace", 0, 1) and stages[1][0] == "primary rays"
+    # Our trace goes tile by tile too: 40 x 30 in tiles of 16 is 3 x 2 tiles.
+    steps = verify.verify_scene_steps(scene, image_name="Stepped", tile_size=16, processes=False)
+    stages = [next(steps) for _ in range(8)]
+    assert stages[:7] == [("our trace", done, 6) for done in range(7)] and stages[7][0] == "primary rays", stages
     steps.close()  # Esc
     assert "Stepped" not in bpy.data.images
     old_chunk, verify.CAST_CHUNK = verify.CAST_CHUNK, 300  # progress every 300 rays

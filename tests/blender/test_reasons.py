@@ -115,3 +115,24 @@ def test_the_command_line_verify_of_nothing_traced_exits_non_zero(empty_scene, t
     assert main(["verify", blend]) == 3
     assert "NOTHING TRACED" in capsys.readouterr().out
 
+
+
+def test_the_stepped_trace_is_the_trace(empty_scene):
+    """Verify's modal run traces in steps (api.trace_scene_steps): the same arrays as trace_scene;
+    in this process (processes=False) one step per tile."""
+    from raytrace_addon.blender.api import trace_scene, trace_scene_steps
+
+    scene = monkey_and_ball(empty_scene)
+    steps = trace_scene_steps(scene, processes=False, tile_size=4)
+    seen = []
+    while True:
+        try:
+            seen.append(next(steps))
+        except StopIteration as done:
+            stepped = done.value
+            break
+    whole = trace_scene(scene)
+    assert seen == [("our trace", k, 12) for k in range(13)]  # 16 x 12 in tiles of 4: 4 x 3
+    np.testing.assert_array_equal(stepped.rgba, whole.rgba)
+    np.testing.assert_array_equal(stepped.distance, whole.distance)
+    np.testing.assert_array_equal(stepped.object_index, whole.object_index)
