@@ -16,16 +16,30 @@ bl_info = {
 }
 
 
+# The name scripts import the API by. The legacy add-on is this package; an extension's is
+# bl_ext.<repository>.raytrace_addon.raytrace_addon, whose repository differs from one
+# installation to the next: while it is enabled, this name points at it.
+SCRIPT_NAME = "raytrace_addon"
+
+
 def register():
+    import sys
+
     from .blender import registration
 
     registration.register()
+    if __name__ != SCRIPT_NAME and sys.modules.get(SCRIPT_NAME) is None:
+        sys.modules[SCRIPT_NAME] = sys.modules[__name__]
 
 
 def unregister():
+    import sys
+
     from .blender import registration
 
     registration.unregister()
+    if __name__ != SCRIPT_NAME and sys.modules.get(SCRIPT_NAME) is sys.modules[__name__]:
+        del sys.modules[SCRIPT_NAME]
 
 
 def trace_scene(scene=None, depsgraph=None, **settings):

@@ -193,6 +193,58 @@ def test_zip_installs_enables_renders_and_disables(built_zip, tmp_path):
     assert (tmp_path / "user" / "extensions" / "user_default" / "raytrace_addon" / "blender_manifest.toml").exists()
 
 
+SCRIPT_API = textwrap.dedent("""
+    import importlib, json, math, os, sys
+    import bpy
+    zip_path, folder = sys.argv[1:3]
+    before = "raytrace_addon" in sys.modules
+    # A repository of the user's own, not user_default: its module name is Blender's choice.
+    bpy.ops.preferences.extension_repo_add(name="Class Room", type="LOCAL", use_custom_directory=True,
+                                           custom_directory=folder)
+    (repo,) = [r.module for r in bpy.context.preferences.extensions.repos if r.name == "Class Room"]
+    bpy.ops.extensions.package_install_files(filepath=zip_path, repo=repo, enable_on_install=True)
+    result = {"repo": repo, "before": before}
+    # What a script in Blender writes, whatever the repository: the README's line.
+    import raytrace_addon
+    extension = importlib.import_module(f"bl_ext.{repo}.raytrace_addon")
+    result["name"] = raytrace_addon.__name__
+    result["same"] = [getattr(raytrace_addon, n) is getattr(extension, n)
+                      for n in ("trace_scene", "verify_scene", "explain_pixel")]
+    bpy.ops.wm.read_homefile(use_empty=True)
+    scene = bpy.context.scene
+    cam = bpy.data.objects.new("Camera", bpy.data.cameras.new("Camera"))
+    scene.collection.objects.link(cam)
+    cam.location, cam.rotation_euler = (0, -6, 0), (math.pi / 2, 0, 0)
+    scene.camera = cam
+    bpy.ops.mesh.primitive_uv_sphere_add(radius=1.0)
+    scene.render.resolution_x, scene.render.resolution_y, scene.render.resolution_percentage = 16, 12, 100
+    result["traced"] = list(raytrace_addon.trace_scene(scene).rgba.shape)
+    bpy.ops.preferences.addon_disable(module=f"bl_ext.{repo}.raytrace_addon")
+    result["after_disable"] = "raytrace_addon" in sys.modules
+    print("RESULT " + json.dumps(result))
+""")
+
+
+def test_a_script_reaches_the_api_as_import_raytrace_addon_in_any_repository(built_zip, tmp_path):
+    """Installed as an extension in a repository that is not user_default, `import raytrace_addon`
+    (the README's line) is the extension's package, while it is enabled."""
+    script = tmp_path / "script_api.py"
+    script.write_text(SCRIPT_API)
+    (tmp_path / "repo").mkdir()
+    env = dict(os.environ, BLENDER_USER_RESOURCES=str(tmp_path / "user"))
+    # cwd and PYTHONPATH without the checkout: the checkout's package must not be what is imported.
+    env.pop("PYTHONPATH", None)
+    run = subprocess.run([sys.executable, str(script), str(built_zip), str(tmp_path / "repo")],
+                         env=env, capture_output=True, text=True, timeout=300, cwd=str(tmp_path))
+    lines = [line for line in run.stdout.splitlines() if line.startswith("RESULT ")]
+    assert run.returncode == 0 and lines, run.stdout[-3000:] + run.stderr[-3000:]
+    result = json.loads(lines[0][len("RESULT "):])
+    repo = result["repo"]
+    assert repo != "user_default" and not result["before"] and not result["after_disable"], result
+    assert result["name"] == f"bl_ext.{repo}.raytrace_addon.raytrace_addon" and result["same"] == [True] * 3
+    assert result["traced"] == [12, 16, 4]
+
+
 def footprint():
     """Everything the add-on can leave behind in Blender's Python state."""
     from raytrace_addon.blender import registration
