@@ -52,7 +52,7 @@ def window_run(tmp_path_factory):
         [xvfb, "-a", "-s", "-screen 0 1600x1000x24", blender, "--factory-startup", "--enable-event-simulate",
          str(start),
          "--python", os.path.join(HERE, "window_session.py"), "--", SCREENSHOTS],
-        capture_output=True, text=True, timeout=600, env=env, cwd=str(tmp),
+        capture_output=True, text=True, timeout=1800, env=env, cwd=str(tmp),
     )
     console = run.stdout + run.stderr
     results_path = os.path.join(SCREENSHOTS, "results.json")
@@ -221,3 +221,42 @@ def test_unguarded_the_same_f12_leaves_writes_forbidden(window_run):
     run = step(results, "F12 beside a sleeping draw, unguarded")
     assert run["draw_overlapped"] and run["render_began_during_draw"] is True, run
     assert "not allowed" in str(run["write_allowed"]) or "can't modify" in str(run["write_allowed"]), run
+
+
+def test_render_notes_name_the_skipped_object_first(window_run):
+    """Suzanne beside the spheres (no reader of ours models it): the first line of Render Notes
+    (10b_render_notes.png shows the panel), and Render to Image's progress was in the status bar
+    while it ran (10a_render_to_image_progress.png)."""
+    results, _ = window_run
+    shown = step(results, "render notes")
+    assert shown["lines"][0].startswith("'Suzanne' not rendered: "), shown
+    assert shown["progress_shot_while_running"], shown
+
+
+def test_the_teaching_summary_fits_the_sidebar(window_run):
+    """Every summary line (wrapped to the sidebar's width, 09b_teaching_summary.png) is at most the
+    characters a label shows there."""
+    from raytrace_addon.blender.notes import wrapped
+
+    summary = step(results_of(window_run), "teaching summary")
+    assert summary["lines"], summary
+    assert all(len(part) <= max(16, summary["characters"]) for line in summary["lines"]
+               for part in wrapped(line, summary["characters"])), summary
+
+
+def results_of(window_run):
+    return window_run[0]
+
+
+def test_callback_times_are_measured_and_esc_stops_the_modal_runs(window_run):
+    """The window is ours only inside our callbacks: each invoke() and modal() call is timed from
+    inside it and reported (a measurement; the numbers go to docs/blender.md, not into an assertion).
+    Esc reaches the running operator, which stops."""
+    results = results_of(window_run)
+    full = step(results, "render to image 1920 x 1080")["runs"]
+    for label in [label for label in ("copy every tick", "copy every PUBLISH_EVERY") if label in full]:
+        assert full[label]["seconds"] is not None and full[label]["calls"] > 3, full
+    assert "copy every PUBLISH_EVERY" in full
+    assert len(full["stopped by Esc"]["esc_seconds"]) == 1, full
+    verify = step(results, "verify callback times")
+    assert len(verify["stopped_by_esc"]["esc_seconds"]) == 1 and verify["to_its_end"]["calls"] > 3, verify

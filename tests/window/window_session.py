@@ -272,25 +272,41 @@ def panels(scene):
     if len(windows) > before:
         screenshot_window(windows[-1], "08_explain_text_editor.png")
     screenshot("09_panels_after_explain.png")
+    yield from teaching_summary(window)
 
-    # Render to Image: shown as F12 shows its result (here: a new render window), fitted.
+    # Render to Image: shown as F12 shows its result (here: a new render window), fitted. Suzanne
+    # beside the spheres: an object no reader of ours models, named first in Render Notes.
     from raytrace_addon.blender import notes
 
+    bpy.ops.mesh.primitive_monkey_add(location=(0.0, 3.0, 1.0))
+    monkey = bpy.context.active_object
     scene.raytrace.view_mode = "NORMALS"
     before = len(windows)
-    notes.forget(scene) if hasattr(notes, "forget") else notes._last.pop(scene.name_full, None)
+    notes.forget(scene)
     # 2 x 2 samples: a render of a few seconds, over which the window's own timer calls (one a
     # redraw, 0.2 to 1.6 s here) look for tile threads several times (at 1 sample it was over
     # within 2 of them once).
     samples, scene.raytrace.samples = scene.raytrace.samples, 2
+    times = callback_times()
     with bpy.context.temp_override(window=window, area=properties):
         bpy.ops.raytrace.render_image("INVOKE_DEFAULT")
     image = bpy.data.images.get("Raytrace")
     # The modal render remembers the render's notes when its last tile is in.
     alive = []  # tile threads found alive at each of the session's timer calls (the window's own time)
-    took = yield from wait_until(lambda: sampled(alive) and notes.recall(scene) is not None, 60.0)
+    # The status bar while it runs (tiles done, seconds, Esc), once a few tiles are in and the main
+    # window has drawn again (the render window it opened left it undrawn under Xvfb).
+    yield from wait_until(lambda: sampled(alive) and times.operator is not None and times.operator.job.done >= 3, 60.0)
+    for area in window.screen.areas:
+        area.tag_redraw()
+    yield 1.0
+    screenshot("10a_render_to_image_progress.png")
+    progress_shot = notes.recall(scene) is None  # still running when the screenshot was taken
+    took = yield from wait_until(lambda: sampled(alive) and notes.recall(scene) is not None, 300.0)
     scene.raytrace.samples = samples
     yield 0.5
+    record("render notes", lines=notes.recall(scene), progress_shot_while_running=progress_shot)
+    yield from render_notes_shot(window)
+    bpy.data.objects.remove(monkey)
     editors = [(w, a) for w in windows for a in w.screen.areas if a.type == "IMAGE_EDITOR"
                and a.spaces.active.image is not None and a.spaces.active.image.name == "Raytrace"]
     shown = {}
@@ -308,7 +324,130 @@ def panels(scene):
         screenshot_window(render_window, "10_render_to_image_normals.png")
     record("render to image", seconds=took, new_windows=len(windows) - before, tile_threads=alive,
            colorspace=image.colorspace_settings.name, **shown)
+    yield from render_to_image_full_size(scene)
     yield from verify_modal(scene)
+
+
+def teaching_summary(window):
+    """The sidebar scrolled to the Teaching panel's summary (after Explain), at the default width."""
+    _, area = window_area("VIEW_3D")
+    sidebar = next(r for r in area.regions if r.type == "UI")
+    x, y = sidebar.x + sidebar.width // 2, sidebar.y + sidebar.height // 2
+    for _ in range(12):
+        window.event_simulate(type="WHEELDOWNMOUSE", value="PRESS", x=x, y=y)
+    yield 0.5
+    screenshot("09b_teaching_summary.png")
+    from raytrace_addon.blender import construction, notes
+
+    width = notes.label_width(sidebar.width, bpy.context.preferences.system.ui_scale)
+    record("teaching summary", sidebar_width=sidebar.width, characters=width,
+           lines=construction.summary_lines(bpy.context.scene))
+    for _ in range(12):
+        window.event_simulate(type="WHEELUPMOUSE", value="PRESS", x=x, y=y)
+    yield 0.3
+
+
+def render_notes_shot(window):
+    """Properties > Render maximised and scrolled to its end, where Render Notes is ours' last panel."""
+    _, properties = window_area("PROPERTIES")
+    with bpy.context.temp_override(window=window, area=properties):
+        bpy.ops.screen.screen_full_area()
+    yield 0.5
+    for _ in range(60):
+        window.event_simulate(type="WHEELDOWNMOUSE", value="PRESS", x=700, y=500)
+    yield 0.5
+    screenshot_window(window, "10b_render_notes.png")
+    _, properties = window_area("PROPERTIES")
+    with bpy.context.temp_override(window=window, area=properties):
+        bpy.ops.screen.screen_full_area()
+    yield 0.3
+
+
+class CallbackTimes:
+    """Every call of an operator's invoke() and modal(), timed from inside it (the window is ours
+    while it runs): wraps the registered classes' methods for the rest of the session."""
+
+    def __init__(self, *classes):
+        self.calls = []  # (class name, method, seconds, event type)
+        self.operator = None  # the last operator called
+        self.esc_at = None
+        self.esc_seen = []
+        for cls in classes:
+            for name in ("invoke", "modal"):
+                setattr(cls, name, self.timed(cls.__name__, name, getattr(cls, name)))
+
+    def timed(self, owner, method, inner):
+        def call(op, context, event):
+            if event.type == "ESC" and self.esc_at is not None:
+                self.esc_seen.append(time.perf_counter() - self.esc_at)
+                self.esc_at = None
+            start = time.perf_counter()
+            self.operator = op
+            try:
+                return inner(op, context, event)
+            finally:
+                self.calls.append((owner, method, time.perf_counter() - start, event.type))
+        return call
+
+    def press_esc(self, window):
+        self.esc_at = time.perf_counter()
+        window.event_simulate(type="ESC", value="PRESS")
+        window.event_simulate(type="ESC", value="RELEASE")
+
+    def since(self, mark):
+        calls = self.calls[mark:]
+        longest = max(calls, key=lambda c: c[2]) if calls else None
+        return {"calls": len(calls), "longest": longest, "over_0.1_s": sum(c[2] > 0.1 for c in calls),
+                "invoke": max([c[2] for c in calls if c[1] == "invoke"], default=None)}
+
+
+TIMES = None
+
+
+def callback_times():
+    global TIMES
+    if TIMES is None:
+        from raytrace_addon.blender.operators import RAYTRACE_OT_render_image
+        from raytrace_addon.blender.verify_ops import RAYTRACE_OT_verify
+
+        TIMES = CallbackTimes(RAYTRACE_OT_render_image, RAYTRACE_OT_verify)
+    return TIMES
+
+
+def render_to_image_full_size(scene):
+    """Render to Image at 1920 x 1080 in its render window: once copying the image every tick (as
+    before), once every PUBLISH_EVERY; then stopped by Esc. Seconds and callback times, measured."""
+    from raytrace_addon.blender import notes, operators
+
+    window, properties = window_area("PROPERTIES")
+    times = callback_times()
+    scene.raytrace.view_mode = "SHADED"
+    scene.render.resolution_x, scene.render.resolution_y = 1920, 1080
+    runs = {}
+    default = operators.PUBLISH_EVERY
+    # The copy every tick (as before PUBLISH_EVERY) only when asked: on a loaded machine it is minutes.
+    kinds = (("copy every tick", 0.0),) if os.environ.get("RAYTRACE_WINDOW_COPY_EVERY_TICK") else ()
+    for label, every in kinds + (("copy every PUBLISH_EVERY", default),):
+        operators.PUBLISH_EVERY = every
+        notes.forget(scene)
+        mark = len(times.calls)
+        with bpy.context.temp_override(window=window, area=properties):
+            bpy.ops.raytrace.render_image("INVOKE_DEFAULT")
+        took = yield from wait_until(lambda: notes.recall(scene) is not None, 300.0)
+        runs[label] = dict(seconds=took, publish_every=every, **times.since(mark))
+        yield 0.5
+    operators.PUBLISH_EVERY = default
+    notes.forget(scene)
+    mark = len(times.calls)
+    with bpy.context.temp_override(window=window, area=properties):
+        bpy.ops.raytrace.render_image("INVOKE_DEFAULT")
+    yield 1.0
+    times.press_esc(window)
+    yield 0.5
+    runs["stopped by Esc"] = dict(esc_seconds=list(times.esc_seen), **times.since(mark))
+    times.esc_seen.clear()
+    scene.render.resolution_x, scene.render.resolution_y = 960, 540
+    record("render to image 1920 x 1080", runs=runs)
 
 
 def click(window, x, y):
@@ -385,19 +524,24 @@ def verify_modal(scene):
     from raytrace_addon.blender.verify import IMAGE_NAME
 
     window, properties = window_area("PROPERTIES")
+    times = callback_times()
     scene.raytrace.view_mode = "SHADED"
+    mark = len(times.calls)
     with bpy.context.temp_override(window=window, area=properties):
         started = bpy.ops.raytrace.verify("INVOKE_DEFAULT")
     yield 0.3
     screenshot("11_verify_running.png")
-    window.event_simulate(type="ESC", value="PRESS")
-    window.event_simulate(type="ESC", value="RELEASE")
+    times.press_esc(window)
     yield 0.3
+    stopped = dict(esc_seconds=list(times.esc_seen), **times.since(mark))
+    times.esc_seen.clear()
     stopped_image = bpy.data.images.get(IMAGE_NAME) is not None
+    mark = len(times.calls)
     with bpy.context.temp_override(window=window, area=properties):
         bpy.ops.raytrace.verify("INVOKE_DEFAULT", max_rays=40_000)  # to its end, on a sample: CI stays short
     alive = []
     took = yield from wait_until(lambda: sampled(alive) and bpy.data.images.get(IMAGE_NAME) is not None, 120.0)
+    record("verify callback times", stopped_by_esc=stopped, to_its_end=times.since(mark))
     yield 0.5
     shown = [(w, a) for w in bpy.context.window_manager.windows for a in w.screen.areas
              if a.type == "IMAGE_EDITOR" and a.spaces.active.image is not None
