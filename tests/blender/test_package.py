@@ -136,6 +136,19 @@ def test_dev_build_packs_only_tracked_files(tmp_path):
     assert names <= set(tracked) and "raytrace_addon/core/render.py" in names
 
 
+# The scene both scripts trace: a new empty file, a camera 6 units off a unit UV sphere, 16 x 12.
+ONE_SPHERE_SCENE = textwrap.dedent("""
+    bpy.ops.wm.read_homefile(use_empty=True)
+    scene = bpy.context.scene
+    cam = bpy.data.objects.new("Camera", bpy.data.cameras.new("Camera"))
+    scene.collection.objects.link(cam)
+    cam.location, cam.rotation_euler = (0, -6, 0), (math.pi / 2, 0, 0)
+    scene.camera = cam
+    bpy.ops.mesh.primitive_uv_sphere_add(radius=1.0)
+    scene.render.resolution_x, scene.render.resolution_y, scene.render.resolution_percentage = 16, 12, 100
+""")
+
+
 INSTALL_SCRIPT = textwrap.dedent("""
     import json, math, sys
     import bpy
@@ -155,14 +168,7 @@ INSTALL_SCRIPT = textwrap.dedent("""
                 importlib.import_module(info.name)
             except Exception as error:
                 result["import_errors"].append(f"{info.name}: {error!r}")
-    bpy.ops.wm.read_homefile(use_empty=True)
-    scene = bpy.context.scene
-    cam = bpy.data.objects.new("Camera", bpy.data.cameras.new("Camera"))
-    scene.collection.objects.link(cam)
-    cam.location, cam.rotation_euler = (0, -6, 0), (math.pi / 2, 0, 0)
-    scene.camera = cam
-    bpy.ops.mesh.primitive_uv_sphere_add(radius=1.0)
-    scene.render.resolution_x, scene.render.resolution_y, scene.render.resolution_percentage = 16, 12, 100
+""") + ONE_SPHERE_SCENE + textwrap.dedent("""
     scene.render.engine = "RAYTRACE_EUVW"
     scene.render.filepath = out_png
     bpy.ops.render.render(write_still=True)
@@ -210,14 +216,7 @@ SCRIPT_API = textwrap.dedent("""
     result["name"] = raytrace_addon.__name__
     result["same"] = [getattr(raytrace_addon, n) is getattr(extension, n)
                       for n in ("trace_scene", "verify_scene", "explain_pixel")]
-    bpy.ops.wm.read_homefile(use_empty=True)
-    scene = bpy.context.scene
-    cam = bpy.data.objects.new("Camera", bpy.data.cameras.new("Camera"))
-    scene.collection.objects.link(cam)
-    cam.location, cam.rotation_euler = (0, -6, 0), (math.pi / 2, 0, 0)
-    scene.camera = cam
-    bpy.ops.mesh.primitive_uv_sphere_add(radius=1.0)
-    scene.render.resolution_x, scene.render.resolution_y, scene.render.resolution_percentage = 16, 12, 100
+""") + ONE_SPHERE_SCENE + textwrap.dedent("""
     result["traced"] = list(raytrace_addon.trace_scene(scene).rgba.shape)
     bpy.ops.preferences.addon_disable(module=f"bl_ext.{repo}.raytrace_addon")
     result["after_disable"] = "raytrace_addon" in sys.modules
