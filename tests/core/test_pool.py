@@ -338,3 +338,16 @@ def test_renders_of_1_and_2_workers_in_turn_start_no_process():
         result = render(camera, scene, Settings(threads=threads, tile_size=8))
         assert result.complete and not result.notes and np.array_equal(result.rgba, first.rgba)
     assert worker_pids() == pids and len(pids) == 2
+
+
+def test_a_scene_replaced_before_a_worker_read_it_costs_nothing():
+    """A 2-worker render of one tile ends before the second worker has read the scene's message;
+    the next render's scene replaces that scene's file. The late worker skips the gone scene and
+    takes the new one: every render here is the in-process one, none ends in WorkerDied."""
+    camera = demo_camera(4, 3)
+    scenes = [demo_scene(), dataclasses.replace(demo_scene(), ambient=np.full(3, 0.25))]
+    for round_ in range(30):
+        scene = scenes[round_ % 2]
+        threads = 1 if round_ % 3 == 1 else 2
+        image = render(camera, scene, Settings(threads=threads, tile_size=8)).rgba
+        np.testing.assert_array_equal(image, render(camera, scene, Settings(processes=False, threads=1)).rgba)

@@ -122,11 +122,13 @@ class Pool:
         raise WorkerDied(message)
 
     def share_scene(self, scene, children):
-        """Send the scene to those of `children` that do not hold an equal one already. Its file keeps
+        """Send the scene to those of `children` that do not hold an equal one already (a new scene to
+        every worker of the pool, so none is left with a message naming a removed file). Its file keeps
         its name while it is the pool's scene (a worker that joins a later render maps it then); a
         worker that outlives a killed parent removes it."""
         arrays, skeleton, key = shared.flatten_tree(scene)
         if key != self.scene_key:
+            children = self.children
             if self.scene_arena is not None:
                 self.scene_arena.unlink()
             self.scene_arena = shared.share_arrays(arrays)

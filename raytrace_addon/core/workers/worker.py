@@ -90,7 +90,12 @@ class Worker:
         pass  # taken in read()
 
     def on_scene(self, key, path, size, layout, skeleton):
-        self.scene_arena = self.map(path, size, layout)
+        try:
+            self.scene_arena = self.map(path, size, layout)
+        except FileNotFoundError:
+            # A newer scene replaced it before this worker came to it; that one's message follows.
+            self.scene, self.scene_key, self.scene_arena, self.aggregates = None, None, None, {}
+            return
         self.scene = rebuild_tree(skeleton, self.scene_arena, self.loads)
         self.scene_key = key
         self.aggregates = {}
