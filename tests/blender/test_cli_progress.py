@@ -34,7 +34,8 @@ def test_into_a_pipe_progress_lines_then_the_image(tmp_path):
     assert lines[0].startswith("raytrace_addon render: Time 00:00.") and "Remaining --:--.-- | Tiles 0/2" in lines[0]
     assert lines[-1].endswith("Tiles 2/2 (100%)") and "\r" not in run.stderr, run.stderr
     assert run.stderr.splitlines()[-1].startswith(f"raytrace_addon render: writing {tmp_path / 'a.png'} | Time 00:")
-    assert run.stdout.strip() == f"wrote {tmp_path / 'a.png'}"
+    # Our line is the last: bpy 5.3 may log its colour management config on stdout before it.
+    assert run.stdout.strip().splitlines()[-1] == f"wrote {tmp_path / 'a.png'}", run.stdout
 
 
 def test_quiet_prints_no_progress(tmp_path):
