@@ -1,8 +1,9 @@
 """raytrace_addon: the textbook ray tracer (Shirley & Marschner, chapter 4) for Blender.
 
-raytrace_addon.core is the bpy-free tracer; raytrace_addon.blender is the only
-part that imports bpy, and is loaded only when Blender registers the add-on or
-when the public API below is called.
+raytrace_addon.core is the bpy-free tracer; raytrace_addon.bridge turns Blender's
+data into the core's plain arrays and back, without bpy; raytrace_addon.blender is
+the add-on's part that imports bpy, and is loaded only when Blender registers the
+add-on or when the public API below is called.
 """
 
 bl_info = {

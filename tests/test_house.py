@@ -1,5 +1,5 @@
 """House rules read from the sources: short functions, no import cycle, no citation of a path
-outside the repository. They need neither numpy nor bpy: the files are parsed, not imported."""
+outside the repository, and bpy only where the layers allow it. They need neither numpy nor bpy: the files are parsed, not imported."""
 
 import ast
 import os
@@ -104,6 +104,45 @@ def repository_files():
 # work folders. Written as patterns so that this file does not cite them itself.
 OUTSIDE = re.compile(r"facts\.md|\.\./shared|(?<![\w.])/wor[k]/")
 
+# Blender's own modules: only a Blender (or its bpy module) has them.
+BLENDER_MODULES = ("bpy", "mathutils", "gpu", "blf", "bmesh")
+# The layers that never import them, not even through another module of the package.
+BPY_FREE = (f"{PACKAGE}.core", f"{PACKAGE}.bridge")
+# Where else bpy is imported: the command line and the benchmark, to run on Blender's bpy.
+BPY_USERS = (f"{PACKAGE}.blender", f"{PACKAGE}.commands", f"{PACKAGE}.bench")
+# Modules of blender/ that reach none of Blender's modules, each with why it is there.
+BLENDER_SIDE_WITHOUT_BPY = {
+    f"{PACKAGE}.blender": "the package's docstring",
+    f"{PACKAGE}.blender.engine_id": "the engine's bl_idname, a leaf so that no import cycle needs it",
+    f"{PACKAGE}.blender.verify_solids": "verify's classifier: its move to bridge/ is the verify issue's",
+}
+
+
+def in_layer(module, layers):
+    return any(module == layer or module.startswith(layer + ".") for layer in layers)
+
+
+def blender_imports(tree):
+    """Blender's modules that a parsed file imports anywhere (inside functions too)."""
+    names = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            names.update(alias.name.split(".")[0] for alias in node.names)
+        elif isinstance(node, ast.ImportFrom) and not node.level and node.module:
+            names.add(node.module.split(".")[0])
+    return names & set(BLENDER_MODULES)
+
+
+def reached(graph, start):
+    """Every module of the package that importing `start` can import, `start` included."""
+    seen, todo = set(), [start]
+    while todo:
+        module = todo.pop()
+        if module not in seen:
+            seen.add(module)
+            todo.extend(graph[module])
+    return seen
+
 
 def test_no_function_longer_than_60_lines():
     too_long = [f"{os.path.relpath(path, ROOT)}:{line} {name} ({lines} lines)"
@@ -129,6 +168,35 @@ def test_no_file_cites_a_path_outside_the_repository():
     assert not cited, "copy the fact into docs instead: " + "; ".join(cited)
 
 
+def test_core_and_bridge_never_import_blender_modules():
+    """core/ and bridge/ run without Blender: none of their modules imports bpy, mathutils, gpu,
+    blf or bmesh, nor a module of the package outside core/ and bridge/ (which might)."""
+    modules = package_modules()
+    graph = import_graph(modules)
+    found = []
+    for module in sorted(name for name in modules if in_layer(name, BPY_FREE)):
+        found += [f"{module} imports {name}" for name in sorted(blender_imports(parsed(modules[module][0])))]
+        # No edge out of the two layers, so nothing they reach lies outside them.
+        found += [f"{module} imports {other}" for other in sorted(graph[module]) if not in_layer(other, BPY_FREE)]
+    assert not found, "; ".join(found)
+
+
+def test_bpy_is_imported_only_by_the_blender_layer_and_its_front_ends():
+    """Outside blender/, only the command line and the benchmark import Blender's modules; and
+    every module of blender/ does, itself or through another module of blender/ (a bpy-free one
+    belongs in bridge/)."""
+    modules = package_modules()
+    graph = import_graph(modules)
+    uses = {name: bool(blender_imports(parsed(path))) for name, (path, _) in modules.items()}
+    outside = [name for name, used in sorted(uses.items()) if used and not in_layer(name, BPY_USERS)]
+    assert not outside, "Blender's modules imported outside blender/: " + ", ".join(outside)
+    layer = f"{PACKAGE}.blender"
+    without = [name for name in sorted(modules) if in_layer(name, (layer,))
+               and not any(uses[other] for other in reached(graph, name) if in_layer(other, (layer,)))]
+    assert without == sorted(BLENDER_SIDE_WITHOUT_BPY), "bpy-free modules in blender/ (move them to bridge/): " + \
+        ", ".join(sorted(set(without) - set(BLENDER_SIDE_WITHOUT_BPY)))
+
+
 def test_the_rules_find_what_they_look_for():
     """Each check on a small made-up case: a long function, a cycle through an import inside a
     function, and a citation."""
@@ -143,3 +211,6 @@ def test_the_rules_find_what_they_look_for():
     assert cycle_in(graph) == ["p.a", "p.b", "p.a"]
     assert OUTSIDE.search("see " + "facts" + ".md") and OUTSIDE.search("cd " + "/work" + "/main")
     assert not OUTSIDE.search("docs/scene.md and a /tmp/working/ folder")
+    assert blender_imports(ast.parse("def f():\n    from mathutils import Vector\n    import numpy\n")) == {"mathutils"}
+    assert blender_imports(ast.parse("from .gpu import x\nimport bpy.props\n")) == {"bpy"}
+    assert reached(graph, "p.a") == {"p.a", "p.b"} and reached({"p": set()}, "p") == {"p"}

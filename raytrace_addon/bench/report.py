@@ -9,7 +9,7 @@ from contextlib import redirect_stdout
 
 import numpy as np
 
-from ..blender.convert import note_subject, summarised_notes  # bpy-free
+from ..bridge.convert import note_subject, summarised_notes  # bpy-free
 from ..commands.outputs import JSON_FORMATS, write_text
 from .scenes import WEEKEND_SPAN
 

@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..blender.convert import glass_terms  # the scene reader's rule for a Principled BSDF (bpy-free)
+from ..bridge.convert import glass_terms  # the scene reader's rule for a Principled BSDF (bpy-free)
 from ..core import Camera, Lights, Materials, SceneData, Shapes, look_at
 from ..core.demo import with_ground_plane
 

@@ -12,7 +12,7 @@ import numpy as np
 from ..core import AUX_OUTPUTS, LINEAR, Camera, TileTracer, render
 from ..core.errors import SettingError, SettingTypeError
 from ..core.film import FramePasses, record_outputs
-from .convert import SETTING_NAMES, check_setting_names, resolve_settings, scene_setting_keys  # noqa: F401  (API)
+from ..bridge.convert import SETTING_NAMES, check_setting_names, resolve_settings, scene_setting_keys  # noqa: F401  (API)
 from .scene import SceneError, SceneReading, read_scene
 
 

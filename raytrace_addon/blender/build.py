@@ -19,7 +19,7 @@ import numpy as np
 from mathutils import Matrix, Vector
 
 from ..core.shading import POINT, SPOT, SUN
-from .convert import camera_settings, frame_matrix, glass_parameters, light_strength, principled_parameters
+from ..bridge.convert import camera_settings, frame_matrix, glass_parameters, light_strength, principled_parameters
 
 # Fine enough that the mesh stays within 0.24 % of the analytic sphere (1 - d_min, docs/scene.md),
 # which keeps verify's silhouette band thin.

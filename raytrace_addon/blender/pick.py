@@ -8,7 +8,7 @@ was. The raster is the render's (nx x ny): a click on an image of another size
 
 import bpy
 
-from .convert import render_size
+from ..bridge.convert import render_size
 
 HELP = "Click a pixel in the Image Editor or in the camera view; Esc or right click: cancel"
 

@@ -7,7 +7,7 @@ turns them into Settings keys (precision -> dtype).
 import bpy
 from bpy.props import BoolProperty, EnumProperty, IntProperty, PointerProperty, StringProperty
 
-from .convert import render_size
+from ..bridge.convert import render_size
 
 VIEW_MODES = (
     ("SHADED", "Shaded", "The shaded image: L = ka Ia + sum of kd I max(0, n.l) + ks I max(0, n.h)^p, plus mirror"),

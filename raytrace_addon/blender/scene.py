@@ -17,14 +17,14 @@ import mathutils
 import numpy as np
 
 from ..core import Camera, Lights, Materials, SceneData, Shapes
-from .convert import (
+from ..bridge.convert import (
     WHITE, SceneError, camera_frame, glass_terms, image_window, light_terms, material_note_texts, principled_f0,
     projection_of, render_size, summarised_notes, surface_terms,
 )
 from ..core.face_materials import FaceMaterials
 from ..core.solids import KIND_NAMES, Solids
-from .fitting import MeshArrays, NotASphere, fit_meshes, world_shapes
-from .solid_fitting import SKIPPED, NotASolid, SolidFits, decide_solid, world_part
+from ..bridge.fitting import MeshArrays, NotASphere, fit_meshes, world_shapes
+from ..bridge.solid_fitting import SKIPPED, NotASolid, SolidFits, decide_solid, world_part
 
 GEOMETRY_TYPES = {"MESH", "CURVE", "SURFACE", "META", "FONT", "CURVES", "POINTCLOUD", "VOLUME", "GPENCIL", "GREASEPENCIL"}
 

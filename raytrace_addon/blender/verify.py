@@ -33,7 +33,7 @@ from ..core.scene import Settings
 from ..core.shading import light_directions
 from ..core.spheres import ROBUST_ROOTS, any_hit, robust_roots
 from . import verify_solids
-from .fitting import MIN_INNER_RADIUS_FRACTION
+from ..bridge.fitting import MIN_INNER_RADIUS_FRACTION
 from .verify_solids import SolidCheck
 
 CLASSES = ("agree", "silhouette_band", "not_modelled", "float32_slack", "genuine")

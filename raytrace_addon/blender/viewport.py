@@ -20,7 +20,7 @@ import numpy as np
 from ..core.errors import UserError, internal_error_message
 from .api import scene_settings, skipped_message
 from .scene import read_camera, read_scene
-from .viewport_trace import ProgressiveTrace, camera_key, view_camera, with_raster
+from ..bridge.viewport_trace import ProgressiveTrace, camera_key, view_camera, with_raster
 
 REDRAW_INTERVAL = 0.1  # seconds between two redraws while the trace fills in
 STEP_SECONDS = 0.04  # tracing per timer call: the window answers between two calls

@@ -16,7 +16,7 @@ import pytest
 bpy = pytest.importorskip("bpy")
 
 from raytrace_addon.blender.build import RINGS, SEGMENTS  # noqa: E402
-from raytrace_addon.blender.convert import principled_parameters  # noqa: E402
+from raytrace_addon.bridge.convert import principled_parameters  # noqa: E402
 from raytrace_addon.blender.demo import build_demo_scene  # noqa: E402
 from raytrace_addon.blender.scene import read_scene  # noqa: E402
 from raytrace_addon.core import AUX_OUTPUTS, Settings, render  # noqa: E402

@@ -56,7 +56,8 @@ def test_zip_validates_and_holds_only_the_add_on(built_zip):
     assert run.returncode == 0 and "Success" in run.stdout, run.stdout + run.stderr
     names = zipfile.ZipFile(built_zip).namelist()
     assert {"blender_manifest.toml", "__init__.py", "raytrace_addon/__init__.py",
-            "raytrace_addon/blender/engine.py", "raytrace_addon/core/render.py"} <= set(names)
+            "raytrace_addon/blender/engine.py", "raytrace_addon/bridge/convert.py",
+            "raytrace_addon/core/render.py"} <= set(names)
     top = {name.split("/")[0] for name in names}
     assert top == {"blender_manifest.toml", "__init__.py", "raytrace_addon"}, top
     assert not [n for n in names if "__pycache__" in n or n.endswith(".pyc") or "/." in "/" + n]

@@ -16,8 +16,8 @@ from integration_scenes import snapshot  # noqa: E402
 from mathutils import Matrix, Vector  # noqa: E402
 
 from raytrace_addon import trace_scene
-from raytrace_addon.blender.solid_fitting import SKIPPED
-from raytrace_addon.blender.convert import AREA_FACTOR, POINT_FACTOR, SUN_FACTOR, surface_terms
+from raytrace_addon.bridge.solid_fitting import SKIPPED
+from raytrace_addon.bridge.convert import AREA_FACTOR, POINT_FACTOR, SUN_FACTOR, surface_terms
 from raytrace_addon.blender import scene as scene_module
 from raytrace_addon.blender.scene import matrix_array, read_scene, render_notes
 from raytrace_addon.core import Settings

@@ -18,7 +18,7 @@ bpy = pytest.importorskip("bpy")
 
 from raytrace_addon.blender.api import trace_scene  # noqa: E402
 from raytrace_addon.blender.scene import read_scene  # noqa: E402
-from raytrace_addon.blender.solid_fitting import SKIPPED, ray_cast_bound  # noqa: E402
+from raytrace_addon.bridge.solid_fitting import SKIPPED, ray_cast_bound  # noqa: E402
 from raytrace_addon.core.aggregate import Aggregate  # noqa: E402
 from raytrace_addon.core.rays import Rays  # noqa: E402
 from conftest import add_camera, add_light, add_uv_sphere  # noqa: E402

@@ -13,9 +13,9 @@ import pytest
 from conftest import add_camera, add_uv_sphere, bpy
 
 from raytrace_addon import trace_scene
-from raytrace_addon.blender.fitting import NotASphere, fit_meshes
+from raytrace_addon.bridge.fitting import NotASphere, fit_meshes
 from raytrace_addon.blender.scene import FITS, SceneError, geometry_of, mesh_arrays, read_scene
-from raytrace_addon.blender.solid_fitting import SKIPPED
+from raytrace_addon.bridge.solid_fitting import SKIPPED
 
 import bmesh  # noqa: E402  (after bpy)
 from mathutils import Matrix  # noqa: E402

@@ -83,7 +83,7 @@ def test_a_wrongly_accepted_cylinder_shows_as_genuine_mismatches(empty_scene, mo
     """Were the reader to take Blender's Cylinder for a sphere (its vertices are all on one), verify
     measures the mesh's faces itself against the traced sphere (0.704 r, closer than any sphere's)
     and allows it no band: its wrong pixels count as genuine (786 of 3072 here), not as band."""
-    from raytrace_addon.blender import fitting
+    from raytrace_addon.bridge import fitting
 
     empty_scene.render.resolution_x, empty_scene.render.resolution_y = 64, 48
     add_camera(empty_scene, (0.0, -8.0, 1.0), (math.pi / 2 - 0.12, 0.0, 0.0))

@@ -23,7 +23,7 @@ from raytrace_addon.core import render  # noqa: E402
 from raytrace_addon.blender import viewport  # noqa: E402
 from raytrace_addon.blender.api import scene_settings  # noqa: E402
 from raytrace_addon.blender.scene import read_scene  # noqa: E402
-from raytrace_addon.blender.viewport_trace import view_camera  # noqa: E402
+from raytrace_addon.bridge.viewport_trace import view_camera  # noqa: E402
 from integration_scenes import new_scene  # noqa: E402
 
 pytestmark = pytest.mark.usefixtures("registered")

@@ -1,6 +1,6 @@
 """convert.summarised_notes without bpy: notes of one kind about many materials or lights said once."""
 
-from raytrace_addon.blender.convert import material_notes, summarised_notes
+from raytrace_addon.bridge.convert import material_notes, summarised_notes
 
 
 def rough_metal(name, roughness):

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from raytrace_addon.blender.solid_fitting import (
+from raytrace_addon.bridge.solid_fitting import (
     EPS32, NotASolid, TOLERANCE_ULPS, fit_solids, tolerance_of, world_part)
 from raytrace_addon.core.solids import CONVEX, FLAT, Solids
 from raytrace_addon.core.solid_hits import PLANES

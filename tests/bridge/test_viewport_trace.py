@@ -9,7 +9,7 @@ import pytest
 from raytrace_addon.core import Settings, render
 from raytrace_addon.core.camera import look_at
 from raytrace_addon.core.demo import demo_camera, demo_scene
-from raytrace_addon.blender.viewport_trace import (
+from raytrace_addon.bridge.viewport_trace import (
     PASS_DIVISORS, ProgressiveTrace, camera_key, upsampled, view_camera, with_raster,
 )
 

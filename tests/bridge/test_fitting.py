@@ -14,11 +14,11 @@ import math
 import numpy as np
 import pytest
 
-from raytrace_addon.blender.fitting import (
+from raytrace_addon.bridge.fitting import (
     MIN_INNER_RADIUS_FRACTION, PRISM_BOUND, MeshArrays, NotASphere, connected_parts, fit_mesh, fit_meshes,
     first_use_numbering, lowest_neighbours_at, lowest_neighbours_sorted, stable_order, world_shapes,
 )
-from raytrace_addon.blender import fitting
+from raytrace_addon.bridge import fitting
 from raytrace_addon.core.errors import UserError
 
 EXACT = 1e-12
@@ -271,7 +271,7 @@ def test_meshes_numbered_differently_are_one_topology_and_fit_as_before(monkeypa
     v, faces = uv_sphere(24, 12)
     meshes = [mesh(v, faces)] + [mesh(*renumbered(v * (1.0 + k), faces, seed=k)) for k in range(1, 4)]
     groups = []
-    monkeypatch.setattr("raytrace_addon.blender.fitting.topology",
+    monkeypatch.setattr("raytrace_addon.bridge.fitting.topology",
                         lambda arrays, original=fitting.topology: groups.append(1) or original(arrays))
     fits = fit_meshes(meshes)
     assert len(groups) == 1  # one topology for the four numberings
@@ -334,7 +334,7 @@ def test_a_mesh_fits_alike_whatever_meshes_it_is_fitted_with(monkeypatch):
     (plain_alone,), (bent_alone,) = fit_mesh(plain), fit_mesh(bent)
     corners_of_each_plane_pass = []
     original = fitting._planes
-    monkeypatch.setattr("raytrace_addon.blender.fitting._planes", lambda a, b, c:
+    monkeypatch.setattr("raytrace_addon.bridge.fitting._planes", lambda a, b, c:
                         corners_of_each_plane_pass.append(a.shape) or original(a, b, c))
     (plain_with,), (bent_with,) = fit_meshes([plain, bent])
     _, bent_quads = rule_inner_fraction(twisted, faces, bent_alone.centre, bent_alone.radius)
@@ -356,7 +356,7 @@ def test_parts_of_different_topologies_and_one_shape_fit_in_one_pass_as_alone(mo
     meshes.append(mesh(*uv_sphere(16, 8)))  # another shape: a pass of its own
     alone = [fit_mesh(arrays)[0] for arrays in meshes]
     passes = []
-    monkeypatch.setattr("raytrace_addon.blender.fitting.fit_positions",
+    monkeypatch.setattr("raytrace_addon.bridge.fitting.fit_positions",
                         lambda vertices, parts, part_of_row, original=fitting.fit_positions:
                         passes.append((len(vertices), len(parts.carriers))) or original(vertices, parts, part_of_row))
     together = fit_meshes(meshes)

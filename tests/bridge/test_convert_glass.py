@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from raytrace_addon.blender.convert import (
+from raytrace_addon.bridge.convert import (
     AREA_FACTOR, POINT_FACTOR, SUN_FACTOR, glass_terms, light_terms, material_notes, surface_terms,
 )
 from raytrace_addon.core.shading import Lights, Materials

@@ -12,7 +12,7 @@ import math
 import numpy as np
 import pytest
 
-from raytrace_addon.blender.convert import (
+from raytrace_addon.bridge.convert import (
     AREA_FACTOR, POINT_FACTOR, SUN_FACTOR, SceneError, camera_frame, camera_settings, frame_matrix,
     glass_parameters, glass_terms, image_window, light_strength, light_terms, principled_f0,
     principled_parameters, render_size, resolve_settings, surface_terms,
