@@ -6,7 +6,7 @@ a camera, one UV-sphere object per shape (unit meshes shared by every object of 
 resolution, each object's matrix the shape's M and centre), Principled BSDF materials, sun,
 point and spot lights, and a world. Every Blender value is chosen so that the scene reader
 (docs/scene.md) gives back the core numbers, to Blender's float32 storage: the reader's
-rules inverted (blender/convert.py keeps both directions), so the core objects stay the
+rules inverted (bridge/convert.py keeps both directions), so the core objects stay the
 one place a scene's numbers are written.
 """
 

@@ -2,7 +2,7 @@
 
 Interactive: modal, tiles traced on Blender's main thread a few per timer tick,
 progress bar, Esc keeps the tiles done so far. No thread of ours traces beside
-the window (blender/viewport_trace.py says why): a tile pool runs only inside a
+the window (bridge/viewport_trace.py says why): a tile pool runs only inside a
 call that returns when its tiles are done, as in background mode (blender -b,
 the bpy module) and from scripts, where it runs to the end before returning.
 """

@@ -1,6 +1,6 @@
 """Verify for flat and convex meshes: our planes against scene.ray_cast, no band.
 
-A solid is traced as the mesh itself (blender.solid_fitting), so there is no
+A solid is traced as the mesh itself (bridge.solid_fitting), so there is no
 silhouette band: a ray that both sides see on one solid agrees when the two hit
 points lie within solid_fitting.ray_cast_bound along Blender's face normal
 (Blender's float32 rounding and our planes' tolerance tau, docs/scene.md); a

@@ -1,10 +1,10 @@
 """Blender's values <-> the core's terms, both directions in one place (bpy-free).
 
-The scene reader (scene.py) reads values out of bpy and calls the Blender -> core
+The scene reader (blender/scene.py) reads values out of bpy and calls the Blender -> core
 half; the scene builders (demo, practice, bench, tests) call the core -> Blender
 half, so that what they build reads back as what they meant. Every function here
 takes and returns plain numbers, tuples and numpy arrays (a settings group is
-read by attribute), so all of it is tested without bpy (tests/core/test_convert.py).
+read by attribute), so all of it is tested without bpy (tests/bridge/test_convert.py).
 docs/scene.md states each rule with its reason and measurement.
 
 - camera: render_size, image_window, camera_frame <-> camera_settings, frame_matrix

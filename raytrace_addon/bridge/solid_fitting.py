@@ -1,6 +1,6 @@
 """Which meshes are flat shapes or convex solids, and their planes (bpy-free).
 
-A mesh that the sphere rule (blender.fitting) refuses is decided here, part by
+A mesh that the sphere rule (bridge.fitting) refuses is decided here, part by
 connected part, from its float32 vertices and Blender's own loop triangles:
 
 1. the triangles' planes are merged where they are one plane within the

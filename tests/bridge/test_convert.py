@@ -1,4 +1,4 @@
-"""blender/convert.py without bpy: each Blender -> core conversion undone by its core -> Blender
+"""bridge/convert.py without bpy: each Blender -> core conversion undone by its core -> Blender
 inverse, the settings resolved in one place, and the camera frame's refusals.
 
 Tolerances: the round trips are algebra in float64 (a few operations on numbers

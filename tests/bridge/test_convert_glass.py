@@ -1,4 +1,4 @@
-"""blender/convert.py's glass, area-light and note conversions, without bpy (algebra: 1e-12)."""
+"""bridge/convert.py's glass, area-light and note conversions, without bpy (algebra: 1e-12)."""
 
 import math
 

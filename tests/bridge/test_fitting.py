@@ -1,4 +1,4 @@
-"""blender/fitting.py without bpy: which meshes are spheres, and their shape.
+"""bridge/fitting.py without bpy: which meshes are spheres, and their shape.
 
 The meshes are built here in numpy with Blender's layouts (a UV sphere's poles,
 rings and segments; a cylinder's two rings and n-gon caps; a cone's apex; the

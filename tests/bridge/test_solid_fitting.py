@@ -1,4 +1,4 @@
-"""The flat-or-convex decision of blender.solid_fitting on float32 meshes built here (no bpy)."""
+"""The flat-or-convex decision of bridge.solid_fitting on float32 meshes built here (no bpy)."""
 
 import numpy as np
 import pytest
