@@ -23,7 +23,7 @@ from ..core.exercises.grade import grade
 from ..core.exercises.grade import report as grade_report
 from ..core.exercises.sheet import markdown, solution_lines
 from .build import RINGS, SEGMENTS, uv_sphere_mesh
-from .construction import show_text
+from .construction_ops import show_text
 from .engine import ENGINE_ID
 from .images import OWN_IMAGE
 from .practice import build_practice

@@ -3,7 +3,7 @@
 import bpy
 
 from ..core.workers import pool as workers
-from . import construction, exercise, notes
+from . import construction_panel, exercise, notes
 from .engine_id import ENGINE_ID
 
 
@@ -178,14 +178,14 @@ class TeachingSection:
     def draw(self, context):
         region = context.region
         width = notes.label_width(region.width if region is not None else None, context.preferences.system.ui_scale)
-        construction.draw_pixel_panel(self.layout, context.scene, width)
+        construction_panel.draw_pixel_panel(self.layout, context.scene, width)
 
 
 class ConstructionSection:
     bl_label = "Construction"
 
     def draw(self, context):
-        construction.draw_construction_panel(self.layout)
+        construction_panel.draw_construction_panel(self.layout)
 
 
 class ExerciseSection:

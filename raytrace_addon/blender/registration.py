@@ -3,10 +3,10 @@
 import bpy
 
 from ..core.workers import interpreter, pool
-from . import construction, engine, exercise, operators, panels, pick, properties, verify_ops
+from . import construction_ops, engine, exercise, operators, panels, pick, properties, verify_ops
 
 # In dependency order: the PropertyGroup before what reads it, panels last.
-MODULES = (properties, engine, operators, verify_ops, construction, pick, exercise, panels)
+MODULES = (properties, engine, operators, verify_ops, construction_ops, pick, exercise, panels)
 
 # The render engine's class is registered on its own (engine.register_engine): it must
 # outlive an unregister that comes during a render.

@@ -17,9 +17,11 @@ bpy = pytest.importorskip("bpy")
 from construction_scene import build_scene, datablock_counts, scene_state  # noqa: E402
 
 import raytrace_addon  # noqa: E402
-from raytrace_addon.blender import construction  # noqa: E402
+from raytrace_addon.blender import construction, construction_ops, construction_panel  # noqa: E402
 from raytrace_addon.blender.explain import ExplainError  # noqa: E402
 from raytrace_addon.blender.scene import read_scene  # noqa: E402
+from raytrace_addon.bridge.construction import drawing_scale  # noqa: E402
+from raytrace_addon.core.explain import format_explanation  # noqa: E402
 from raytrace_addon.core.practice import explain_practice, practice  # noqa: E402
 
 EPS32 = float(np.finfo(np.float32).eps)
@@ -179,7 +181,7 @@ def test_pixel_outside_the_raster_is_a_clear_error():
 @pytest.fixture
 def operators():
     """The module's operators registered (unless the add-on already did)."""
-    mine = [cls for cls in construction.classes if not hasattr(bpy.types, cls.__name__)]
+    mine = [cls for cls in construction_ops.classes if not hasattr(bpy.types, cls.__name__)]
     for cls in mine:
         bpy.utils.register_class(cls)
     yield
@@ -195,13 +197,13 @@ def test_operators_draw_explain_and_clear(operators, capfd):
     collection = construction.find_collection(scene)
     assert parts_by_key(collection)["pixel"].name == "pixel (30, 14)"
     assert bpy.ops.raytrace.explain_pixel(i=30, j=14) == {"FINISHED"}
-    lines = construction.readout_lines(scene)
+    lines = construction_panel.readout_lines(scene)
     assert any(line.startswith("5. Nearest hit: 'Big'") for line in lines)
     # Every step goes into the add-on's own Text datablock; the panel shows two short lines.
     text = bpy.data.texts[construction.TEXT_NAME]
-    assert text.as_string().splitlines() == construction.format_explanation(
-        construction.LAST_EXPLANATION[scene.name_full]).splitlines()
-    summary = construction.summary_lines(scene)
+    assert text.as_string().splitlines() == format_explanation(
+        construction_ops.LAST_EXPLANATION[scene.name_full]).splitlines()
+    summary = construction_panel.summary_lines(scene)
     assert summary[0].startswith("Pixel (30, 14): Big at t = ") and summary[1].startswith("L = [")
     with pytest.raises(RuntimeError, match="outside the 48 x 32 raster"):
         bpy.ops.raytrace.explain_pixel(i=99, j=0)
@@ -213,10 +215,10 @@ def test_operators_draw_explain_and_clear(operators, capfd):
     bpy.data.texts.remove(text)
     assert datablock_counts() == counts
     assert bpy.ops.raytrace.explain_pixel(i=30, j=14) == {"FINISHED"}
-    assert construction.summary_lines(scene)
+    assert construction_panel.summary_lines(scene)
     scene.camera = None
     assert bpy.ops.raytrace.draw_construction.poll() is False
-    assert construction.summary_lines(scene) == []  # the summary goes with its camera
+    assert construction_panel.summary_lines(scene) == []  # the summary goes with its camera
 
 
 def test_rays_by_origin_and_end_point_and_the_scale_option():
@@ -249,7 +251,7 @@ def test_the_reflected_and_refracted_rays_of_a_glass_hit_are_drawn():
     ex = explain_pixel(camera, data, 4, 3)
     parts = parts_by_key(construction.draw_construction_for(scene, camera, ex))
     p = np.array(ex["nearest"]["p"])
-    a = construction.drawing_scale(camera)
+    a = drawing_scale(camera)
     for b, bounce in enumerate(ex["shading"]["bounces"]):
         (line,) = curve_points(parts[f"bounce{b}"])
         reach = bounce["distance"] if np.isfinite(bounce["distance"]) else 4 * a

@@ -337,11 +337,11 @@ def teaching_summary(window):
         window.event_simulate(type="WHEELDOWNMOUSE", value="PRESS", x=x, y=y)
     yield 0.5
     screenshot("09b_teaching_summary.png")
-    from raytrace_addon.blender import construction, notes
+    from raytrace_addon.blender import construction_panel, notes
 
     width = notes.label_width(sidebar.width, bpy.context.preferences.system.ui_scale)
     record("teaching summary", sidebar_width=sidebar.width, characters=width,
-           lines=construction.summary_lines(bpy.context.scene))
+           lines=construction_panel.summary_lines(bpy.context.scene))
     for _ in range(12):
         window.event_simulate(type="WHEELUPMOUSE", value="PRESS", x=x, y=y)
     yield 0.3
