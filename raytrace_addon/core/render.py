@@ -31,6 +31,12 @@ from .workers.interpreter import InterpreterError
 # reflected and refracted rays are general rays): an order of magnitude only, for the order of
 # the tiles (docs/speed.md, "Scheduling").
 BOUNCE_PIXEL_COST = 10
+# A render shared by several workers (balanced_tiles): tiles a worker at least, the share of the
+# estimated cost cut finer at the end, how many times, and the smallest side cut to.
+TILES_PER_WORKER = 3
+TAIL_SHARE = 0.25
+TAIL_SPLITS = 2
+MIN_TILE_SIDE = 32
 
 
 @dataclass(frozen=True)
@@ -70,6 +76,41 @@ def tile_costs(camera, scene, tiles):
         covered += (np.maximum(width, 0) * np.maximum(height, 0)).sum(axis=1)
     cost += (BOUNCE_PIXEL_COST - 1) * np.minimum(covered, cost)
     return cost
+
+
+def split_tile(tile, side):
+    """The tile cut into tiles of at most side x side pixels, bottom row first."""
+    return [Tile(i0, min(i0 + side, tile.i1), j0, min(j0 + side, tile.j1))
+            for j0 in range(tile.j0, tile.j1, side) for i0 in range(tile.i0, tile.i1, side)]
+
+
+def balanced_tiles(camera, scene, side, workers):
+    """The tiles of a render shared by `workers`: costliest first (longest processing time first: a
+    costly tile left for last keeps one worker busy while the others have nothing to do), at least
+    TILES_PER_WORKER a worker (the side halved until there are, down to MIN_TILE_SIDE), and the
+    cheapest tiles, TAIL_SHARE of the estimated cost, cut into quarters, then the cheapest
+    TAIL_SHARE of those again: the estimate is rough, and small tiles at the end even the workers
+    out while the large ones before them keep numpy's per-call cost low."""
+    tiles = tiles_of(camera, side)
+    while len(tiles) < TILES_PER_WORKER * workers and side > MIN_TILE_SIDE:
+        side = max(MIN_TILE_SIDE, side // 2)
+        tiles = tiles_of(camera, side)
+    costs = tile_costs(camera, scene, tiles)
+    total = costs.sum()
+    for level in range(1, TAIL_SPLITS + 1):
+        tiles, costs = _costliest_first(tiles, costs)
+        tail = np.cumsum(costs[::-1]) <= TAIL_SHARE ** level * total
+        first = len(tiles) - int(np.count_nonzero(tail))
+        side = max(MIN_TILE_SIDE, side // 2)
+        cut = [part for tile in tiles[first:] for part in split_tile(tile, side)]
+        tiles = tiles[:first] + cut
+        costs = np.concatenate((costs[:first], tile_costs(camera, scene, cut) if cut else []))
+    return _costliest_first(tiles, costs)[0]
+
+
+def _costliest_first(tiles, costs):
+    order = np.argsort(-costs, kind="stable")
+    return [tiles[k] for k in order], costs[order]
 
 
 def block_side(samples_per_axis):
@@ -204,12 +245,13 @@ class TileTracer:
         self.outputs = tuple(outputs)
         self.samples_per_axis = int(settings.samples)
         self.tile_size = int(settings.tile_size or block_side(self.samples_per_axis))
-        self.tiles = tiles_of(camera, self.tile_size)
-        if settings.threads > 1 and len(self.tiles) > settings.threads:
-            # Costliest first (longest processing time first): a costly tile left for last
-            # keeps one worker busy while the others have nothing to do.
-            costs = tile_costs(camera, scene, self.tiles)
-            self.tiles = [self.tiles[k] for k in np.argsort(-costs, kind="stable")]
+        if settings.threads == 1:
+            self.tiles = tiles_of(camera, self.tile_size)
+        elif settings.tile_size is None:
+            self.tiles = balanced_tiles(camera, scene, self.tile_size, int(settings.threads))
+        else:  # the caller's tiles (a window's steps), costliest first
+            self.tiles = tiles_of(camera, self.tile_size)
+            self.tiles = _costliest_first(self.tiles, tile_costs(camera, scene, self.tiles))[0]
         self.film_arena = None
         allocate = filled
         in_flight = (self.samples_per_axis, min(max(1, int(settings.threads)), len(self.tiles)))  # limits.working_bytes

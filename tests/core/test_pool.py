@@ -351,3 +351,44 @@ def test_a_scene_replaced_before_a_worker_read_it_costs_nothing():
         threads = 1 if round_ % 3 == 1 else 2
         image = render(camera, scene, Settings(threads=threads, tile_size=8)).rgba
         np.testing.assert_array_equal(image, render(camera, scene, Settings(processes=False, threads=1)).rgba)
+
+
+class _Child:
+    def __init__(self, name):
+        self.name, self.in_hand = name, 0
+
+
+class _Sent:
+    """A stand-in for the pool's pipes: which tile went to which worker (no process needed)."""
+
+    def __init__(self):
+        self.to = []
+
+    def send(self, child, frame):
+        self.to.append((child.name, pool.TILE.unpack(frame)[2]))
+
+
+def _job(tiles, workers):
+    from collections import deque
+
+    job = object.__new__(pool.PoolJob)
+    job.tiles, job.queue, job.id = tiles, deque(range(len(tiles))), 1
+    job.children, job.pool = [_Child(name) for name in range(workers)], _Sent()
+    return job
+
+
+def test_the_first_tiles_go_one_to_each_worker_and_none_waits_at_the_end():
+    """The costliest tiles come first: each worker gets one of them before any gets a second (with
+    4 tiles and 2 workers handed out 2 a worker, one worker got both costly tiles: 1.02x); and
+    once fewer tiles are left than workers, a tile goes only to a worker with none in hand."""
+    from raytrace_addon.core.render import Tile
+
+    job = _job([Tile(k, k + 1, 0, 1) for k in range(5)], workers=2)
+    job._hand_out()
+    assert job.pool.to == [(0, 0), (1, 1), (0, 2), (1, 3)]
+    job.children[1].in_hand -= 1  # worker 1 finished a tile: one left, and both workers busy
+    job._hand_out()
+    assert len(job.pool.to) == 4 and list(job.queue) == [4]
+    job.children[1].in_hand -= 1  # worker 1 has nothing: the last tile is its
+    job._hand_out()
+    assert job.pool.to[-1] == (1, 4) and not job.queue

@@ -57,10 +57,52 @@ def test_default_tiles_hold_about_the_same_number_of_samples(samples, side):
     """tile_size None: BLOCK_SIDE // k pixels a side, so a tile's work (and the
     wait for progress or Esc) does not grow with the samples per pixel."""
     camera = demo_camera(1920, 1080)
-    tiles = TileTracer(camera, demo_scene(), Settings(samples=samples)).tiles
-    corner = min(tiles, key=lambda tile: (tile.j0, tile.i0))  # a whole tile (the threads' order is by cost)
-    assert (corner.i1 - corner.i0, corner.j1 - corner.j0) == (side, side) == (render_module.BLOCK_SIDE // samples,) * 2
+    tiles = TileTracer(camera, demo_scene(), Settings(samples=samples, threads=1)).tiles
+    assert (tiles[0].i1 - tiles[0].i0, tiles[0].j1 - tiles[0].j0) == (side, side) == (render_module.BLOCK_SIDE // samples,) * 2
     assert len(tiles) == -(-1920 // side) * -(-1080 // side)
+    shared = TileTracer(camera, demo_scene(), Settings(samples=samples, threads=2)).tiles
+    assert max(max(t.i1 - t.i0, t.j1 - t.j0) for t in shared) == side  # shared: no tile larger
+
+
+def covers_once(tiles, nx, ny):
+    count = np.zeros((ny, nx), dtype=int)
+    for t in tiles:
+        count[t.j0:t.j1, t.i0:t.i1] += 1
+    return (count == 1).all()
+
+
+@pytest.mark.parametrize("nx, ny, workers", [(1920, 1080, 2), (960, 540, 2), (1200, 675, 3), (1920, 1080, 16), (33, 7, 2)])
+def test_tiles_shared_by_workers_are_many_enough_and_finer_at_the_end(nx, ny, workers):
+    """Default tiles of a render shared by several workers (render.balanced_tiles): the raster
+    covered once; at least TILES_PER_WORKER a worker unless the tiles are down to MIN_TILE_SIDE;
+    the largest tiles a halving of the default side, the smallest a quarter of them or less (the
+    cheapest tiles quartered, twice); the estimated costs never rising along the schedule."""
+    camera, scene = demo_camera(nx, ny), demo_scene()
+    tiles = TileTracer(camera, scene, Settings(threads=workers, processes=False)).tiles
+    assert covers_once(tiles, nx, ny)
+    sides = [max(t.i1 - t.i0, t.j1 - t.j0) for t in tiles]
+    side, smallest = max(sides), min(sides)
+    assert side in (render_module.BLOCK_SIDE >> halved for halved in range(10))
+    assert len(tiles) >= render_module.TILES_PER_WORKER * workers or side <= render_module.MIN_TILE_SIDE
+    if side // 4 >= render_module.MIN_TILE_SIDE:
+        assert smallest <= side // 4 and sides[0] > smallest
+    costs = render_module.tile_costs(camera, scene, tiles)
+    assert (np.diff(costs) <= 0).all()
+
+
+def test_shared_tiles_do_not_change_the_image():
+    """The demo scene at 2 x 2 samples, every aux output, traced in the balanced tiles of 2 and 3
+    threads: the image of one thread's square tiles, bit for bit."""
+    scene, camera = demo_scene(), demo_camera(300, 170)
+    reference = render(camera, scene, Settings(samples=2, threads=1, processes=False), outputs=AUX_OUTPUTS)
+    for threads in (2, 3):
+        tracer = TileTracer(camera, scene, Settings(samples=2, threads=threads, processes=False), outputs=AUX_OUTPUTS)
+        assert len({max(t.i1 - t.i0, t.j1 - t.j0) for t in tracer.tiles}) >= 2
+        for _ in tracer.run():
+            pass
+        np.testing.assert_array_equal(tracer.result.rgba, reference.rgba)
+        for name in AUX_OUTPUTS:
+            np.testing.assert_array_equal(getattr(tracer.result, name), getattr(reference, name))
 
 
 @pytest.mark.parametrize("threads", [1, 2])

@@ -194,12 +194,16 @@ class PoolJob:
         return self.remaining == 0
 
     def _hand_out(self):
-        for child in self.children:
-            while self.queue and child.in_hand < DEPTH:
-                index = self.queue.popleft()
-                t = self.tiles[index]
-                self.pool.send(child, TILE.pack(b"T", self.id, index, t.i0, t.i1, t.j0, t.j1))
-                child.in_hand += 1
+        """A tile to every worker with none, then a waiting one to each while the queue still holds a
+        tile for every worker: the first tiles (the costliest) go one to each worker, and at the end
+        no tile waits in one worker's hand while another has nothing to do."""
+        for depth in range(1, DEPTH + 1):
+            for child in self.children:
+                if child.in_hand < depth and self.queue and (depth == 1 or len(self.queue) >= len(self.children)):
+                    index = self.queue.popleft()
+                    t = self.tiles[index]
+                    self.pool.send(child, TILE.pack(b"T", self.id, index, t.i0, t.i1, t.j0, t.j1))
+                    child.in_hand += 1
 
     def step(self, timeout):
         """Hand out tiles, then the indices of the tiles finished, waiting at most `timeout` s for one
