@@ -12,8 +12,9 @@ import pytest
 pytest.importorskip("bpy")
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-# The demo at 320 x 180 and 2 x 2 samples: blocks of 256 pixels, so 2 x 1 tiles.
-ARGS = ["--resolution", "320", "180"]
+# The demo at 320 x 180 and 2 x 2 samples, one worker: blocks of 256 pixels, so 2 x 1 tiles (a render
+# shared by several workers has finer ones: core/render.py's balanced_tiles).
+ARGS = ["--resolution", "320", "180", "--threads", "1"]
 
 
 @pytest.fixture(autouse=True)
