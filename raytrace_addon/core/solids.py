@@ -36,9 +36,10 @@ class SolidError(UserError, ValueError):
 class SolidPart:
     """One solid before it joins the others: planes (normals (k, 3) unit, offsets h (k,)), for a
     CONVEX solid outward and one per face; for a FLAT one its single plane and its outline's
-    edges (E, 2, 3). triangles: (T, 3, 3) world-space corners. face: (k,) the mesh face each plane
-    came from (per-face materials; 0 for one material). tolerance: how far this surface may lie
-    from the mesh's own triangles (world units; docs/scene.md)."""
+    edges (E, 2, 3). triangles: (T, 3, 3) world-space corners. face: (k,) a mesh face each plane
+    came from. tolerance: how far this surface may lie from the mesh's own triangles (world units;
+    docs/scene.md). triangle_plane (T,): the plane each triangle lies on (-1: it has no area;
+    None: all on plane 0); triangle_face (T,): its mesh face (per-face materials; None: all 0)."""
 
     kind: int
     normals: np.ndarray
@@ -47,6 +48,8 @@ class SolidPart:
     outline: np.ndarray = None
     face: np.ndarray = None
     tolerance: float = 0.0
+    triangle_plane: np.ndarray = None
+    triangle_face: np.ndarray = None
 
 
 def _starts(counts):
@@ -70,7 +73,8 @@ class Solids:
     Planes of solid s: rows plane_start[s]:plane_start[s + 1] of plane_normal, plane_h and
     plane_face. A flat solid's 2-D frame: frame[s] = (origin, u, v); its outline's edges in
     those coordinates: rows edge_start[s]:edge_start[s + 1] of edges (ax, ay, bx, by).
-    Its triangles: rows triangle_start[s]:triangle_start[s + 1] of triangles (T, 3, 3).
+    Its triangles: rows triangle_start[s]:triangle_start[s + 1] of triangles (T, 3, 3), each one's
+    plane (triangle_plane: a row of plane_normal, -1 for a triangle of no area) and mesh face.
     centre, radius: the bounding sphere (every triangle inside, with room for rounding).
     """
 
@@ -84,6 +88,8 @@ class Solids:
     edge_start: np.ndarray
     triangles: np.ndarray
     triangle_start: np.ndarray
+    triangle_plane: np.ndarray
+    triangle_face: np.ndarray
     tolerance: np.ndarray
     centre: np.ndarray
     radius: np.ndarray
@@ -109,16 +115,21 @@ class Solids:
         triangles = [np.asarray(p.triangles, dtype=np.float64).reshape(-1, 3, 3) for p in parts]
         centre, radius = _bounding_spheres(triangles)
         cat = lambda arrays, shape: np.concatenate(arrays) if arrays else np.zeros(shape)  # noqa: E731
+        plane_start = _starts([len(p.h) for p in parts])
+        triangle_plane = [np.where(plane < 0, -1, plane + first) for plane, first in
+                          zip((_per_triangle(p, p.triangle_plane) for p in parts), plane_start)]
         return cls(
             kind=np.array([p.kind for p in parts], dtype=np.int8),
             plane_normal=cat([np.asarray(p.normals, dtype=np.float64).reshape(-1, 3) for p in parts], (0, 3)),
             plane_h=cat([np.asarray(p.h, dtype=np.float64).reshape(-1) for p in parts], (0,)),
             plane_face=cat([np.zeros(len(p.h), dtype=np.int64) if p.face is None
                             else np.asarray(p.face, dtype=np.int64) for p in parts], (0,)).astype(np.int64),
-            plane_start=_starts([len(p.h) for p in parts]),
+            plane_start=plane_start,
             frame=np.array(frames, dtype=np.float64).reshape(-1, 3, 3),
             edges=cat(edges, (0, 4)), edge_start=_starts([len(e) for e in edges]),
             triangles=cat(triangles, (0, 3, 3)), triangle_start=_starts([len(t) for t in triangles]),
+            triangle_plane=cat(triangle_plane, (0,)).astype(np.int64),
+            triangle_face=cat([_per_triangle(p, p.triangle_face) for p in parts], (0,)).astype(np.int64),
             tolerance=np.array([float(p.tolerance) for p in parts], dtype=np.float64),
             centre=centre, radius=radius)
 
@@ -132,6 +143,17 @@ class Solids:
 
     def triangles_of(self, s):
         return self.triangles[self.triangle_start[s]:self.triangle_start[s + 1]]
+
+
+def _per_triangle(part, values):
+    """A part's per-triangle index array (zeros when not given)."""
+    count = len(np.asarray(part.triangles).reshape(-1, 9))
+    if values is None:
+        return np.zeros(count, dtype=np.int64)
+    values = np.asarray(values, dtype=np.int64).reshape(-1)
+    if len(values) != count:
+        raise SolidError("one plane and one face per triangle are needed")
+    return values
 
 
 def _check(part):
@@ -178,10 +200,11 @@ def _bounding_spheres(triangles):
 
 def faces_part(kind, vertices, faces, tolerance=0.0):
     """A SolidPart from vertices (n, 3) and faces (vertex index loops, counter-clockwise seen from
-    outside for a convex solid), each face one plane (Newell's normal) and fanned into triangles.
+    outside for a convex solid), each face one plane (Newell's normal) and fanned into triangles
+    (a flat part's faces all on the first one's plane).
     A flat part's outline is the edges used by one face only."""
     vertices = np.asarray(vertices, dtype=np.float64).reshape(-1, 3)
-    normals, h, triangles, face_of = [], [], [], []
+    normals, h, triangles, face_of, triangle_face = [], [], [], [], []
     for f, loop in enumerate(faces):
         points = vertices[list(loop)]
         newell = np.cross(points, np.roll(points, -1, axis=0)).sum(axis=0)
@@ -190,9 +213,13 @@ def faces_part(kind, vertices, faces, tolerance=0.0):
         h.append(float((points @ n).mean()))
         face_of.append(f)
         triangles.extend((points[0], points[i], points[i + 1]) for i in range(1, len(points) - 1))
+        triangle_face.extend([f] * (len(points) - 2))
+    triangle_face = np.array(triangle_face, dtype=np.int64)
     if kind == FLAT:
-        return SolidPart(FLAT, normals[:1], h[:1], np.array(triangles), _boundary(vertices, faces), None, tolerance)
-    return SolidPart(CONVEX, np.array(normals), np.array(h), np.array(triangles), None, np.array(face_of), tolerance)
+        return SolidPart(FLAT, normals[:1], h[:1], np.array(triangles), _boundary(vertices, faces), None, tolerance,
+                         np.zeros_like(triangle_face), triangle_face)
+    return SolidPart(CONVEX, np.array(normals), np.array(h), np.array(triangles), None, np.array(face_of), tolerance,
+                     triangle_face, triangle_face)
 
 
 def _boundary(vertices, faces):
