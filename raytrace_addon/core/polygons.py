@@ -18,6 +18,10 @@ import numpy as np
 from . import vectors
 from .vectors import dot
 
+# Above this fraction of the rays or points in play, a step runs on all of them (the same arithmetic
+# for each element) rather than gathering the ones in play.
+DENSE = 0.75
+
 def plane_t(normal, h, origin, direction):
     """t = (h - n . e) / (n . d) for each ray (nan or inf where the ray runs along the plane)."""
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -42,7 +46,12 @@ def inside_outline(edges, x, y):
     for ax, ay, bx, by in edges.tolist():
         if ay == by:
             continue
-        rows = np.flatnonzero((y < ay) != (y < by))
+        straddles = (y < ay) != (y < by)
+        rows = np.flatnonzero(straddles)
+        if len(rows) > DENSE * len(x):  # most points (a ground plane's side): no gathers
+            with np.errstate(invalid="ignore"):
+                inside ^= straddles & (x < ax + (y - ay) * (bx - ax) / (by - ay))
+            continue
         crossing = ax + (y[rows] - ay) * (bx - ax) / (by - ay)
         inside[rows] ^= x[rows] < crossing
     return inside
@@ -57,10 +66,18 @@ def flat_distances(normal, h, frame, edges, origin, direction, t_min, t_max):
     start = origin.reshape(-1, 3)[0] if one_point else origin
     t = plane_t(normal, h, start, direction)
     t = np.broadcast_to(t, n)
-    in_range = np.flatnonzero((t >= t_min) & (t <= t_max))
+    in_range = (t >= t_min) & (t <= t_max)
+    rows = np.flatnonzero(in_range)
     out = np.full(n, np.inf)
-    if len(in_range) == 0:
+    if len(rows) == 0:
         return out
+    if len(rows) > DENSE * n:  # most rays (a ground plane's camera rays): every ray, no gathers
+        with np.errstate(invalid="ignore"):
+            points = (start if one_point else origin) + t[:, None] * direction
+            in_range &= inside_outline(edges, *frame_coordinates(frame, points))
+        out[in_range] = t[in_range]
+        return out
+    in_range = rows
     t_in = t[in_range]
     points = (start if one_point else vectors.rows(origin, in_range)) + t_in[:, None] * vectors.rows(direction, in_range)
     met = inside_outline(edges, *frame_coordinates(frame, points))
@@ -69,5 +86,15 @@ def flat_distances(normal, h, frame, edges, origin, direction, t_min, t_max):
 
 
 def facing_normal(normal, direction):
-    """The plane's normal on the side each ray comes from (a flat shape is two-sided)."""
-    return np.where((dot(direction, normal) > 0)[:, None], -normal, normal)
+    """The plane's normal (one, or one per ray) on the side each ray comes from (a flat shape is
+    two-sided), stored column by column (core.vectors)."""
+    away = dot(direction, normal) > 0
+    if np.ndim(normal) > 1:
+        return np.where(away[:, None], -normal, normal)
+    # One plane: +-1 times each of its components, a column at a time (exactly n or -n; a 3-wide
+    # where per ray is 4x slower).
+    sign = 1.0 - 2.0 * away
+    facing = vectors.empty(len(away))
+    for column in range(3):
+        np.multiply(sign, normal[column], out=facing[:, column])
+    return facing

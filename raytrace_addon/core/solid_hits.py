@@ -7,8 +7,9 @@ Two ways to decide a (ray, solid) pair, each with its distance and its normal:
 - TRIANGLES, the reference's: every triangle of the mesh by Cramer's rule
   (core.triangles), the nearest one's normal (outward for a convex solid).
 
-nearest_solids and any_solid are the definitions over every solid (screened
-by the bounding sphere, which drops no pair that could meet); complete_scene_hits
+nearest_solids and any_solid are the definitions over every solid (a convex one
+screened by its bounding sphere, which drops no pair that could meet; a flat one's
+plane equation is as cheap as that screen and compacts to the rays in range itself); complete_scene_hits
 fills position and normal of a record whose objects are spheres and solids
 (solid s is object n_spheres + s). The normal of a solid's hit is found again
 from the ray and its distance by the same test, so every path that found the
@@ -19,7 +20,7 @@ import numpy as np
 
 from . import vectors
 from .hit import MISS
-from .polygons import facing_normal, flat_distances
+from .polygons import DENSE, facing_normal, flat_distances
 from .polyhedra import convex_distances, hit_faces
 from .solids import FLAT
 from .spheres import complete_hits, may_meet
@@ -87,16 +88,25 @@ def nearest_solids(solids, tests, rays, skip, found, first_index, screen=True, o
     every = np.arange(n)
     for s in range(len(solids)) if only is None else only:
         rows = every if skip is None else every[skip != first_index + s]
-        if screen:
+        if screen and solids.kind[s] != FLAT:
             rows = solid_candidates(solids, s, origin, direction, rows)
         if len(rows) == 0:
             continue
-        t = tests.distances(solids, s, vectors.rows(origin, rows), vectors.rows(direction, rows),
-                            rays.t_min[rows], rays.t_max[rows])
+        t = _distances(solids, tests, s, rays, origin, direction, rows)
         closer = t < found.distance[rows]
         found.distance[rows[closer]] = t[closer]
         found.object_index[rows[closer]] = first_index + s
     return found
+
+
+def _distances(solids, tests, s, rays, origin, direction, rows):
+    """tests' distances to solid s of the rays `rows`; of most rays, found for every ray (each by
+    the same arithmetic) rather than gathering them."""
+    if len(rows) > DENSE * len(direction):
+        t = tests.distances(solids, s, origin, direction, rays.t_min, rays.t_max)
+        return t if len(rows) == len(t) else t[rows]
+    return tests.distances(solids, s, vectors.rows(origin, rows), vectors.rows(direction, rows),
+                           rays.t_min[rows], rays.t_max[rows])
 
 
 def any_solid(solids, tests, rays, skip, casters, first_index, blocked, screen=True):
@@ -106,12 +116,11 @@ def any_solid(solids, tests, rays, skip, casters, first_index, blocked, screen=T
     direction = np.asarray(rays.direction)
     for s in casters:
         rows = np.flatnonzero(~blocked if skip is None else ~blocked & (skip != first_index + s))
-        if screen and len(rows):
+        if screen and len(rows) and solids.kind[s] != FLAT:
             rows = solid_candidates(solids, s, origin, direction, rows)
         if len(rows) == 0:
             continue
-        t = tests.distances(solids, s, vectors.rows(origin, rows), vectors.rows(direction, rows),
-                            rays.t_min[rows], rays.t_max[rows])
+        t = _distances(solids, tests, s, rays, origin, direction, rows)
         blocked[rows[np.isfinite(t)]] = True
     return blocked
 
@@ -120,20 +129,45 @@ def complete_scene_hits(shapes, solids, tests, origin, direction, hit, offsets=N
     """spheres.complete_hits for a record of spheres and solids (in place): the solids' rows by
     their own test's normal, the hit point o + t d as for spheres."""
     n_spheres = len(shapes)
+    solid_rows = complete_solid_hits(solids, tests, origin, direction, hit, n_spheres)
+    if len(solid_rows) == 0:
+        return complete_hits(shapes, origin, direction, hit, offsets)
+    if len(solid_rows) < len(hit):  # the spheres' rows too
+        k = hit.object_index
+        kept = k[solid_rows]
+        k[solid_rows] = MISS
+        complete_hits(shapes, origin, direction, hit, offsets)
+        k[solid_rows] = kept
+    return hit
+
+
+def complete_solid_hits(solids, tests, origin, direction, hit, n_spheres):
+    """Position o + t d and normal of the record's rows on solids (in place); returns those rows.
+    Where they are most rows of a record of hits only, every row is filled (no gathers): the
+    caller then fills the spheres' rows."""
     k = hit.object_index
     solid_rows = np.flatnonzero(k >= n_spheres)
     if len(solid_rows) == 0:
-        return complete_hits(shapes, origin, direction, hit, offsets)
-    kept = k[solid_rows].copy()
-    k[solid_rows] = MISS
-    complete_hits(shapes, origin, direction, hit, offsets)
-    k[solid_rows] = kept
-    o = origin if np.ndim(origin) == 1 or len(origin) != len(hit) else vectors.rows(origin, solid_rows)
-    d = vectors.rows(direction, solid_rows)
-    t = hit.distance[solid_rows]
-    hit.position[solid_rows] = o + t[:, None] * d
-    for s in np.unique(kept - n_spheres):
-        mine = np.flatnonzero(kept == n_spheres + s)
+        return solid_rows
+    every = len(solid_rows) > DENSE * len(hit) and not (k == MISS).any()
+    rows = slice(None) if every else solid_rows
+    o = origin if np.ndim(origin) == 1 or len(origin) != len(hit) or every else vectors.rows(origin, solid_rows)
+    d = direction if every else vectors.rows(direction, solid_rows)
+    t = hit.distance[rows]
+    position = o + t[:, None] * d
+    solid_of = k[rows] - n_spheres
+    met = np.flatnonzero(np.bincount(k[solid_rows] - n_spheres, minlength=len(solids)))
+    if every:
+        hit.position[...] = position
+    else:
+        vectors.put_rows(hit.position, solid_rows, position)
+    for s in met.tolist():
+        # One solid met: its test on every row at once (rows on spheres are filled again later).
+        mine = slice(None) if len(met) == 1 else np.flatnonzero(solid_of == s)
         o_s = o if np.ndim(o) == 1 else o[mine]
-        hit.normal[solid_rows[mine]] = tests.normals(solids, s, o_s, d[mine], t[mine])
-    return hit
+        normal = tests.normals(solids, s, o_s, d[mine], t[mine])
+        if every and len(met) == 1:
+            hit.normal[...] = normal
+        else:
+            vectors.put_rows(hit.normal, mine if every else solid_rows[mine], normal)
+    return solid_rows

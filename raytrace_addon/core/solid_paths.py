@@ -16,13 +16,16 @@ the reference's triangles (tests/core/test_solids.py). A scene without solids
 never comes here (Aggregate keeps no SolidPaths then).
 """
 
+from dataclasses import dataclass, fields
+
 import numpy as np
 
 from . import vectors
 from .camera import CameraRays, sphere_raster_bounds
+from .rays import Rays
 from .hit import MISS, HitRecord
 from .rays import SurfaceRays
-from .solid_hits import PLANES, any_solid, complete_scene_hits, nearest_solids
+from .solid_hits import PLANES, any_solid, complete_scene_hits, complete_solid_hits, nearest_solids
 
 
 def sphere_part(rays, skip, n_spheres):
@@ -34,6 +37,26 @@ def sphere_part(rays, skip, n_spheres):
         rays = SurfaceRays(rays.origin, rays.direction, rays.t_min, rays.t_max,
                            np.where(rays.inside >= n_spheres, -1, rays.inside))
     return rays, skip
+
+
+@dataclass(frozen=True)
+class _BlockOfRays(CameraRays):
+    """A block whose rays are made already: rays(index) takes them from those."""
+
+    made: Rays = None
+
+    def rays(self, index=None):
+        return self.made if index is None else self.made.subset(index)
+
+
+def _subset(rays, rows):
+    """rays.subset(rows), rays from one point (a perspective camera's) kept so, as the spheres' camera
+    path gives them."""
+    origin = np.asarray(rays.origin)
+    if origin.strides[0] != 0:
+        return rays.subset(rows)
+    return Rays(np.broadcast_to(origin[0], (len(rows), 3)), vectors.rows(rays.direction, rows), rays.t_min[rows],
+                rays.t_max[rows])
 
 
 class SolidPaths:
@@ -84,37 +107,36 @@ class SolidPaths:
         """The spheres' camera path, then each solid on its raster rectangle's rays."""
         n_spheres, size = self.n_spheres, len(batch)
         best, index = np.full(size, np.inf), np.full(size, MISS, dtype=np.int32)
+        rectangles = [(s, r, c) for s, r, c in self.aggregate._rectangles(batch, self._solid_bounds(batch.camera))
+                      if r.stop > r.start and c.stop > c.start]
+        # The block's rays made once, for the solids and the spheres' path alike (the same numbers).
+        every = batch.rays() if rectangles else None
         sphere_rows, sphere_hit = np.zeros(0, dtype=np.intp), None
         if n_spheres:
-            sphere_rows, _, sphere_hit = self.aggregate._camera_hits(batch)
+            sphere_rows, _, sphere_hit = self.aggregate._camera_hits(
+                batch if every is None else _BlockOfRays(*(getattr(batch, f.name) for f in fields(batch)), every))
             best[sphere_rows], index[sphere_rows] = sphere_hit.distance, sphere_hit.object_index
         columns = batch.shape[1]
-        every = None  # the block's rays, made once when a solid's rectangle needs them (the same numbers)
-        for s, r, c in self.aggregate._rectangles(batch, self._solid_bounds(batch.camera)):
-            flat = (np.arange(r.start, r.stop)[:, None] * columns + np.arange(c.start, c.stop)).ravel()
-            if len(flat) == 0:
-                continue
-            every = batch.rays() if every is None else every
+        for s, r, c in rectangles:
             origin = np.broadcast_to(every.origin, (size, 3))
-            if len(flat) == size:  # the whole block (a ground plane): no gathers
+            if r.stop - r.start == batch.shape[0] and c.stop - c.start == columns:  # the whole block: no gathers
                 t = PLANES.distances(self.solids, s, origin, every.direction, every.t_min, every.t_max)
                 closer = np.flatnonzero(t < best)
                 best[closer], index[closer] = t[closer], n_spheres + s
                 continue
+            flat = (np.arange(r.start, r.stop)[:, None] * columns + np.arange(c.start, c.stop)).ravel()
             t = PLANES.distances(self.solids, s, vectors.rows(origin, flat), vectors.rows(every.direction, flat),
                                  every.t_min[flat], every.t_max[flat])
             closer = t < best[flat]
             best[flat[closer]], index[flat[closer]] = t[closer], n_spheres + s
         rows = np.flatnonzero(index != MISS)
-        rays = batch.rays(rows) if every is None else every.subset(rows)
+        rays = batch.rays(rows) if every is None else _subset(every, rows)
         hit = HitRecord.found(best[rows], index[rows])
+        complete_solid_hits(self.solids, PLANES, np.asarray(rays.origin), rays.direction, hit, n_spheres)
         on_sphere = np.flatnonzero(hit.object_index < n_spheres)
         if len(on_sphere):
             # Still the spheres' hits: their point and normal as the spheres' path made them.
             at = np.searchsorted(sphere_rows, rows[on_sphere])
-            hit.position[on_sphere] = vectors.rows(sphere_hit.position, at)
-            hit.normal[on_sphere] = vectors.rows(sphere_hit.normal, at)
-            hit.object_index[on_sphere] = MISS
-        complete_scene_hits(self.aggregate.shapes, self.solids, PLANES, np.asarray(rays.origin), rays.direction, hit)
-        hit.object_index[on_sphere] = index[rows[on_sphere]]
+            vectors.put_rows(hit.position, on_sphere, vectors.rows(sphere_hit.position, at))
+            vectors.put_rows(hit.normal, on_sphere, vectors.rows(sphere_hit.normal, at))
         return rows, rays, hit

@@ -25,6 +25,12 @@ def rows(vectors, index):
     return np.take(vectors.T, index, axis=1).T
 
 
+def put_rows(vectors, index, values):
+    """vectors[index] = values, one column at a time (as add_to_rows, for the same reason)."""
+    for column in range(3):
+        vectors[:, column][index] = values[:, column]
+
+
 def add_to_rows(vectors, index, values):
     """vectors[index] += values for unique indices, one column at a time (twice as fast as one
     fancy-indexed update of the (n, 3) array)."""

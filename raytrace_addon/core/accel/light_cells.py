@@ -36,19 +36,19 @@ class PlaneCells:
     # sorts by radix sort.
     MAX_SIDE = 255
     MAX_PAIRS = 1 << 18  # pairs per batch: bounded memory whatever the discs
+    # The grid spans the points but this fraction of them at each end of each axis: the far points
+    # (a ground plane's, out to its horizon) go to the edge cells, and the cells where most points
+    # lie stay small. Any span pairs the same: a point and a disc's reach go to cells by one
+    # monotone rule, clipped alike (docs/speed.md has the measurement).
+    OUTLYING = 0.01
 
     def __init__(self, x, y, depth=None):
         self.side = int(min(self.MAX_SIDE, max(1.0, math.sqrt(len(x) / 2))))  # about 2 points a cell
-        self.low = (float(x.min()), float(y.min()))
-        self.high = (float(x.max()), float(y.max()))
+        self.size = max(abs(float(v)) for v in (x.min(), x.max(), y.min(), y.max()))  # for rounding margins
+        self.low, self.high = zip(*(_span(values, self.OUTLYING) for values in (x, y)))
         self.scale = tuple(self.side / (hi - lo) if hi > lo else 0.0 for lo, hi in zip(self.low, self.high))
         self.cell = self._cells(x, 0).astype(np.uint16) * np.uint16(self.side) + self._cells(y, 1)
         self.depth = depth
-
-    @property
-    def size(self):
-        """The largest coordinate, for rounding margins."""
-        return max(abs(v) for v in self.low + self.high)
 
     def _cells(self, values, axis):
         """Cell column (axis 0) or row (axis 1) of coordinates: floor of the scaled offset, clipped."""
@@ -101,6 +101,16 @@ class PlaneCells:
                 point, disc = point[keep], disc[keep]
             yield point, disc
             first = last
+
+
+def _span(values, outlying):
+    """(low, high): the values' range less the fraction `outlying` of them at each end."""
+    values = np.asarray(values, dtype=np.float64)
+    cut = int(outlying * len(values))
+    if cut == 0:
+        return float(values.min()), float(values.max())
+    ends = np.partition(values, (cut, len(values) - 1 - cut))
+    return float(ends[cut]), float(ends[len(values) - 1 - cut])
 
 
 def _run_values(first, count):
