@@ -22,6 +22,7 @@ from ..bridge.convert import (
     projection_of, render_size, summarised_notes, surface_terms,
 )
 from ..core.face_materials import FaceMaterials
+from ..core.solid_materials import solid_face_materials
 from ..core.solids import KIND_NAMES, Solids
 from ..bridge.fitting import MeshArrays, NotASphere, fit_meshes, world_shapes
 from ..bridge.solid_fitting import SKIPPED, NotASolid, SolidFits, decide_solid, world_part
@@ -821,7 +822,7 @@ def _reading(scene, camera, out, instances, mesh_fits):
         shapes, materials, Lights.from_list(out.lights),
         ambient=background, background=background, names=tuple(s["name"] for s in sources),
         casts_shadow=np.array([casts for _, _, casts in entries], dtype=bool), solids=solids,
-        face_materials=_face_materials(shapes, sources[:len(shapes)]),
+        face_materials=_face_materials(shapes, solids, sources),
     )
     return SceneReading(camera, data, list(out.skipped.items()), sources, out.notes, tuple(out.light_names))
 
@@ -837,10 +838,28 @@ def _face_data(mesh, cache):
     return cache[key]
 
 
-def _face_materials(shapes, sources):
-    """core FaceMaterials of the spheres whose part's faces wear more than one material: each face's
-    plane in the shape's unit frame, u = M^-1 (x - c), and its material (core/face_materials.py)."""
-    objects, start, normals, heights, rows, extra = [], [0], [], [], [], {}
+def _face_materials(shapes, solids, sources):
+    """core FaceMaterials of the objects whose faces wear more than one material, their materials in
+    one table: for a sphere each face's plane in the shape's unit frame, u = M^-1 (x - c), and its
+    material; for a flat or convex solid its faces' materials (core/solid_materials.py)."""
+    extra = {}  # id(terms) -> (row, terms): each material once
+
+    def row_of(terms):
+        return extra.setdefault(id(terms), (len(extra), terms))[0]
+
+    spheres = _sphere_faces(shapes, sources[:len(shapes)], row_of)
+    solid_faces = solid_face_materials(solids, len(shapes), [_solid_face_rows(solids, s, source, row_of)
+                                                             for s, source in enumerate(sources[len(shapes):])])
+    if not spheres[0] and not len(solid_faces):
+        return None
+    table = [t for _, t in sorted(extra.values(), key=lambda item: item[0])]
+    materials = Materials(**{key: np.array([t[key] for t in table], dtype=np.float64) for key in MATERIAL_FIELDS})
+    return FaceMaterials(*spheres, materials, solids=solid_faces)
+
+
+def _sphere_faces(shapes, sources, row_of):
+    """(objects, start, normals, heights, material rows) of the spheres whose faces wear more than one."""
+    objects, start, normals, heights, rows = [], [0], [], [], []
     for k, source in enumerate(sources):
         if source["face_data"] is None:
             continue
@@ -856,13 +875,24 @@ def _face_materials(shapes, sources):
         objects.append(k)
         normals.append(unit)
         heights.append(np.einsum("ij,ij->i", unit, centre @ a_matrix.T + offset))
-        rows.extend(extra.setdefault(id(t), (len(extra), t))[0] for t in terms)
+        rows.extend(row_of(t) for t in terms)
         start.append(start[-1] + len(terms))
     if not objects:
+        return [], [0], np.zeros((0, 3)), np.zeros(0), []
+    return objects, start, np.concatenate(normals), np.concatenate(heights), rows
+
+
+def _solid_face_rows(solids, s, source, row_of):
+    """Solid s's material row of each mesh face, or None when its faces wear one material."""
+    index = source["face_material"]
+    if index is None:
         return None
-    table = [t for _, t in sorted(extra.values(), key=lambda item: item[0])]
-    materials = Materials(**{key: np.array([t[key] for t in table], dtype=np.float64) for key in MATERIAL_FIELDS})
-    return FaceMaterials(objects, start, np.concatenate(normals), np.concatenate(heights), rows, materials)
+    slots = source["slot_terms"]
+    slot = np.minimum(index, len(slots) - 1)
+    worn = np.unique(slot[solids.triangle_face[solids.triangle_start[s]:solids.triangle_start[s + 1]]])
+    if len({id(slots[i]) for i in worn.tolist()}) < 2:
+        return None
+    return np.array([row_of(terms) for terms in slots], dtype=np.int64)[slot]
 
 
 def _placed_spheres(out, rows):
@@ -900,14 +930,11 @@ def _placed_solids(out, solid_rows):
             out.skip(instance.name, reason)
             continue
         for fit in fits.fits:
-            worn = set() if fits.face_material is None else set(fits.face_material[fit.face].tolist())
-            if len(worn) > 1:
-                out.note(f"object '{instance.name}': its faces wear {len(worn)} materials; a flat or convex mesh "
-                         "is traced in the material of its first face")
             part = world_part(fit, fits.points, instance.matrix)
             parts.append(part)
             entries.append(({"name": instance.name, "object": instance.original, "matrix_world": instance.matrix,
-                             "kind": KIND_NAMES[fit.kind], "tolerance": part.tolerance, "faces": fit.face},
+                             "kind": KIND_NAMES[fit.kind], "tolerance": part.tolerance, "faces": fit.face,
+                             "face_material": fits.face_material, "slot_terms": instance.terms},
                             instance.terms[min(fits.material_of(fit), len(instance.terms) - 1)],
                             instance.casts_shadow))
     return Solids.of(parts), entries

@@ -45,8 +45,10 @@ class SolidFit:
     """A mesh part decided flat or convex, in the mesh's own coordinates.
 
     normals (k, 3) unit and h (k,): its merged planes n . x = h (outward for CONVEX; one for FLAT);
-    face (k,): a mesh face of each plane (for its material); triangles (T, 3): vertex ids;
-    outline (E, 2): vertex ids of a FLAT part's outline; tolerance: tau in mesh units.
+    face (k,): a mesh face of each plane; triangles (T, 3): vertex ids, with triangle_faces (T,)
+    their mesh faces and triangle_plane (T,) the plane each lies on (-1: no area), by which a hit
+    wears its face's material; outline (E, 2): vertex ids of a FLAT part's outline; tolerance: tau
+    in mesh units.
     """
 
     kind: int
@@ -57,6 +59,8 @@ class SolidFit:
     outline: np.ndarray
     tolerance: float
     reach: float
+    triangle_faces: np.ndarray = None
+    triangle_plane: np.ndarray = None
 
 
 def tolerance_of(points):
@@ -181,13 +185,14 @@ def fit_solid_part(points, triangles, triangle_faces, edges, uses):
         if (plane_of == -2).any():
             raise NotASolid("open (an edge joins one face only) and not flat: its faces are not in one plane "
                             "(a tube without caps, a bowl, a terrain)")
-        return SolidFit(FLAT, normals, h, face[:1], triangles, edges[uses == 1], tau, reach)
+        return SolidFit(FLAT, normals, h, face[:1], triangles, edges[uses == 1], tau, reach, triangle_faces, plane_of)
     if len(normals) == 1:
         raise NotASolid("flat, but closed: its faces cover one another and leave no outline")
     outward = (centre @ normals.T - h) < 0
     if not outward.all():
         raise NotASolid("its faces do not enclose it (faces turned different ways)")
-    return SolidFit(CONVEX, normals, h, face, triangles, np.zeros((0, 2), dtype=np.int64), tau, reach)
+    return SolidFit(CONVEX, normals, h, face, triangles, np.zeros((0, 2), dtype=np.int64), tau, reach, triangle_faces,
+                    plane_of)
 
 
 def fit_solids(positions, corner_vert, face_sizes, triangles, triangle_faces):
@@ -228,7 +233,8 @@ def world_part(fit, points, matrix):
     stretch = float(np.linalg.svd(linear, compute_uv=False)[0])
     tolerance = fit.tolerance * stretch + TOLERANCE_ULPS * EPS32 * float(np.abs(shift).max())
     outline = world[fit.outline] if fit.kind == FLAT else None
-    return SolidPart(fit.kind, n_w / length[:, None], h_w, world[fit.triangles], outline, fit.face, tolerance)
+    return SolidPart(fit.kind, n_w / length[:, None], h_w, world[fit.triangles], outline, fit.face, tolerance,
+                     fit.triangle_plane, fit.triangle_faces)
 
 
 @dataclass(frozen=True)
@@ -241,7 +247,8 @@ class SolidFits:
     face_material: np.ndarray = None
 
     def material_of(self, fit):
-        """The material index of a fit: its first plane's face's."""
+        """The material index of a fit as one object (its first plane's face's); each hit wears its
+        own face's (core.solid_materials)."""
         return 0 if self.face_material is None else int(self.face_material[fit.face[0]])
 
 

@@ -271,17 +271,6 @@ def test_random_mixed_scenes_show_every_kind():
     assert {"Plane", "Cube", "Cylinder", "Ball"} <= seen
 
 
-def test_a_cube_of_two_materials_says_which_it_is_traced_in():
-    scene = default_startup(16, 9)
-    cube = scene.objects["Cube"]
-    red = bpy.data.materials.new("Red")
-    cube.data.materials.append(red)
-    cube.data.polygons[0].material_index = 1
-    reading = read_scene(scene, bpy.context.evaluated_depsgraph_get())
-    assert reading.data.names == ("Cube",)
-    assert any("'Cube': its faces wear 2 materials" in note for note in reading.notes), reading.notes
-
-
 def test_flat_meshes_grid_circle_and_a_grid_with_a_hole_agree_with_ray_cast():
     """Blender's Grid, a filled Circle (N-Gon and Triangle Fan), and a Grid with faces deleted (a hole
     inside its outline): flat shapes, traced by their plane and outline, holes included."""
