@@ -1,9 +1,11 @@
 """python -m raytrace_addon.bench.parallel [--size NX NY] [--rounds N] [--only FAMILY ...]
 
 Every benchmark family's core render traced four ways side by side, in interleaved rounds: 1 and
-2 worker processes (core.workers, the default) and 1 and 2 threads of this one process. Then what
-the pool costs: its first start, a warm render of a few pixels, and the parent's own CPU time
-during a render (the serial part the workers cannot share), with Amdahl's prediction from it.
+2 worker processes (core.workers, the default) and 1 and 2 threads of this one process, at the
+full benchmark's sizes (1920x1080, One Weekend 1200x675) unless --size says otherwise. Then what
+the pool costs: the first render with a new pool against a warm one (One Weekend, and a render of
+16 x 9 pixels), and the parent's own CPU time during a render (the serial part the workers cannot
+share), with Amdahl's prediction from it.
 No Blender: the scenes as bench.scenes builds them, read_scene not included (the Blender
 benchmark, `python -m raytrace_addon bench`, times the families end to end). Prints the machine's
 load average at the start and the end: on a shared machine only the side-by-side ratios count.
@@ -17,10 +19,10 @@ import time
 
 from ..core import Settings, render
 from ..core.workers import pool
+from .runner import FULL, HEAVY_SPHERES, WEEKEND_SCENE
 from .scenes import bench_scene
 
-FAMILIES = (("field", 100), ("volume", 100), ("volume", 1000), ("volume_lit", 100), ("volume_lit", 1000),
-            ("weekend", 11), ("mirrors", 100))
+FAMILIES = tuple(spec for spec in FULL.families if spec[1] < HEAVY_SPHERES)  # (family, n, nx, ny)
 WAYS = {"1 worker": Settings(threads=1), "2 workers": Settings(threads=2),
         "1 thread": Settings(processes=False, threads=1), "2 threads": Settings(processes=False, threads=2)}
 
@@ -50,18 +52,28 @@ def family_row(family, n, nx, ny, rounds):
             "serial": statistics.median(parent_cpu) / median["1 worker"]}
 
 
-def pool_costs(rounds):
-    """The first start of a 2-worker pool over a warm render's time, and a warm render of 16 x 9 pixels
-    through the pool against the same in this process."""
-    bench = bench_scene("field", 100, 16, 9)
+def first_and_warm(spec, rounds):
+    """Medians of a first 2-worker render with a new pool (every pool closed before it) and of the
+    same render through the warm pool, interleaved."""
+    bench = bench_scene(*spec)
     camera, scene = bench.camera, bench.data
-    first = []
+    first, warm = [], []
     for _ in range(rounds):
         pool.close_all()
         first.append(timed_render(camera, scene, WAYS["2 workers"])[0])
-    warm = [timed_render(camera, scene, WAYS["2 workers"])[0] for _ in range(rounds)]
-    here = [timed_render(camera, scene, WAYS["1 thread"])[0] for _ in range(rounds)]
-    return statistics.median(first), statistics.median(warm), statistics.median(here)
+        warm.append(timed_render(camera, scene, WAYS["2 workers"])[0])
+    return statistics.median(first), statistics.median(warm)
+
+
+def pool_costs(rounds):
+    """What starting the pool adds to a first render (One Weekend at its benchmark size, and 16 x 9
+    pixels of the field), and a warm render of 16 x 9 pixels through the pool against the same in this
+    process."""
+    weekend = first_and_warm(WEEKEND_SCENE, rounds)
+    tiny = first_and_warm(("field", 100, 16, 9), rounds)
+    bench = bench_scene("field", 100, 16, 9)
+    here = statistics.median(timed_render(bench.camera, bench.data, WAYS["1 thread"])[0] for _ in range(rounds))
+    return weekend, tiny, here
 
 
 def amdahl(serial, cores):
@@ -70,25 +82,26 @@ def amdahl(serial, cores):
 
 def main(argv=None):
     parser = argparse.ArgumentParser(prog="python -m raytrace_addon.bench.parallel", description=__doc__.split("\n")[2])
-    parser.add_argument("--size", type=int, nargs=2, default=(960, 540), metavar=("NX", "NY"))
+    parser.add_argument("--size", type=int, nargs=2, metavar=("NX", "NY"), help="every family at this size")
     parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--only", nargs="*", help="families to time, e.g. volume_lit")
     args = parser.parse_args(argv)
-    nx, ny = args.size
     print(f"{platform.node()}: {os.cpu_count()} cores, {platform.processor() or platform.machine()}; "
-          f"{nx}x{ny}, medians of {args.rounds} interleaved rounds; load average {os.getloadavg()[0]:.2f} at start")
-    print(f"{'scene':<16} {'1 worker':>9} {'2 workers':>9} {'2/1':>6} {'1 thread':>9} {'2 threads':>9} {'2/1':>6} "
+          f"medians of {args.rounds} interleaved rounds; load average {os.getloadavg()[0]:.2f} at start")
+    print(f"{'scene':<24} {'1 worker':>9} {'2 workers':>9} {'2/1':>6} {'1 thread':>9} {'2 threads':>9} {'2/1':>6} "
           f"{'serial':>7} {'8 cores':>7} {'16 cores':>8}")
-    for family, n in FAMILIES:
+    for family, n, nx, ny in FAMILIES:
         if args.only and family not in args.only:
             continue
+        nx, ny = args.size or (nx, ny)
         r = family_row(family, n, nx, ny, args.rounds)
-        print(f"{r['scene']:<16} {r['1 worker']:>9.3f} {r['2 workers']:>9.3f} {r['1 worker'] / r['2 workers']:>5.2f}x "
+        print(f"{r['scene'] + f' {nx}x{ny}':<24} {r['1 worker']:>9.3f} {r['2 workers']:>9.3f} {r['1 worker'] / r['2 workers']:>5.2f}x "
               f"{r['1 thread']:>9.3f} {r['2 threads']:>9.3f} {r['1 thread'] / r['2 threads']:>5.2f}x "
               f"{100 * r['serial']:>6.1f}% {amdahl(r['serial'], 8):>6.2f}x {amdahl(r['serial'], 16):>7.2f}x")
-    first, warm, here = pool_costs(args.rounds)
-    print(f"pool: first render of 16x9 with a new 2-worker pool {first:.3f} s, warm {warm:.4f} s, "
-          f"in this process {here:.4f} s")
+    (first, warm), (tiny_first, tiny_warm), here = pool_costs(args.rounds)
+    print(f"pool: One Weekend {WEEKEND_SCENE[2]}x{WEEKEND_SCENE[3]}, 2 workers: first render with a new pool "
+          f"{first:.3f} s, warm {warm:.3f} s (+{first - warm:.3f} s); 16x9: first {tiny_first:.3f} s, "
+          f"warm {tiny_warm:.4f} s, in this process {here:.4f} s")
     print(f"load average {os.getloadavg()[0]:.2f} at the end")
     pool.close_all()
     return 0

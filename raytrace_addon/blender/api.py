@@ -12,6 +12,7 @@ import numpy as np
 from ..core import AUX_OUTPUTS, LINEAR, Camera, TileTracer, render
 from ..core.errors import SettingError, SettingTypeError
 from ..core.film import FramePasses, record_outputs
+from ..core.workers import pool
 from ..bridge.convert import SETTING_NAMES, check_setting_names, resolve_settings, scene_setting_keys  # noqa: F401  (API)
 from .scene import SceneError, SceneReading, read_scene
 
@@ -122,6 +123,7 @@ def trace_scene(scene=None, depsgraph=None, outputs=AUX_OUTPUTS, encoding=LINEAR
     scene = resolve_scene(scene, depsgraph)
     chosen = scene_settings(scene, settings)
     outputs = output_names(outputs)
+    pool.prepare(chosen)  # the workers start while the scene is read
     reading = read_scene(scene, depsgraph)
     result = render(reading.camera, reading.data, chosen, outputs=record_outputs(outputs), encoding=encoding)
     return _trace_result(reading, outputs, result)
@@ -139,6 +141,7 @@ def trace_scene_steps(scene=None, depsgraph=None, outputs=AUX_OUTPUTS, encoding=
     scene = resolve_scene(scene, depsgraph)
     chosen = scene_settings(scene, settings)
     outputs = output_names(outputs)
+    pool.prepare(chosen)  # the workers start while the scene is read
     reading = read_scene(scene, depsgraph)
     tracer = TileTracer(reading.camera, reading.data, chosen, record_outputs(outputs), encoding)
     total = len(tracer.tiles)

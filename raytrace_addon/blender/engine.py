@@ -13,6 +13,7 @@ import numpy as np
 
 from ..core import TileTracer
 from ..core.errors import UserError, internal_error_message
+from ..core.workers import pool
 from . import images, notes, render_gate, viewport
 from .api import scene_settings, skipped_message
 from .engine_id import ENGINE_ID
@@ -140,8 +141,9 @@ class RaytraceRenderEngine(bpy.types.RenderEngine):
     def render_frame(self, depsgraph):
         scene = depsgraph.scene
         view_layer = depsgraph.view_layer
-        reading = read_scene(scene, depsgraph)
         settings = scene_settings(scene, film=True)
+        pool.prepare(settings)  # the workers start while the scene is read
+        reading = read_scene(scene, depsgraph)
         tracer = TileTracer(reading.camera, reading.data, settings, pass_outputs(view_layer))
         camera = reading.camera
         if (camera.nx, camera.ny) != (self.resolution_x, self.resolution_y):

@@ -119,11 +119,13 @@ def read_frame(scene, overrides, label, memory):
     from ..blender.api import require_spheres, scene_settings, skipped_message
     from ..blender.scene import read_scene, render_notes
     from ..core.errors import UserError
+    from ..core.workers import pool
 
     try:
         with addon_registered():
-            reading = read_scene(scene)
             settings = scene_settings(scene, overrides, film=True)
+            pool.prepare(settings)  # the workers start while the scene is read
+            reading = read_scene(scene)
         require_spheres(reading)
         check_render_size(reading.camera.nx, reading.camera.ny, colour_bytes=memory[0],
                           extra_bytes_per_pixel=memory[1], samples=settings.samples, threads=settings.threads)

@@ -8,6 +8,7 @@ Tiles run in worker processes (core.workers.pool), or on threads of this process
 the same loop with every step the plainest one.
 """
 
+from collections import deque
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
@@ -35,7 +36,7 @@ BOUNCE_PIXEL_COST = 10
 # estimated cost cut finer at the end, how many times, and the smallest side cut to.
 TILES_PER_WORKER = 3
 TAIL_SHARE = 0.25
-TAIL_SPLITS = 2
+TAIL_SPLITS = 1
 MIN_TILE_SIDE = 32
 
 
@@ -88,9 +89,9 @@ def balanced_tiles(camera, scene, side, workers):
     """The tiles of a render shared by `workers`: costliest first (longest processing time first: a
     costly tile left for last keeps one worker busy while the others have nothing to do), at least
     TILES_PER_WORKER a worker (the side halved until there are, down to MIN_TILE_SIDE), and the
-    cheapest tiles, TAIL_SHARE of the estimated cost, cut into quarters, then the cheapest
-    TAIL_SHARE of those again: the estimate is rough, and small tiles at the end even the workers
-    out while the large ones before them keep numpy's per-call cost low."""
+    cheapest tiles, TAIL_SHARE of the estimated cost, cut into quarters (TAIL_SPLITS times, each
+    time the cheapest TAIL_SHARE of those): the estimate is rough, and small tiles at the end even
+    the workers out while the large ones before them keep numpy's per-call cost low."""
     tiles = tiles_of(camera, side)
     while len(tiles) < TILES_PER_WORKER * workers and side > MIN_TILE_SIDE:
         side = max(MIN_TILE_SIDE, side // 2)
@@ -262,7 +263,8 @@ class TileTracer:
         self.result = self.film.result
         self._renderer = None
         self._job = None
-        self._next_tile = 0
+        self._here = deque(self.tiles)  # the tiles this process traces when it has no workers
+        self._trace_while_starting = False  # run(): trace the cheapest tiles here while the workers start
         self.cancelled = False
 
     @property
@@ -309,15 +311,31 @@ class TileTracer:
         if self.finished:
             return []
         job = self._start()
-        if job is None:
-            tile = self.tiles[self._next_tile]
-            self._next_tile += 1
-            done = [self.render_tile(tile)]
-        else:
-            done = [self.tiles[index] for index in job.step(timeout)]
-            if job.done:
-                job.close()
+        done = self._step_here() if job is None else self._step_pool(job, timeout)
         self.result.tiles_done += len(done)
+        return done
+
+    def _step_here(self):
+        return [self.render_tile(self._here.popleft())]
+
+    def _step_pool(self, job, timeout):
+        """The pool's finished tiles; while no worker has taken up the render yet (its pool just
+        started), run() traces the queue's last tile here meanwhile, so starting costs no idle wait."""
+        done = []
+        try:
+            if self._trace_while_starting and job.starting:
+                index = job.take_last()
+                if index is not None:
+                    done.append(self.render_tile(self.tiles[index]))
+                    timeout = 0.0
+            done += [self.tiles[index] for index in job.step(timeout)]
+        except InterpreterError as error:  # the pool's first candidate refused, and no other passed
+            self.result.notes.append(f"traced in Blender's own process, not in worker processes: {error}")
+            self._here = deque(self.tiles[index] for index in job.queue)
+            self._job = False
+            job.close()
+        if job.done:
+            job.close()
         return done
 
     def cancel(self, wait=True):
@@ -330,6 +348,7 @@ class TileTracer:
     def run(self):
         """Render every tile; yields each finished Tile (stop early by not iterating on)."""
         threads = max(1, int(self.settings.threads))
+        self._trace_while_starting = True
         if self._start() is None and threads > 1:
             yield from self._run_threads(threads)
             return
@@ -343,7 +362,7 @@ class TileTracer:
         with ThreadPoolExecutor(max_workers=threads) as executor:
             # A small window of tiles in flight, so stopping early wastes little.
             pending = []
-            queue = iter(self.tiles)
+            queue = iter(self._here)
             for tile in queue:
                 pending.append(executor.submit(self.render_tile, tile))
                 if len(pending) >= 2 * threads:

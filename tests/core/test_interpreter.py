@@ -40,10 +40,13 @@ def test_child_runs_the_parents_interpreter_numpy_and_core():
         assert {k: child.identity[k] for k in bootstrap.CHECKED} == {k: mine[k] for k in bootstrap.CHECKED}
         child.channel.send(("config", pool.PACKAGE, 60.0))
         child.channel.send(("ping",))
-        kind, pid, threads = child.channel.recv()
+        kind, pid, variables = child.channel.recv()
         assert kind == "pong" and pid == child.process.pid != os.getpid()
-        # BLAS and OpenMP at one thread in the child, set before its numpy was imported.
-        assert threads == {name: "1" for name in bootstrap.THREAD_VARIABLES}
+        # BLAS and OpenMP at one thread in the child, set before its numpy was imported; malloc keeps
+        # what it frees (unless the user's environment says otherwise).
+        assert {name: variables[name] for name in bootstrap.THREAD_VARIABLES} == dict.fromkeys(bootstrap.THREAD_VARIABLES, "1")
+        assert {name: variables[name] for name in bootstrap.KEEP_MEMORY} == {
+            name: os.environ.get(name, value) for name, value in bootstrap.KEEP_MEMORY.items()}
     finally:
         child.close()
     # End of file on its pipe ends it, cleanly.

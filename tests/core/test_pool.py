@@ -125,13 +125,16 @@ def test_the_scene_travels_generically_derived_arrays_included():
 
 def test_per_tile_only_the_bounds_are_sent(monkeypatch):
     monkeypatch.setattr(pool, "enabled", True)
+    pool.prepare(Settings(threads=2))
+    for started in pool._idle:
+        started.admit(None)  # every worker running (a starting pool's run() traces tiles here)
     sent = []
     original = pool.Pool.send
     monkeypatch.setattr(pool.Pool, "send", lambda self, child, data: (sent.append(bytes(data)), original(self, child, data))[1])
     camera, scene = demo_camera(40, 24), demo_scene()
     tracer = TileTracer(camera, scene, Settings(threads=2, tile_size=8))
-    for _ in tracer.run():
-        pass
+    while not tracer.finished:
+        tracer.step(None)  # steps trace nothing here: every tile goes to a worker
     tiles = [frame for frame in sent if frame[:1] == b"T"]
     assert len(tiles) == len(tracer.tiles) and all(len(frame) == pool.TILE.size for frame in tiles)
     # Besides them, at most the scene (once per change) and one job message per worker.
@@ -207,7 +210,7 @@ def wait_until_gone(pids, seconds=60.0):
 
 
 def worker_pids():
-    return [child.process.pid for p in pool._every for child in p.children]
+    return [process.pid for p in pool._every for process in p.processes]
 
 
 def test_cancelling_stops_within_a_tile_per_worker_and_the_next_render_is_whole():
@@ -258,7 +261,7 @@ PARENT = textwrap.dedent("""
     tracer = TileTracer(demo_camera(320, 180), demo_scene(), Settings(threads=2, tile_size=8))
     film = tracer.film_arena.path
     tracer.step(timeout=None)
-    print(" ".join(str(c.process.pid) for c in tracer._job.pool.children), film, flush=True)
+    print(" ".join(str(process.pid) for process in tracer._job.pool.processes), film, flush=True)
     {then}
 """)
 
@@ -287,6 +290,8 @@ def test_workers_leave_after_the_idle_time(monkeypatch):
     monkeypatch.setattr(pool, "IDLE_SECONDS", 0.5)
     camera, scene = demo_camera(40, 24), demo_scene()
     render(camera, scene, Settings(threads=2, tile_size=8))
+    for started in pool._idle:
+        started.admit(None)  # workers the render did not wait for (it was traced here) are told to run
     processes = [child.process for p in pool._every for child in p.children]
     deadline = time.monotonic() + 60
     while any(p.poll() is None for p in processes) and time.monotonic() < deadline:
@@ -337,7 +342,7 @@ def test_renders_of_1_and_2_workers_in_turn_start_no_process():
     for threads in (1, 2, 1):
         result = render(camera, scene, Settings(threads=threads, tile_size=8))
         assert result.complete and not result.notes and np.array_equal(result.rgba, first.rgba)
-    assert worker_pids() == pids and len(pids) == 2
+    assert sorted(worker_pids()) == sorted(pids) and len(pids) == 2
 
 
 def test_a_scene_replaced_before_a_worker_read_it_costs_nothing():
@@ -377,12 +382,21 @@ def _job(tiles, workers):
     return job
 
 
-def test_the_first_tiles_go_one_to_each_worker_and_none_waits_at_the_end():
+def test_the_first_tiles_go_one_to_each_worker_and_none_waits_at_the_end(monkeypatch):
     """The costliest tiles come first: each worker gets one of them before any gets a second (with
-    4 tiles and 2 workers handed out 2 a worker, one worker got both costly tiles: 1.02x); and
-    once fewer tiles are left than workers, a tile goes only to a worker with none in hand."""
+    4 tiles and 2 workers handed out 2 a worker, one worker got both costly tiles: 1.02x); a
+    worker holds only the tile it traces (DEPTH 1: the next goes to whoever finishes first); and
+    with DEPTH 2, once fewer tiles are left than workers, a tile goes only to a worker with none."""
     from raytrace_addon.core.render import Tile
 
+    assert pool.DEPTH == 1
+    job = _job([Tile(k, k + 1, 0, 1) for k in range(3)], workers=2)
+    job._hand_out()
+    assert job.pool.to == [(0, 0), (1, 1)]
+    job.children[1].in_hand -= 1
+    job._hand_out()
+    assert job.pool.to[-1] == (1, 2)
+    monkeypatch.setattr(pool, "DEPTH", 2)
     job = _job([Tile(k, k + 1, 0, 1) for k in range(5)], workers=2)
     job._hand_out()
     assert job.pool.to == [(0, 0), (1, 1), (0, 2), (1, 3)]
@@ -392,3 +406,94 @@ def test_the_first_tiles_go_one_to_each_worker_and_none_waits_at_the_end():
     job.children[1].in_hand -= 1  # worker 1 has nothing: the last tile is its
     job._hand_out()
     assert job.pool.to[-1] == (1, 4) and not job.queue
+
+
+def test_while_a_new_pool_starts_run_traces_the_cheapest_tiles_here():
+    """The first render of a session need not wait for its workers to import numpy: run() traces the
+    queue's last (cheapest) tiles in this process until the workers are up (a child reports no
+    sooner than its interpreter has started, so the first tile is always the parent's); the image is
+    the in-process one, and the workers then take the rest."""
+    camera, scene = demo_camera(96, 54), demo_scene()
+    pool.close_all()
+    tracer = TileTracer(camera, scene, Settings(threads=2, tile_size=8), OUTPUTS)
+    here = []
+    original = tracer.render_tile
+    tracer.render_tile = lambda tile: (here.append(tile), original(tile))[1]
+    for _ in tracer.run():
+        pass
+    assert tracer.result.complete and not tracer.result.notes
+    assert here and here[0] == tracer.tiles[-1] and len(here) < len(tracer.tiles)
+    same(tracer.result, traced(camera, scene, Settings(processes=False, threads=1, tile_size=8)))
+    tracer = TileTracer(camera, scene, Settings(threads=2, tile_size=8), OUTPUTS)  # the pool is warm now
+    tracer.render_tile = lambda tile: pytest.fail("a warm pool's render traced a tile in the parent")
+    for _ in tracer.run():
+        pass
+
+
+def test_steps_never_trace_in_the_parent_while_the_pool_starts():
+    """A windowed caller's step() only hands out and collects: with a new pool it waits for the
+    workers, tracing nothing on Blender's main thread."""
+    camera, scene = demo_camera(48, 27), demo_scene()
+    pool.close_all()
+    tracer = TileTracer(camera, scene, Settings(threads=2, tile_size=8))
+    tracer.render_tile = lambda tile: pytest.fail("step() traced a tile in the parent")
+    while not tracer.finished:
+        tracer.step(timeout=0.01)
+    assert tracer.result.complete
+
+
+def test_prepare_starts_the_workers_without_waiting_and_the_render_uses_them(monkeypatch):
+    """pool.prepare (called before a front end reads its scene) starts the workers and returns; the
+    render after it starts none."""
+    pool.close_all()
+    started = []
+    original = interpreter._launch
+    monkeypatch.setattr(interpreter, "_launch", lambda executable: (started.append(executable), original(executable))[1])
+    monkeypatch.setattr(pool, "enabled", True)
+    pool.prepare(Settings(threads=2))
+    assert len(started) == 2 and len(worker_pids()) == 2
+    assert render(demo_camera(40, 24), demo_scene(), Settings(threads=2, tile_size=8)).complete
+    assert len(started) == 2
+    pool.prepare(Settings(threads=2, processes=False))
+    assert len(started) == 2
+
+
+def test_a_refused_first_candidate_is_made_up_by_the_next(monkeypatch, tmp_path):
+    """The first candidate (sys.executable in Debian's Blender 3.4: a pyenv Python with its own numpy)
+    is refused when its children report; the next candidate's workers render instead, the image
+    the in-process one, with no note."""
+    fake = tmp_path / "python3"
+    fake.write_text("#!/bin/sh\nexit 3\n")
+    fake.chmod(0o755)
+    pool.close_all()
+    monkeypatch.setattr(pool, "enabled", True)
+    monkeypatch.setattr(interpreter, "_accepted", [])
+    monkeypatch.setattr(interpreter, "candidate_interpreters", lambda: [str(fake), sys.executable])
+    camera, scene = demo_camera(40, 24), demo_scene()
+    try:
+        for _ in range(2):  # the first may be over (traced here) before the refusal is read
+            result = render(camera, scene, Settings(threads=2, tile_size=8))
+            assert result.complete and not result.notes
+            assert np.array_equal(result.rgba, render(camera, scene, Settings(processes=False)).rgba)
+        assert interpreter._accepted == [sys.executable]
+        assert {child.executable for p in pool._every for child in p.children} == {sys.executable}
+    finally:
+        pool.close_all()
+
+
+def test_a_worker_started_ahead_and_never_told_to_run_leaves_by_itself(monkeypatch):
+    """A child that reported and was never admitted (its parent busy elsewhere) leaves after
+    interpreter.GO_SECONDS; the pool then starts another for the next render."""
+    assert interpreter.GO_SECONDS > pool.IDLE_SECONDS
+    pool.close_all()
+    monkeypatch.setattr(pool, "enabled", True)
+    monkeypatch.setattr(interpreter, "GO_SECONDS", 0.5)
+    pool.prepare(Settings(threads=1))
+    processes = [process for p in pool._idle for process in p.processes]
+    assert len(processes) == 1 and processes[0].wait(60) == 0
+    camera, scene = demo_camera(40, 24), demo_scene()
+    tracer = TileTracer(camera, scene, Settings(threads=1, tile_size=8))
+    while not tracer.finished:
+        tracer.step(None)  # no tile traced here: a new worker traces them
+    assert tracer.result.complete and not tracer.result.notes
+    assert worker_pids() and processes[0].pid not in worker_pids()

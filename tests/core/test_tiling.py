@@ -75,8 +75,8 @@ def covers_once(tiles, nx, ny):
 def test_tiles_shared_by_workers_are_many_enough_and_finer_at_the_end(nx, ny, workers):
     """Default tiles of a render shared by several workers (render.balanced_tiles): the raster
     covered once; at least TILES_PER_WORKER a worker unless the tiles are down to MIN_TILE_SIDE;
-    the largest tiles a halving of the default side, the smallest a quarter of them or less (the
-    cheapest tiles quartered, twice); the estimated costs never rising along the schedule."""
+    the largest tiles a halving of the default side, the smallest halved TAIL_SPLITS times or more
+    (the cheapest tiles quartered); the estimated costs never rising along the schedule."""
     camera, scene = demo_camera(nx, ny), demo_scene()
     tiles = TileTracer(camera, scene, Settings(threads=workers, processes=False)).tiles
     assert covers_once(tiles, nx, ny)
@@ -84,8 +84,9 @@ def test_tiles_shared_by_workers_are_many_enough_and_finer_at_the_end(nx, ny, wo
     side, smallest = max(sides), min(sides)
     assert side in (render_module.BLOCK_SIDE >> halved for halved in range(10))
     assert len(tiles) >= render_module.TILES_PER_WORKER * workers or side <= render_module.MIN_TILE_SIDE
-    if side // 4 >= render_module.MIN_TILE_SIDE:
-        assert smallest <= side // 4 and sides[0] > smallest
+    finer = side >> render_module.TAIL_SPLITS
+    if finer >= render_module.MIN_TILE_SIDE:
+        assert smallest <= finer and sides[0] > smallest
     costs = render_module.tile_costs(camera, scene, tiles)
     assert (np.diff(costs) <= 0).all()
 

@@ -1,7 +1,7 @@
 """The entry point of every child process the add-on starts (tile workers, the exercises' grader).
 
 Run by path as a script of the interpreter Blender runs, in isolated mode (`python -I
-bootstrap.py ROOT PACKAGE`): never a fork of Blender and never Blender's `__main__`
+bootstrap.py ROOT PACKAGE GO_SECONDS`): never a fork of Blender and never Blender's `__main__`
 re-imported, so it behaves alike under fork and spawn semantics (Linux, macOS, Windows).
 It imports nothing of the add-on until the parent has accepted it: it sets the BLAS
 libraries to one thread, imports numpy, reports what it runs (identity()), and waits for
@@ -14,6 +14,7 @@ Standard library only: the parent imports this module too, for identity() and Ch
 import hashlib
 import os
 import pickle
+import select
 import struct
 import sys
 
@@ -21,6 +22,11 @@ import sys
 # parallelism, and a BLAS thread of every worker waiting for a busy core stalls it.
 THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS",
                     "VECLIB_MAXIMUM_THREADS", "NUMEXPR_NUM_THREADS")
+# glibc's malloc told to keep the memory a child frees (read at its start, so set by the parent): a
+# block's arrays are megabytes, which glibc otherwise hands back to the system after each block and
+# faults in again on the next (18,000-37,000 page faults a render, 5-25 % of its CPU time; the
+# numbers in docs/speed.md). A child's peak memory stays what it was. Other C libraries ignore them.
+KEEP_MEMORY = {"MALLOC_MMAP_THRESHOLD_": str(32 << 20), "MALLOC_TRIM_THRESHOLD_": str(1 << 40)}
 # What must be equal in the parent and the child for the child to run the parent's code.
 CHECKED = ("python", "numpy", "numpy_location", "core")
 _HEADER = struct.Struct("<Q")
@@ -93,7 +99,7 @@ def identity(package_dir):
 def main():
     for name in THREAD_VARIABLES:
         os.environ[name] = "1"
-    root, package = sys.argv[1], sys.argv[2]
+    root, package, go_seconds = sys.argv[1], sys.argv[2], float(sys.argv[3])
     here = os.path.dirname(os.path.abspath(__file__))
     sys.path[:] = [root] + [p for p in sys.path if p and os.path.abspath(p) != here]
     # The protocol owns the original stdout; anything printed goes to stderr instead.
@@ -101,6 +107,8 @@ def main():
     os.dup2(2, 1)
     try:
         channel.send(identity(os.path.join(root, package)))
+        if os.name != "nt" and not select.select([channel], [], [], go_seconds)[0]:
+            return  # the parent never came to it (it starts workers ahead and admits them at its next render)
         entry = channel.recv()
     except (EOFError, BrokenPipeError):
         return  # refused, or the parent has gone

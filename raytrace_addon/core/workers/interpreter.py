@@ -20,6 +20,9 @@ from .channel import PipeChannel, wait_readable
 
 # How long a candidate may take to start and report (importing numpy on a loaded machine).
 CHECK_TIMEOUT = 60.0
+# How long a child that reported waits for the go before it leaves (a pool starts workers ahead and
+# admits them at its next render, or closes them: longer than the pool's idle time).
+GO_SECONDS = 150.0
 PACKAGE_DIR = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 PACKAGE = os.path.basename(PACKAGE_DIR)
 # The Blender binary (the Blender layer sets it from bpy.app.binary_path), for its bundled Python.
@@ -94,42 +97,86 @@ class Child:
 
 
 def _launch(executable):
-    env = dict(os.environ, **{name: "1" for name in bootstrap.THREAD_VARIABLES})
+    env = dict(bootstrap.KEEP_MEMORY, **os.environ, **{name: "1" for name in bootstrap.THREAD_VARIABLES})
     flags = getattr(subprocess, "CREATE_NO_WINDOW", 0)
     process = subprocess.Popen(
-        [executable, "-I", os.path.abspath(bootstrap.__file__), os.path.dirname(PACKAGE_DIR), PACKAGE],
+        [executable, "-I", os.path.abspath(bootstrap.__file__), os.path.dirname(PACKAGE_DIR), PACKAGE, str(GO_SECONDS)],
         stdin=subprocess.PIPE, stdout=subprocess.PIPE, env=env, close_fds=True, creationflags=flags)
     return process, PipeChannel(process)
 
 
-def _start(executable, count, timeout):
-    """(children, None) when `count` processes of the candidate all report the parent's identity;
-    ([], why) otherwise. They start at once, so a pool starts in about one child's time."""
-    started = []
-    try:
-        for _ in range(count):
-            started.append(_launch(executable))
-    except OSError as error:
-        _close_all([Child(p, c, executable, None) for p, c in started], timeout)
-        return [], f"{executable}: cannot be started ({error.strerror or error})"
-    deadline = time.monotonic() + timeout
-    children, reason = [], None
-    for process, channel in started:
-        children.append(Child(process, channel, executable, None))
-        if reason:
-            continue
+class Launch:
+    """`count` processes of one candidate started at once and checked as their reports come in
+    (admit()), so the parent can go on with other work while they import numpy: a pool then starts
+    in about one child's time, beside the parent's own."""
+
+    def __init__(self, executable, count, timeout=CHECK_TIMEOUT):
+        self.executable, self.count, self.timeout = executable, count, timeout
+        self.started = time.monotonic()
+        self.deadline = self.started + timeout
+        self.waiting, self.admitted = [], 0
         try:
-            if not wait_readable([channel], max(0.0, deadline - time.monotonic())):
-                reason = f"gave no answer in {timeout:.0f} s"
-                continue
-            children[-1].identity = channel.recv()
-            reason = "; ".join(differences(children[-1].identity, parent_identity())) or None
-        except (EOFError, OSError, ValueError) as error:
-            reason = f"exited before it reported ({type(error).__name__})"
-    if reason is None:
-        return children, None
-    _close_all(children, timeout)
-    return [], f"{executable}: {reason}"
+            for _ in range(count):
+                self.waiting.append(Child(*_launch(executable), executable, None))
+        except OSError as error:
+            self.close()
+            self.refused = f"{executable}: cannot be started ({error.strerror or error})"
+        else:
+            self.refused = None
+
+    def admit(self, entry, timeout=0.0):
+        """The children that reported the parent's identity within `timeout` s (None: until each has),
+        each told to run module `entry`. On a difference, or no report by the deadline, every child
+        of the launch is closed and self.refused says why."""
+        admitted = []
+        while self.waiting and not self.refused:
+            left = max(0.0, self.deadline - time.monotonic())
+            ready = wait_readable([c.channel for c in self.waiting], left if timeout is None else min(timeout, left))
+            if not ready:
+                if time.monotonic() >= self.deadline:
+                    self.refused = f"{self.executable}: gave no answer in {self.timeout:.0f} s"
+                break
+            for child in [c for c in self.waiting if c.channel in ready]:
+                self.waiting.remove(child)
+                try:
+                    child.identity = child.channel.recv()
+                    reason = "; ".join(differences(child.identity, parent_identity())) or None
+                except (EOFError, OSError, ValueError) as error:
+                    reason = f"exited before it reported ({type(error).__name__})"
+                if reason:
+                    self.refused = f"{self.executable}: {reason}"
+                    _close_all([child, *admitted], self.timeout)
+                    admitted = []
+                    break
+                if entry is not None:
+                    try:
+                        child.channel.send(entry)
+                    except OSError:  # it left, tired of waiting for the go (bootstrap.GO_SECONDS)
+                        _close_all([child], self.timeout)
+                        continue
+                admitted.append(child)
+            if timeout is not None:
+                break
+        if self.refused:
+            self.close()
+        self.admitted += len(admitted)
+        return admitted
+
+    def close(self):
+        """Close the children not yet admitted."""
+        _close_all(self.waiting, self.timeout)
+        self.waiting = []
+
+
+def _start(executable, count, timeout, entry=None):
+    """(children, None) when `count` processes of the candidate all report the parent's identity
+    (each then told to run `entry`, if given); ([], why) otherwise."""
+    launch = Launch(executable, count, timeout)
+    children = [] if launch.refused else launch.admit(entry, None)
+    if launch.refused:
+        _close_all(children, timeout)
+        return [], launch.refused
+    return children, None
 
 
 def _close_all(children, timeout):
@@ -146,24 +193,40 @@ def check_interpreter(executable, timeout=CHECK_TIMEOUT):
     return why
 
 
-def start_checked_children(entry, count, timeout=CHECK_TIMEOUT):
+def start_checked_children(entry, count, timeout=CHECK_TIMEOUT, refused=()):
     """Start `count` processes of the interpreter Blender runs, each running module `entry` of this
     package (relative, e.g. "core.workers.worker"): its main(channel) runs there with a
     bootstrap.Channel to the parent. Returns the Child objects (their channel: this side's
     PipeChannel). Raises InterpreterError, naming every candidate tried and why it was refused,
-    when none passes."""
-    refused = []
+    when none passes. refused: why candidates were refused already (not tried again)."""
+    refused = list(refused)
     for executable in candidate_interpreters():
-        children, why = _start(executable, count, timeout)
+        if any(why.startswith(executable + ":") for why in refused):
+            continue
+        children, why = _start(executable, count, timeout, entry)
         if children:
-            if executable not in _accepted:
-                _accepted[:] = [executable]
-            for child in children:
-                child.channel.send(entry)
+            remember(executable)
             return children
         refused.append(why)
-    raise InterpreterError("no Python interpreter runs Blender's own Python, numpy and core: "
-                           + (" | ".join(refused) or "no candidate found"))
+    raise no_interpreter(refused)
+
+
+def remember(executable):
+    """`executable` passed: tried first from now on."""
+    _accepted[:] = [executable]
+
+
+def no_interpreter(refused):
+    """The InterpreterError naming every candidate refused and why."""
+    return InterpreterError("no Python interpreter runs Blender's own Python, numpy and core: "
+                            + (" | ".join(refused) or "no candidate found"))
+
+
+def launch_checked_children(count, timeout=CHECK_TIMEOUT):
+    """A Launch of `count` children of the first candidate interpreter (the one accepted last, if
+    any), or None when there is no candidate; Launch.admit() checks them as they report."""
+    candidates = candidate_interpreters()
+    return Launch(candidates[0], count, timeout) if candidates else None
 
 
 def start_checked_child(entry, timeout=CHECK_TIMEOUT):

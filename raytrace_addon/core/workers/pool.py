@@ -26,11 +26,12 @@ from collections import deque
 from ..errors import UserError
 from . import arena as shared
 from .channel import wait_readable
-from .interpreter import InterpreterError, start_checked_children
+from .interpreter import (InterpreterError, launch_checked_children, no_interpreter, remember,
+                          start_checked_children)
 
 IDLE_SECONDS = 120.0
 WORKER_IDLE_SECONDS = IDLE_SECONDS + 30.0  # later than the parent's, so it never sends to a leaving worker
-DEPTH = 2  # tiles a worker holds: one it traces, one waiting
+DEPTH = 1  # tiles a worker holds: the one it traces (a waiting one would be given before the parent knows who finishes first)
 TILE = struct.Struct("<ciiiiii")  # b"T", job, tile index, i0, i1, j0, j1
 REPLY = struct.Struct("<cii")  # b"D" (done) or b"S" (skipped: its job was cancelled), job, tile index
 PACKAGE = __name__.rsplit(".core.", 1)[0]
@@ -70,31 +71,77 @@ def _died_message(process):
 
 
 class Pool:
-    """count worker processes, and what they hold: the scene (by key) and the tiles in hand."""
+    """count worker processes, and what they hold: the scene (by key) and the tiles in hand. Workers
+    are started without waiting (launches); admit() takes them in as they pass the check."""
 
     def __init__(self, count):
-        self.children = []
-        self.scene_key, self.scene_arena = None, None
+        self.children, self.launches = [], []
+        self.scene_key, self.scene_arena, self.scene_message = None, None, None
         self.jobs = 0
         self.broken = False
         self.grow(count)
 
     @property
     def size(self):
-        return len(self.children)
+        """Workers running or starting."""
+        return len(self.children) + sum(len(launch.waiting) for launch in self.launches)
 
     def grow(self, count):
-        """Start workers until there are at least `count` (a render of fewer uses the first ones:
-        a pool never shrinks, so renders of 1 and 2 workers in turn start no process)."""
-        if len(self.children) < count:
-            added = start_checked_children(ENTRY, count - len(self.children))
+        """Start workers until there are at least `count`, running or starting (a render of fewer uses
+        the first ones: a pool never shrinks, so renders of 1 and 2 workers in turn start no process)."""
+        missing = count - self.size
+        if missing > 0:
+            launch = launch_checked_children(missing)
+            if launch is None:
+                raise no_interpreter([])
+            self.launches.append(launch)
+            self.admit()
+
+    def admit(self, timeout=0.0):
+        """The workers that passed the interpreter check within `timeout` s, each sent its config. A
+        refused launch is made up by the other candidates, tried in turn and waited for (the first
+        start of a session whose first candidate is not Blender's Python); InterpreterError when none
+        passes and the pool has no worker."""
+        added = []
+        for launch in list(self.launches):
+            admitted = launch.admit(ENTRY, timeout)
+            if launch.refused:
+                admitted += self._instead(launch)
+            if not launch.waiting:
+                self.launches.remove(launch)
+            if admitted:
+                remember(admitted[0].executable)
             config = pickle.dumps(("config", PACKAGE, WORKER_IDLE_SECONDS))
-            for child in added:
-                child.in_hand, child.scene_key = 0, None
+            for child in admitted:
+                child.in_hand, child.scene_key, child.job = 0, None, None
                 self.send(child, config)
-            self.children += added
+            added += admitted
+        self.children += added
+        return added
+
+    def _instead(self, launch):
+        """Workers of the next candidates for those `launch` did not start."""
+        try:
+            return start_checked_children(ENTRY, launch.count - launch.admitted, refused=[launch.refused])
+        except InterpreterError as error:
+            if self.children:
+                return []  # the workers already running go on
+            _unavailable[:] = [str(error)]
+            raise
+
+    @property
+    def processes(self):
+        """Every worker process, running or starting."""
+        return [child.process for child in self.children] + [
+            child.process for launch in self.launches for child in launch.waiting]
+
+    def waiting_channels(self):
+        return [child.channel for launch in self.launches for child in launch.waiting]
 
     def close(self):
+        for launch in self.launches:
+            launch.close()
+        self.launches = []
         for child in self.children:
             child.channel.close()
         for child in self.children:
@@ -113,7 +160,8 @@ class Pool:
 
     def idle_for(self):
         """Seconds since the last message to any worker (each leaves WORKER_IDLE_SECONDS after its last)."""
-        return time.monotonic() - min((child.sent for child in self.children), default=time.monotonic())
+        last = [child.sent for child in self.children] + [launch.started for launch in self.launches]
+        return time.monotonic() - min(last, default=time.monotonic())
 
     def fail(self, child):
         self.broken = True
@@ -121,14 +169,13 @@ class Pool:
         self.close()
         raise WorkerDied(message)
 
-    def share_scene(self, scene, children):
-        """Send the scene to those of `children` that do not hold an equal one already (a new scene to
-        every worker of the pool, so none is left with a message naming a removed file). Its file keeps
+    def share_scene(self, scene):
+        """The scene into the pool's arena, unless it holds an equal one; a new scene goes at once to
+        every worker of the pool, so none is left with a message naming a removed file. Its file keeps
         its name while it is the pool's scene (a worker that joins a later render maps it then); a
         worker that outlives a killed parent removes it."""
         arrays, skeleton, key = shared.flatten_tree(scene)
         if key != self.scene_key:
-            children = self.children
             if self.scene_arena is not None:
                 self.scene_arena.unlink()
             self.scene_arena = shared.share_arrays(arrays)
@@ -136,15 +183,20 @@ class Pool:
             self.scene_message = pickle.dumps(("scene", key, a.path, a.size, a.layout, skeleton),
                                               protocol=pickle.HIGHEST_PROTOCOL)
             self.scene_key = key
+            self.send_scene(self.children)
+
+    def send_scene(self, children):
+        """The pool's scene to those of `children` that do not hold it already."""
         for child in children:
-            if child.scene_key != key:
+            if child.scene_key != self.scene_key:
                 self.send(child, self.scene_message)
-                child.scene_key = key
+                child.scene_key = self.scene_key
 
     def receive(self, timeout):
-        """Every reply the workers have sent, waiting at most `timeout` s for one."""
+        """Every reply the workers have sent, waiting at most `timeout` s for one (or for a starting
+        worker's report: admit() takes it)."""
         replies = []
-        ready = wait_readable([child.channel for child in self.children], timeout)
+        ready = wait_readable([child.channel for child in self.children] + self.waiting_channels(), timeout)
         for child in [c for c in self.children if c.channel in ready]:
             while True:
                 try:
@@ -156,6 +208,8 @@ class Pool:
                     replies.append(REPLY.unpack(frame))
                 else:
                     replies.append(pickle.loads(frame))
+                    if replies[-1][0] == "attached":
+                        child.job = replies[-1][1]
                 if not wait_readable([child.channel], 0):
                     break
         return replies
@@ -172,22 +226,44 @@ class PoolJob:
         self.attached = 0
         self.open = True
         self.id = 0
-        self.pool = acquire(int(tracer.settings.threads))
-        self.children = self.pool.children[:int(tracer.settings.threads)]  # this render's workers
+        self.count = int(tracer.settings.threads)
+        self.pool = acquire(self.count)
+        self.children = []  # this render's workers, joined as they start
         try:
             pool = self.pool
-            pool.share_scene(tracer.scene, self.children)
+            pool.share_scene(tracer.scene)
             pool.jobs += 1
             self.id = pool.jobs
             f = self.film_arena
-            message = pickle.dumps(("job", self.id, tracer.camera, tracer.settings, tracer.film.outputs,
-                                    tracer.film.encoding, tracer.tile_size, f.path, f.size, f.layout),
-                                   protocol=pickle.HIGHEST_PROTOCOL)
-            for child in self.children:
-                self.pool.send(child, message)
+            self.message = pickle.dumps(("job", self.id, tracer.camera, tracer.settings, tracer.film.outputs,
+                                         tracer.film.encoding, tracer.tile_size, f.path, f.size, f.layout),
+                                        protocol=pickle.HIGHEST_PROTOCOL)
+            self._join()
         except BaseException:
             self.close()
             raise
+
+    def _join(self):
+        """The pool's workers, up to this render's count, that have started since the last call."""
+        self.pool.admit()
+        self.pool.grow(self.count)  # in place of a worker that left before it was admitted
+        for child in self.pool.children[len(self.children):self.count]:
+            self.pool.send_scene([child])
+            self.pool.send(child, self.message)
+            self.children.append(child)
+
+    @property
+    def starting(self):
+        """Whether some of this render's workers are still starting (not yet running, or not yet through
+        their first render's setup: the film mapped, the aggregate built)."""
+        return len(self.children) < self.count or any(c.job is None for c in self.children)
+
+    def take_last(self):
+        """The index of the queue's last tile (the cheapest), taken out for the parent to trace, or None."""
+        if not self.queue:
+            return None
+        self.remaining -= 1
+        return self.queue.pop()
 
     @property
     def done(self):
@@ -212,6 +288,7 @@ class PoolJob:
             finished = []
             deadline = None if timeout is None else time.monotonic() + timeout
             while not finished and self.remaining:
+                self._join()
                 self._hand_out()
                 wait = None if deadline is None else max(0.0, deadline - time.monotonic())
                 for reply in self.pool.receive(wait):
@@ -233,7 +310,7 @@ class PoolJob:
             return [reply[2]]
         if kind == "attached":
             self.attached += 1
-            if self.attached == len(self.children):
+            if self.attached == self.count:
                 self.film_arena.unlink()  # every worker of this render has mapped it
         elif kind == "error":
             _, _, user, message, trace = reply
@@ -304,6 +381,16 @@ def acquire(count):
         _unavailable[:] = [str(error)]
         raise
     return pool
+
+
+def prepare(settings):
+    """Start the workers a render of `settings` (core.Settings) will use, without waiting for them:
+    a caller that reads its scene next overlaps their start with the reading."""
+    if settings.processes and enabled and unavailable() is None:
+        try:
+            release(acquire(int(settings.threads)))
+        except InterpreterError:
+            pass  # remembered: the render says so in its notes
 
 
 def release(pool):

@@ -17,7 +17,7 @@ from ..errors import UserError
 from ..film import Film
 from ..render import Tile, TileRenderer
 from .arena import Arena, rebuild_tree
-from .bootstrap import THREAD_VARIABLES
+from .bootstrap import KEEP_MEMORY, THREAD_VARIABLES
 from .channel import wait_readable
 from .pool import REPLY, TILE
 
@@ -84,7 +84,8 @@ class Worker:
         return arena
 
     def on_ping(self):
-        self.channel.send(("pong", os.getpid(), {name: os.environ.get(name) for name in THREAD_VARIABLES}))
+        names = THREAD_VARIABLES + tuple(KEEP_MEMORY)
+        self.channel.send(("pong", os.getpid(), {name: os.environ.get(name) for name in names}))
 
     def on_cancel(self, job):
         pass  # taken in read()
