@@ -274,7 +274,7 @@ def reference_passes(camera, scene, settings):
     colour = reference_render(camera, scene, settings)
     k = settings.samples
     rays = pixel_rays(camera, 0, camera.nx, 0, camera.ny, k)
-    hit = nearest_hit(scene.shapes, rays, settings.root_method, settings.float_type)
+    hit = nearest_hit(scene.shapes, rays, settings.root_method, settings.dtype)
     covered = hit.hit.reshape(camera.ny, camera.nx, k * k).mean(axis=2)
     alpha = covered if settings.transparent else np.ones(covered.shape)
     rgba = np.dstack((colour, alpha)).astype(np.float32)
@@ -284,7 +284,7 @@ def reference_passes(camera, scene, settings):
         index = hit.object_index.reshape(camera.ny, camera.nx, k * k)[..., centre]
     else:
         centre_hit = nearest_hit(scene.shapes, pixel_rays(camera, 0, camera.nx, 0, camera.ny, 1),
-                                 settings.root_method, settings.float_type)
+                                 settings.root_method, settings.dtype)
         distance = centre_hit.distance.reshape(camera.ny, camera.nx)
         index = centre_hit.object_index.reshape(camera.ny, camera.nx)
     return rgba, distance, index
@@ -367,7 +367,7 @@ def main(argv=None):
             counts = compare(result, reference_passes(camera, scene, settings))
             # Float32 textbook silhouettes are a coin flip between the grid's and the per-ray
             # evaluation of the cancelling discriminant (tests/core/test_fast_paths.py): shown, not counted.
-            coin_flips = settings.dtype == "float32" and settings.method == "textbook"
+            coin_flips = settings.dtype is np.float32 and settings.method == "textbook"
             failures += any(counts[:3]) and not coin_flips
             row += f" {counts[0]:>5} {counts[1]:>5} {counts[2]:>5} {counts[3]:>8.2g}"
             row += " (silhouette coin flips)" if coin_flips and any(counts[:3]) else ""

@@ -883,7 +883,7 @@ def check_shadows_steps(scene, depsgraph, reading, settings, model, pixels, resu
     n_out = result.normal.reshape(-1, 3)[pix]
     d = result.direction.reshape(-1, 3)[pix]
     n = np.where((np.einsum("ij,ij->i", n_out, d) < 0)[:, None], n_out, -n_out)
-    dtype = settings.float_type
+    dtype = settings.dtype
     all_pix, all_cls, seconds = [], [], 0.0
     data = reading.data
     for light in range(len(data.lights)):

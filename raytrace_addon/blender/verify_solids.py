@@ -44,7 +44,7 @@ class SolidCheck:
         n = len(data.shapes)
         solids = data.solids
         reach = np.array([np.abs(solids.triangles_of(s)).max() for s in range(len(solids))])
-        traced = (settings.root_method, settings.float_type)
+        traced = (settings.root_method, settings.dtype)
         return cls(n, solids, tuple(data.names[n:]), reach,
                    Aggregate(data.shapes, *traced, shadow_casters=data.casts_shadow, solids=solids),
                    Aggregate(data.shapes, *traced, solids=solids))

@@ -179,7 +179,7 @@ def _light_status(scene, settings, light, seen):
     shadow = seen.get("shadow")
     if shadow is not None and shadow["blocked"][0]:
         casters, n = np.flatnonzero(scene.casts_shadow), len(scene.shapes)
-        blocker = nearest_hit(scene.shapes, shadow["rays"], settings.root_method, settings.float_type, shadow["skip"],
+        blocker = nearest_hit(scene.shapes, shadow["rays"], settings.root_method, settings.dtype, shadow["skip"],
                               casters[casters < n])
         if len(scene.solids):
             nearest_solids(scene.solids, TRIANGLES, shadow["rays"], shadow["skip"], blocker, n, screen=False,
@@ -281,7 +281,7 @@ def renderer_pixel(camera, scene, settings, i, j):
 def _nearest(scene, settings, rays, d_length, hit=None):
     """The nearest hit of one ray (the renderer's, or nearest_hit's), and its colour."""
     if hit is None:
-        hit = EveryShape(scene, settings.root_method, settings.float_type).nearest_hit(rays)
+        hit = EveryShape(scene, settings.root_method, settings.dtype).nearest_hit(rays)
     colour = shade(scene, settings, rays, hit)[0]
     k = int(hit.object_index[0])
     if k < 0:
@@ -305,7 +305,7 @@ def _explain(scene, settings, rays, origin, end, d, notes, hit=None):
     explanation = {
         "origin": _vec(origin), "end": _vec(end), "d": _vec(d), "d_length": d_length,
         "t_range": [t_min, t_max], "spheres": spheres, "solids": solids, "nearest": nearest,
-        "method": settings.method, "dtype": settings.dtype, "notes": list(notes),
+        "method": settings.method, "dtype": np.dtype(settings.dtype).name, "notes": list(notes),
     }
     if nearest is None:
         explanation["shading"] = None

@@ -134,7 +134,7 @@ class Integrator:
     def __init__(self, scene, settings, aggregate=None):
         self.scene = scene
         self.settings = settings
-        self.aggregate = aggregate or Aggregate(scene.shapes, settings.root_method, settings.float_type,
+        self.aggregate = aggregate or Aggregate(scene.shapes, settings.root_method, settings.dtype,
                                                 shadow_casters=scene.casts_shadow, solids=scene.solids)
         self.materials = scene.material_table  # indexed by each hit's material row, Surface.m
         self.shiny = (self.materials.ks > 0).any(axis=1)  # materials with a Blinn-Phong highlight
@@ -258,7 +258,7 @@ class Integrator:
 
         leaving: whether each ray leaves its shape through the outside (l . n_out > 0).
         """
-        shadow, skip = rays_from_surface(points, towards, leaving, k, distance, self.settings.float_type)
+        shadow, skip = rays_from_surface(points, towards, leaving, k, distance, self.settings.dtype)
         lights = self.scene.lights
         if sampled:
             return shadow, skip
@@ -345,7 +345,7 @@ def secondary_bounces(scene, settings, p, d, n, n_out, k, sees_outside, depth, t
         directions[reflected:] = refracted
         weight[reflected:] = refract_weight
     rays, skip = secondary_rays(vectors.rows(p, to_row), directions, vectors.rows(n_out, to_row), k[to_row],
-                                np.inf, settings.float_type)
+                                np.inf, settings.dtype)
     is_reflected = np.arange(len(to_row)) < reflected
     return (rays, skip, weight, to_row, depth[to_row] + is_reflected, transmissions[to_row] + ~is_reflected)
 

@@ -59,7 +59,7 @@ class EveryShape:
 
 def reference_render(camera, scene, settings):
     """The (ny, nx, 3) colour image, row 0 at the bottom: the mean of each pixel's k x k samples."""
-    integrator = Integrator(scene, settings, EveryShape(scene, settings.root_method, settings.float_type))
+    integrator = Integrator(scene, settings, EveryShape(scene, settings.root_method, settings.dtype))
     k = settings.samples
     rays = pixel_rays(camera, 0, camera.nx, 0, camera.ny, k)  # each pixel's k x k viewing rays
     hit = integrator.aggregate.nearest_hit(rays)  # the first object hit, its point and normal

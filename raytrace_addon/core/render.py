@@ -132,7 +132,7 @@ class TileRenderer:
         self.film = film
         self.outputs = film.outputs
         self.samples_per_axis = int(settings.samples)
-        self.aggregate = aggregate or Aggregate(scene.shapes, settings.root_method, settings.float_type,
+        self.aggregate = aggregate or Aggregate(scene.shapes, settings.root_method, settings.dtype,
                                                 shadow_casters=scene.casts_shadow, solids=scene.solids)
         self.integrator = Integrator(scene, settings, self.aggregate)
         lights = scene.lights

@@ -15,6 +15,16 @@ from .shading import Lights, Materials
 from .solids import KIND_NAMES, Solids
 from .spheres import METHODS, ROBUST, ROOT_METHODS, Shapes
 
+# Settings.dtype by name: what the front ends (a Blender enum, --precision) give.
+FLOAT_TYPES = {"float32": np.float32, "float64": np.float64}
+
+
+def check_float_type(name, value):
+    """np.float32 or np.float64, given as the type itself or by its name; returns the type."""
+    if isinstance(value, type) and value in FLOAT_TYPES.values():
+        return value
+    return FLOAT_TYPES[check_choice(name, value, tuple(FLOAT_TYPES))]
+
 
 @dataclass
 class SceneData:
@@ -67,7 +77,8 @@ class SceneData:
 
 @dataclass(frozen=True)
 class Settings:
-    """How to trace. samples: k for k x k stratified samples per pixel.
+    """How to trace. samples: k for k x k stratified samples per pixel. dtype: the floats the rays
+    and roots are computed in, np.float32 or np.float64 (given as the type or by its name).
 
     tile_size: the side of a tile in pixels; None: about 512 x 512 samples a
     tile (512 pixels at 1 sample, 128 at 4 x 4; limits.BLOCK_SIDE); at most a raster's largest side, so a tile takes about as long
@@ -75,7 +86,7 @@ class Settings:
     """
 
     samples: int = 1
-    dtype: str = "float64"
+    dtype: type = np.float64
     method: str = ROBUST
     shadows: bool = True
     specular: bool = True
@@ -91,7 +102,7 @@ class Settings:
         # np.int64 and np.bool_ are accepted, 2.5 samples, "3" samples, shadows="no" and True samples are not.
         checked = {
             "samples": check_count("samples", self.samples, 1, MAX_SAMPLES),
-            "dtype": check_choice("dtype", self.dtype, ("float32", "float64")),
+            "dtype": check_float_type("dtype", self.dtype),
             "method": check_choice("method", self.method, METHODS),
             "shadows": check_flag("shadows", self.shadows),
             "specular": check_flag("specular", self.specular),
@@ -111,7 +122,3 @@ class Settings:
     def root_method(self):
         """The root method named by `method` (spheres.RootMethod): the one place the name becomes it."""
         return ROOT_METHODS[self.method]
-
-    @property
-    def float_type(self):
-        return np.float32 if self.dtype == "float32" else np.float64

@@ -175,7 +175,7 @@ def test_resolve_settings_order_and_errors():
     assert resolve_settings() == Settings()
     chosen = resolve_settings(Group(), {"samples": 3}, film_transparent=True)
     assert (chosen.samples, chosen.dtype, chosen.method, chosen.shadows, chosen.reflection_depth,
-            chosen.transparent) == (3, "float32", "textbook", False, 3, True)
+            chosen.transparent) == (3, np.float32, "textbook", False, 3, True)
     assert resolve_settings(Group(), {"transparent": False}, film_transparent=True).transparent is False
     with pytest.raises(TypeError, match="unknown setting.*sample_count"):
         resolve_settings(None, {"sample_count": 2})

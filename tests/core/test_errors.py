@@ -80,10 +80,23 @@ def test_settings_check_every_field():
                        ({"samples": MAX_SAMPLES + 1}, f"samples must be at most {MAX_SAMPLES}"),
                        ({"reflection_depth": MAX_REFLECTION_DEPTH + 1}, "reflection_depth must be at most"),
                        ({"method": "fast"}, "method must be one of"),
-                       ({"threads": 0}, "threads must be at least 1")]:
+                       ({"threads": 0}, "threads must be at least 1"),
+                       ({"dtype": "float16"}, "dtype must be one of float32, float64, not 'float16'"),
+                       ({"dtype": np.float16}, "dtype must be one of float32, float64, not type"),
+                       ({"dtype": 32}, "dtype must be one of float32, float64, not int 32")]:
         with pytest.raises((TypeError, ValueError), match=words) as caught:
             Settings(**bad)
         assert isinstance(caught.value, UserError)
+
+
+def test_settings_dtype_is_numpy_s_float_type_given_either_way():
+    """One type for dtype, as the aggregate and the paths take it: np.float32 or np.float64, given by
+    name (the front ends) or as the type."""
+    assert Settings().dtype is np.float64
+    for given, held in [("float32", np.float32), (np.float32, np.float32), ("float64", np.float64),
+                        (np.float64, np.float64)]:
+        assert Settings(dtype=given).dtype is held
+    assert Settings(dtype="float32") == Settings(dtype=np.float32)
 
 
 def _main_with(code):

@@ -27,7 +27,7 @@ def occluded(shapes, rays, method, dtype, skip):
 def per_ray_render(camera, scene, settings):
     """Every pixel's k x k rays one by one through the general functions."""
     rays = pixel_rays(camera, 0, camera.nx, 0, camera.ny, settings.samples)
-    hit = nearest_hit(scene.shapes, rays, settings.root_method, settings.float_type)
+    hit = nearest_hit(scene.shapes, rays, settings.root_method, settings.dtype)
     colour = shade(scene, settings, rays, hit)
     s = settings.samples ** 2
     return colour.reshape(camera.ny, camera.nx, s, 3).mean(axis=2), hit

@@ -100,7 +100,7 @@ def glass_scene(centres, radii, ior=1.5, transmission=1.0, kt=(1, 1, 1), kd=None
 def follow_refractions(scene, settings, rays, times):
     """The refracted rays of the integrator's own Whitted step, `times` interfaces on."""
     for _ in range(times):
-        hit = nearest_hit(scene.shapes, rays, settings.root_method, settings.float_type)
+        hit = nearest_hit(scene.shapes, rays, settings.root_method, settings.dtype)
         assert hit.hit.all()
         k = hit.object_index
         d = np.asarray(rays.direction)

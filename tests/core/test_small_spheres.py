@@ -84,7 +84,7 @@ def test_small_spheres_render_as_the_per_ray_definitions(settings):
     camera, scene, _ = small_spheres_scene()
     result = render(camera, scene, settings, outputs=OUTPUTS)
     rays = pixel_rays(camera, 0, camera.nx, 0, camera.ny, 1)
-    hit = nearest_hit(scene.shapes, rays, settings.root_method, settings.float_type)
+    hit = nearest_hit(scene.shapes, rays, settings.root_method, settings.dtype)
     colour = shade(scene, settings, rays, hit).reshape(camera.ny, camera.nx, 3)
     np.testing.assert_array_equal(result.rgba[..., :3], colour.astype(np.float32))
     np.testing.assert_array_equal(result.object_index, hit.object_index.reshape(camera.ny, camera.nx))
@@ -124,7 +124,7 @@ def test_a_silhouette_ray_the_grid_alone_counts_as_a_hit_sees_what_is_behind(mon
     monkeypatch.setattr(camera_grid, "hit_distances", counted)
     result = render(camera, scene, settings, outputs=OUTPUTS)
     rays = pixel_rays(camera, 0, camera.nx, 0, camera.ny, 1)
-    expected = nearest_hit(scene.shapes, rays, settings.root_method, settings.float_type)
+    expected = nearest_hit(scene.shapes, rays, settings.root_method, settings.dtype)
     seen = expected.object_index.reshape(camera.ny, camera.nx)
     assert sum(lost) >= 5  # the grid chose spheres the per-ray formula misses
     assert not ((result.object_index == MISS) & (seen != MISS)).any()

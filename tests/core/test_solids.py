@@ -163,7 +163,7 @@ def test_the_renderer_draws_what_the_reference_draws(settings):
     np.testing.assert_allclose(result.rgba[..., :3], expected, rtol=2.0 ** -22, atol=1e-7)
     if settings.samples == 1:
         rays = pixel_rays(camera, 0, camera.nx, 0, camera.ny, 1)
-        hit = EveryShape(scene, settings.root_method, settings.float_type).nearest_hit(rays)
+        hit = EveryShape(scene, settings.root_method, settings.dtype).nearest_hit(rays)
         np.testing.assert_array_equal(result.object_index.ravel(), hit.object_index)
         met = hit.hit
         np.testing.assert_allclose(result.normal.reshape(-1, 3)[met], hit.normal[met], atol=1e-12)

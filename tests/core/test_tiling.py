@@ -199,7 +199,7 @@ def brute_force_mismatches(camera, scene, settings):
     from raytrace_addon.core.spheres import nearest_hit
 
     result = render(camera, scene, settings, outputs=("distance", "object_index"))
-    dtype = settings.float_type
+    dtype = settings.dtype
     eps = np.finfo(dtype).eps
     rays = pixel_rays(camera, 0, camera.nx, 0, camera.ny)
     hit = nearest_hit(scene.shapes, rays, settings.root_method, dtype)
