@@ -43,12 +43,22 @@ class PlaneCells:
     OUTLYING = 0.01
 
     def __init__(self, x, y, depth=None):
-        self.side = int(min(self.MAX_SIDE, max(1.0, math.sqrt(len(x) / 2))))  # about 2 points a cell
+        self.x, self.y, self.depth = x, y, depth
         self.size = max(abs(float(v)) for v in (x.min(), x.max(), y.min(), y.max()))  # for rounding margins
         self.low, self.high = zip(*(_span(values, self.OUTLYING) for values in (x, y)))
+        self.side = None  # the grid is laid when the discs are known (pairs)
+
+    def _lay(self, reach):
+        """The grid: about 2 points a cell, or finer, down to cells as wide as the discs' median
+        reach (at most 8 cells a point), so a disc's square holds few cells' points where the points
+        crowd (a tile of far ground reflected in the spheres: its points spread, its discs small)."""
+        x, y = self.x, self.y
+        span = max(hi - lo for lo, hi in zip(self.low, self.high))
+        median = float(np.median(reach))
+        fine = min(span / median, math.sqrt(8 * len(x))) if median > 0 else 0.0
+        self.side = int(min(self.MAX_SIDE, max(1.0, math.sqrt(len(x) / 2), fine)))
         self.scale = tuple(self.side / (hi - lo) if hi > lo else 0.0 for lo, hi in zip(self.low, self.high))
         self.cell = self._cells(x, 0).astype(np.uint16) * np.uint16(self.side) + self._cells(y, 1)
-        self.depth = depth
 
     def _cells(self, values, axis):
         """Cell column (axis 0) or row (axis 1) of coordinates: floor of the scaled offset, clipped."""
@@ -67,6 +77,8 @@ class PlaneCells:
         it pairs with in no batch, or -1 (None: none)."""
         if len(cx) == 0:
             return
+        if self.side is None:
+            self._lay(reach)
         column0, column1 = self._cell_range(cx, reach, 0)
         row0, row1 = self._cell_range(cy, reach, 1)
         # Every cell of every disc's square, listed by cell; the discs of a cell keep their order.
