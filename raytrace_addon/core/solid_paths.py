@@ -135,8 +135,10 @@ class SolidPaths:
         complete_solid_hits(self.solids, PLANES, np.asarray(rays.origin), rays.direction, hit, n_spheres)
         on_sphere = np.flatnonzero(hit.object_index < n_spheres)
         if len(on_sphere):
-            # Still the spheres' hits: their point and normal as the spheres' path made them.
-            at = np.searchsorted(sphere_rows, rows[on_sphere])
-            vectors.put_rows(hit.position, on_sphere, vectors.rows(sphere_hit.position, at))
-            vectors.put_rows(hit.normal, on_sphere, vectors.rows(sphere_hit.normal, at))
+            # Still the spheres' hits: their point and normal as the spheres' path made them (all of
+            # them, in order, where no solid came nearer).
+            kept = len(on_sphere) == len(sphere_rows)
+            at = None if kept else np.searchsorted(sphere_rows, rows[on_sphere])
+            for made, into in ((sphere_hit.position, hit.position), (sphere_hit.normal, hit.normal)):
+                vectors.put_rows(into, on_sphere, made if kept else vectors.rows(made, at))
         return rows, rays, hit
