@@ -14,7 +14,7 @@ import bpy
 from bpy.props import EnumProperty, StringProperty
 
 from ..core import TileTracer
-from . import images, notes, verify
+from . import images, notes, status, verify
 from ..core.errors import UserError, internal_error_message
 from .api import require_spheres, scene_settings
 from .properties import VIEW_MODES
@@ -175,9 +175,10 @@ class RAYTRACE_OT_render_image(bpy.types.Operator):
         job = self.job
         context.window_manager.progress_update(job.done)
         seconds = time.perf_counter() - self.started
-        context.workspace.status_text_set(
-            f"Render to Image: {job.done} of {job.total} tiles ({100 * job.done // max(job.total, 1)} %), "
-            f"{seconds:.1f} s, into '{job.image_name}' (Esc to stop)")
+        self.progress_text = (f"Render to Image: {job.done} of {job.total} tiles "
+                              f"({100 * job.done // max(job.total, 1)} %), {seconds:.1f} s, "
+                              f"into '{job.image_name}' (Esc to stop)")
+        status.show(context, self.progress_text)
 
     def tick(self, context):
         """One timer tick: copy the image into Blender and show the progress if PUBLISH_EVERY has
@@ -227,8 +228,7 @@ class RAYTRACE_OT_render_image(bpy.types.Operator):
         wm = context.window_manager
         wm.event_timer_remove(self.timer)
         wm.progress_end()
-        if context.workspace is not None:
-            context.workspace.status_text_set(None)
+        status.show(context, None)
 
     def finish_report(self, job, image, context):
         if context.window_manager is not None:

@@ -225,12 +225,15 @@ def test_unguarded_the_same_f12_leaves_writes_forbidden(window_run):
 
 def test_render_notes_name_the_skipped_object_first(window_run):
     """Suzanne beside the spheres (no reader of ours models it): the first line of Render Notes
-    (10b_render_notes.png shows the panel), and Render to Image's progress was in the status bar
-    while it ran (10a_render_to_image_progress.png)."""
+    (10b_render_notes.png shows the panel), and Render to Image's progress was in the main
+    window's status bar while it ran, as it was then (10a_render_to_image_progress_1.png and _2.png,
+    3 and 6 tiles in: the status bar's pixels equal those of the operator's latest text set there)."""
     results, _ = window_run
     shown = step(results, "render notes")
     assert shown["lines"][0].startswith("'Suzanne' not rendered: "), shown
     assert shown["progress_shot_while_running"], shown
+    for check in shown["status_bar"]:
+        assert check["text"].startswith("Render to Image: ") and check["pixels_differing"] == 0, shown
 
 
 def test_the_teaching_summary_fits_the_sidebar(window_run):

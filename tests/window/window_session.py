@@ -293,18 +293,26 @@ def panels(scene):
     image = bpy.data.images.get("Raytrace")
     # The modal render remembers the render's notes when its last tile is in.
     alive = []  # tile threads found alive at each of the session's timer calls (the window's own time)
-    # The status bar while it runs (tiles done, seconds, Esc), once a few tiles are in and the main
-    # window has drawn again (the render window it opened left it undrawn under Xvfb).
-    yield from wait_until(lambda: sampled(alive) and times.operator is not None and times.operator.job.done >= 3, 60.0)
-    for area in window.screen.areas:
-        area.tag_redraw()
-    yield 1.0
-    screenshot("10a_render_to_image_progress.png")
-    progress_shot = notes.recall(scene) is None  # still running when the screenshot was taken
+    # The main window's status bar while it runs (tiles done, seconds, Esc), at two moments, against
+    # the same window with the operator's latest text set there by the test: equal, pixel for pixel,
+    # if it shows the text as it is now (it stayed at a stale one when only the render window,
+    # which has the focus and no status bar, was told to redraw it).
+    status_checks = []
+    for tiles in (3, 6):
+        yield from wait_until(lambda: sampled(alive) and times.operator is not None
+                              and times.operator.published >= tiles, 120.0)
+        shown = status_bar_strip(window, f"10a_render_to_image_progress_{len(status_checks) + 1}.png")
+        text = times.operator.progress_text
+        with bpy.context.temp_override(window=window):
+            bpy.context.workspace.status_text_set(text)
+        expected = status_bar_strip(window, "status_bar_reference.png", keep=False)
+        status_checks.append({"text": text, "pixels_differing": int((shown != expected).any(axis=-1).sum())})
+    progress_shot = notes.recall(scene) is None  # still running when the screenshots were taken
     took = yield from wait_until(lambda: sampled(alive) and notes.recall(scene) is not None, 300.0)
     scene.raytrace.samples = samples
     yield 0.5
-    record("render notes", lines=notes.recall(scene), progress_shot_while_running=progress_shot)
+    record("render notes", lines=notes.recall(scene), progress_shot_while_running=progress_shot,
+           status_bar=status_checks)
     yield from render_notes_shot(window)
     bpy.data.objects.remove(monkey)
     editors = [(w, a) for w in windows for a in w.screen.areas if a.type == "IMAGE_EDITOR"
@@ -326,6 +334,30 @@ def panels(scene):
            colorspace=image.colorspace_settings.name, **shown)
     yield from render_to_image_full_size(scene)
     yield from verify_modal(scene)
+
+
+def status_bar_strip(window, name, keep=True):
+    """A screenshot of the main window (kept: listed in the results, else removed), and its status
+    bar's text (the bottom left) as RGB bytes.
+    Drawn and swapped just before (Blender's screenshot reads the front buffer, which under Xvfb
+    holds nothing of a window drawn before another window was; the status bar draws only when told)."""
+    with bpy.context.temp_override(window=window):
+        bpy.ops.wm.redraw_timer(type="DRAW_WIN_SWAP", iterations=1)
+    screenshot(name)
+    path = results["screenshots"][-1] if keep else results["screenshots"].pop()
+    shot = bpy.data.images.load(path)
+    width, height = shot.size
+    pixels = np.empty(width * height * 4, dtype=np.float32)
+    shot.pixels.foreach_get(pixels)  # bottom row first
+    bpy.data.images.remove(shot)
+    if not keep:
+        os.remove(path)
+    rows = round(STATUS_BAR_HEIGHT * bpy.context.preferences.system.ui_scale)
+    return np.round(pixels.reshape(height, width, 4)[:rows, :width // 2, :3] * 255).astype(np.uint8)
+
+
+# The status bar's height at a UI scale of 1 (pixels; 3.4's factory layout, measured on 10a).
+STATUS_BAR_HEIGHT = 20
 
 
 def teaching_summary(window):
