@@ -16,7 +16,7 @@ import bmesh  # noqa: I001  (bmesh exists only once bpy is imported)
 import numpy as np
 from mathutils import Matrix
 
-from ..bridge.construction import COLOURS, LABEL_SIZE, LINE_RADIUS, POINT_RADIUS, construction_parts, drawing_scale
+from ..bridge.construction import COLOURS, construction_parts, view_of
 from ..core.explain import format_explanation
 from .explain import read_and_explain_pixel
 from .images import OWN_IMAGE
@@ -79,8 +79,7 @@ def _remove_data(block):
 class _Builder:
     """Makes the objects of construction_parts in one new collection."""
 
-    def __init__(self, scene, camera, a):
-        self.a = a
+    def __init__(self, scene, camera):
         # Labels lie in the image plane's orientation, so they read upright from the camera.
         self.basis = Matrix(np.column_stack((camera.u, camera.v, camera.w)).tolist()).to_4x4()
         self.collection = bpy.data.collections.new(COLLECTION_NAME)
@@ -112,26 +111,27 @@ class _Builder:
     def curve(self, part):
         data = bpy.data.curves.new(part["name"], "CURVE")
         data.dimensions = "3D"
-        data.bevel_depth = part.get("radius", LINE_RADIUS) * self.a
+        data.bevel_depth = part["world_radius"]
         data.bevel_resolution = 2
         for line in part["polylines"]:
             spline = data.splines.new("POLY")
             spline.points.add(len(line) - 1)
-            for point, xyz in zip(spline.points, line):
+            for point, xyz, radius in zip(spline.points, line, part.get("radii", [1.0] * len(line))):
                 point.co = (xyz[0], xyz[1], xyz[2], 1.0)
+                point.radius = radius
             spline.use_cyclic_u = bool(part.get("closed"))
         return self.link(part, bpy.data.objects.new(part["name"], data), data)
 
     def point(self, part):
-        size = part.get("size", 1.0)
-        mesh = self.point_meshes.get((part["colour"], size))
+        radius = part["world_radius"]
+        mesh = self.point_meshes.get((part["colour"], radius))
         if mesh is None:
             mesh = bpy.data.meshes.new(f"{COLLECTION_NAME} point")
             bm = bmesh.new()
-            bmesh.ops.create_icosphere(bm, subdivisions=2, radius=POINT_RADIUS * size * self.a)
+            bmesh.ops.create_icosphere(bm, subdivisions=2, radius=radius)
             bm.to_mesh(mesh)
             bm.free()
-            self.point_meshes[(part["colour"], size)] = mesh
+            self.point_meshes[(part["colour"], radius)] = mesh
         obj = bpy.data.objects.new(part["name"], mesh)
         obj.location = tuple(part["location"])
         return self.link(part, obj, mesh)
@@ -139,7 +139,7 @@ class _Builder:
     def label(self, part):
         data = bpy.data.curves.new(part["name"], "FONT")
         data.body = part["text"]
-        data.size = LABEL_SIZE * self.a
+        data.size = part["world_size"]
         data.align_x = "CENTER"
         data.align_y = "CENTER"
         obj = bpy.data.objects.new(part["name"], data)
@@ -152,25 +152,41 @@ class _Builder:
         return self.collection
 
 
-def draw_parts(scene, camera, parts, scale=None):
-    """Replace the scene's construction with objects for `parts`; returns the collection."""
+def draw_parts(scene, camera, parts):
+    """Replace the scene's construction with objects for `parts` (construction_parts); returns the collection."""
     clear_construction(scene)
-    builder = _Builder(scene, camera, drawing_scale(camera, scale))
+    builder = _Builder(scene, camera)
     makers = {"curve": builder.curve, "point": builder.point, "label": builder.label}
     for part in parts:
         makers[part["kind"]](part)
     return builder.finish()
 
 
-def draw_construction_for(scene, camera, explanation, scale=None):
-    """Draw the construction of a core Camera and an explanation (core.explain) into `scene`."""
-    return draw_parts(scene, camera, construction_parts(camera, explanation, scale), scale)
+def draw_construction_for(scene, camera, explanation, scale=None, view=None):
+    """Draw the construction of a core Camera and an explanation (core.explain) into `scene`, sized
+    for `view` (a DrawingView, e.g. drawing_view(context); None: relative to the drawing's scale)."""
+    return draw_parts(scene, camera, construction_parts(camera, explanation, scale, view))
 
 
-def draw_construction(scene, i, j, depsgraph=None, scale=None, **settings):
+def draw_construction(scene, i, j, depsgraph=None, scale=None, view=None, **settings):
     """Read `scene`, explain pixel (i, j) and draw its construction; returns (collection, explanation)."""
     reading, explanation = read_and_explain_pixel(scene, i, j, depsgraph, settings)
-    return draw_construction_for(scene, reading.camera, explanation, scale), explanation
+    return draw_construction_for(scene, reading.camera, explanation, scale, view), explanation
+
+
+def drawing_view(context):
+    """The DrawingView of the 3D View an operator runs in, else of the largest in its screen (None
+    without one: from a script or in the background)."""
+    area = context.area if context.area is not None and context.area.type == "VIEW_3D" else None
+    if area is None and context.screen is not None:
+        views = [a for a in context.screen.areas if a.type == "VIEW_3D"]
+        area = max(views, key=lambda a: a.width * a.height, default=None)
+    region = None if area is None else next((r for r in area.regions if r.type == "WINDOW"), None)
+    if region is None or region.width <= 0:
+        return None
+    view = area.spaces.active.region_3d
+    return view_of([list(row) for row in view.view_matrix], [list(row) for row in view.window_matrix],
+                   view.is_perspective, region.width)
 
 
 def write_explanation_text(explanation):

@@ -8,7 +8,7 @@ UserError becomes the operator's error report. The last explanation per scene is
 import bpy
 
 from ..core.errors import UserError
-from .construction import clear_construction, draw_construction, find_collection, write_explanation_text
+from .construction import clear_construction, draw_construction, drawing_view, find_collection, write_explanation_text
 from .explain import explain_pixel
 
 # The last explanation per scene, for the panel read-out (never stored in the file).
@@ -77,7 +77,7 @@ class RAYTRACE_OT_draw_construction(_PixelOperator, bpy.types.Operator):
 
     def execute(self, context):
         def draw(scene, i, j, depsgraph, **settings):
-            collection, explanation = draw_construction(scene, i, j, depsgraph, **settings)
+            collection, explanation = draw_construction(scene, i, j, depsgraph, view=drawing_view(context), **settings)
             self.report({"INFO"}, f"Drew the construction of pixel ({i}, {j}) in '{collection.name}'")
             return explanation
 

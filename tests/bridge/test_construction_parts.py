@@ -52,3 +52,43 @@ def test_grid_lines_are_thinned_to_at_most_33_with_both_borders(n):
     assert lines == sorted(set(lines))
     steps = np.diff(lines)
     assert (steps[:-1] == steps[0]).all() and steps[-1] <= steps[0]  # even steps, the last one shorter
+
+
+def test_sized_for_a_view_labels_and_lines_are_pixels_there_and_the_camera_parts_capped():
+    """With a DrawingView each label's em is LABEL_PX of its pixels at the label, each line LINE_PX
+    (radius) at its middle, except the parts a camera view sees at the plane's scale, never larger than
+    their size relative to a (times AT_THE_CAMERA), and the pixel grid, at most GRID_CELL_FRACTION of its
+    spacing; the viewing ray tapers from e. Without a view, every size is relative to a as before."""
+    from raytrace_addon.bridge import construction as c
+
+    problem = practice("practice3")
+    (explanation,) = explain_practice(problem)
+    a = drawing_scale(problem.camera)
+    eye = np.array(explanation["nearest"]["p"]) + (0.0, 0.0, 40.0)  # 40 above the hit, looking down
+    view = c.DrawingView(tuple(eye), (0.0, 0.0, -1.0), 0.01, True)
+    plain, sized = (by_key(construction_parts(problem.camera, explanation, view=v)) for v in (None, view))
+    assert plain["n_label"]["world_size"] == c.LABEL_SIZE * a and plain["e"]["world_radius"] == c.POINT_RADIUS * a
+    for key in ("n_label", "first_hit_label"):
+        depth = eye[2] - sized[key]["location"][2]
+        assert sized[key]["world_size"] == pytest.approx(c.LABEL_PX * 0.01 * depth, rel=1e-12)
+    middle = np.concatenate(sized["n"]["polylines"]).mean(axis=0)
+    assert sized["n"]["world_radius"] == pytest.approx(c.LINE_PX * 0.01 * (eye[2] - middle[2]), rel=1e-12)
+    for key, cap in c.AT_THE_CAMERA.items():
+        if key in sized:
+            assert sized[key].get("world_radius", sized[key].get("world_size")) <= cap * max(
+                plain[key].get("world_radius", plain[key].get("world_size")), 0.0) * (1 + 1e-12), key
+    assert sized["pixel_grid"]["world_radius"] <= c.GRID_CELL_FRACTION * sized["pixel_grid"]["spacing"]
+    assert sized["ray"]["radii"] == c.TAPER and c.TAPER[0] == 0.0
+
+
+def test_a_view_from_blender_matrices():
+    """view_of: the eye and forward direction of a view matrix (world to view), and a pixel at depth 1
+    from the window matrix's x scale: a 90-degree view 1000 pixels wide sees 2 units at depth 1."""
+    from raytrace_addon.bridge.construction import view_of
+
+    to_view = np.eye(4)
+    to_view[:3, 3] = (0.0, 0.0, -5.0)  # the eye at z = 5, looking down -z
+    view = view_of(to_view, np.diag([1.0, 1.0, 1.0, 1.0]), True, 1000)
+    assert np.allclose(view.eye, (0, 0, 5)) and np.allclose(view.forward, (0, 0, -1))
+    assert view.pixel_at((0.0, 0.0, 2.0)) == pytest.approx(3 * 2.0 / 1000)
+    assert view.pixel_at((0.0, 0.0, 6.0)) is None  # behind the eye

@@ -263,3 +263,21 @@ def test_callback_times_are_measured_and_esc_stops_the_modal_runs(window_run):
     assert len(full["stopped by Esc"]["esc_seconds"]) == 1, full
     verify = step(results, "verify callback times")
     assert len(verify["stopped_by_esc"]["esc_seconds"]) == 1 and verify["to_its_end"]["calls"] > 3, verify
+
+
+def test_the_construction_reads_at_the_default_view_and_leaves_the_camera_view_clear(window_run):
+    """Draw Construction on the factory scene from the default view (00a_construction_default_view.png):
+    the labels of the frame and of the hit have an em of LABEL_PX (32) pixels on the screen there, and
+    the axes, n and l are 2 LINE_PX (3) wide; before they were sized to the image plane (5.5 and 0.7
+    pixels at the hit). The plane's own labels stay at its scale. In camera view
+    (00b_construction_camera_view.png) the drawing changes at most a fifth of the camera frame's pixels
+    (0.12 measured: grid lines 4 % of their spacing, the ray's dot, n, l and their labels; 0.41 before)."""
+    results = results_of(window_run)
+    drawn = step(results, "construction")
+    assert drawn["drawn"] == ["FINISHED"], drawn
+    # 24 px: a quarter below the size asked for, for a label whose em is not square to the view.
+    for key in ("e_label", "u_label", "v_label", "w_label", "first_hit_label", "n_label", "l0_label"):
+        assert drawn["labels_px"][key] >= 24.0, (key, drawn)
+    for key in ("u_axis", "v_axis", "n", "l0"):
+        assert drawn["lines_px"][key] >= 2.0, (key, drawn)
+    assert drawn["covered"] <= 0.2, drawn

@@ -138,9 +138,99 @@ def gate_timer_follows_the_engine():
            engine_after_undo=engine_after_undo, appended_engine=appended_engine)
 
 
+def construction_in_the_default_scene():
+    """Draw Construction on the factory scene (cube, camera, light) from the default view, as a new
+    user does: how large its labels and lines come out on the screen there, and in camera view how
+    much of the picture inside the camera frame the drawing covers (the screenshot with it against
+    one with it hidden). Then it is cleared and the view put back."""
+    from bpy_extras.view3d_utils import location_3d_to_region_2d
+
+    window, area = window_area("VIEW_3D")
+    region = next(r for r in area.regions if r.type == "WINDOW")
+    view = area.spaces.active.region_3d
+    before = (view.view_perspective, view.view_rotation.copy(), view.view_location.copy(), view.view_distance)
+    scene = bpy.context.scene
+    scene.raytrace.explain_pixel_i, scene.raytrace.explain_pixel_j = 960, 540  # the middle: the cube
+    with bpy.context.temp_override(window=window, area=area, region=region):
+        drawn = bpy.ops.raytrace.draw_construction()
+    yield 1.0
+    screenshot("00a_construction_default_view.png")
+
+    def on_screen(a, b):
+        a, b = (location_3d_to_region_2d(region, view, point) for point in (a, b))
+        return None if a is None or b is None else (a - b).length
+
+    from raytrace_addon.blender.construction import PART_KEY, find_collection
+
+    collection = find_collection(scene)
+    labels, lines = {}, {}
+    for obj in collection.objects:
+        where = obj.matrix_world.translation
+        if obj.type == "FONT":  # the em's height on the screen (the label's up is its matrix's y)
+            labels[obj[PART_KEY]] = on_screen(where, where + obj.data.size * obj.matrix_world.col[1].xyz.normalized())
+        elif obj.type == "CURVE":  # the line's width on the screen at its last point, across the view
+            end = obj.data.splines[0].points[-1]
+            tip = obj.matrix_world @ end.co.xyz
+            across = view.view_rotation @ __import__("mathutils").Vector((1.0, 0.0, 0.0))
+            lines[obj[PART_KEY]] = on_screen(tip, tip + 2.0 * obj.data.bevel_depth * end.radius * across)
+    view.view_perspective = "CAMERA"
+    redraw()
+    yield 1.0
+    screenshot("00b_construction_camera_view.png")
+    covered = camera_frame_covered(window, area, region, collection)
+    record("construction", drawn=sorted(drawn), labels_px=labels, lines_px=lines, **covered)
+    with bpy.context.temp_override(window=window, area=area, region=region):
+        bpy.ops.raytrace.clear_construction()
+    view.view_perspective, view.view_rotation, view.view_location, view.view_distance = before
+    redraw()
+    yield 0.5
+
+
+def camera_frame_covered(window, area, region, collection):
+    """The share of the camera frame's pixels (inside its border) the construction changes on screen."""
+    from bpy_extras.view3d_utils import location_3d_to_region_2d
+
+    frame = [bpy.context.scene.camera.matrix_world @ corner for corner in bpy.context.scene.camera.data.view_frame(
+        scene=bpy.context.scene)]
+    corners = [location_3d_to_region_2d(region, area.spaces.active.region_3d, corner) for corner in frame]
+    x0, x1 = (int(f(c.x for c in corners)) + region.x for f in (min, max))
+    y0, y1 = (int(f(c.y for c in corners)) + region.y for f in (min, max))
+    shown = screen_pixels(window)
+    collection.hide_viewport = True
+    hidden = screen_pixels(window)
+    collection.hide_viewport = False
+    inside = (slice(y0 + 4, y1 - 4), slice(x0 + 4, x1 - 4))  # the border itself is drawn by Blender too
+    changed = (np.abs(shown[inside] - hidden[inside]).max(axis=-1) > 8)
+    return {"frame_pixels": int(changed.size), "covered": float(changed.mean())}
+
+
+def screen_pixels(window, name=None):
+    """The main window, drawn and swapped just before (Blender's screenshot reads the front buffer,
+    which under Xvfb holds nothing of a window drawn before another window was), as a screenshot
+    (name: kept and listed in the results; None: removed): (height, width, 3) in 0..255, bottom row first."""
+    with bpy.context.temp_override(window=window):
+        bpy.ops.wm.redraw_timer(type="DRAW_WIN_SWAP", iterations=1)
+    if name is not None:
+        screenshot(name)
+        path = results["screenshots"][-1]
+    else:
+        path = os.path.join(OUT, "pixels_check.png")
+        with bpy.context.temp_override(window=window, area=window_area("VIEW_3D")[1]):
+            bpy.ops.screen.screenshot(filepath=path)
+    shot = bpy.data.images.load(path)
+    width, height = shot.size
+    pixels = np.empty(width * height * 4, dtype=np.float32)
+    shot.pixels.foreach_get(pixels)
+    bpy.data.images.remove(shot)
+    if name is None:
+        os.remove(path)
+    return pixels.reshape(height, width, 4)[..., :3] * 255.0
+
+
 def steps():
     raytrace_addon.register()
     yield from gate_timer_follows_the_engine()
+    yield from construction_in_the_default_scene()
     scene = build_scene()
     space = view3d()
     space.shading.type = "RENDERED"
@@ -338,22 +428,10 @@ def panels(scene):
 
 def status_bar_strip(window, name, keep=True):
     """A screenshot of the main window (kept: listed in the results, else removed), and its status
-    bar's text (the bottom left) as RGB bytes.
-    Drawn and swapped just before (Blender's screenshot reads the front buffer, which under Xvfb
-    holds nothing of a window drawn before another window was; the status bar draws only when told)."""
-    with bpy.context.temp_override(window=window):
-        bpy.ops.wm.redraw_timer(type="DRAW_WIN_SWAP", iterations=1)
-    screenshot(name)
-    path = results["screenshots"][-1] if keep else results["screenshots"].pop()
-    shot = bpy.data.images.load(path)
-    width, height = shot.size
-    pixels = np.empty(width * height * 4, dtype=np.float32)
-    shot.pixels.foreach_get(pixels)  # bottom row first
-    bpy.data.images.remove(shot)
-    if not keep:
-        os.remove(path)
+    bar's text (the bottom left) as RGB bytes."""
+    pixels = screen_pixels(window, name if keep else None)
     rows = round(STATUS_BAR_HEIGHT * bpy.context.preferences.system.ui_scale)
-    return np.round(pixels.reshape(height, width, 4)[:rows, :width // 2, :3] * 255).astype(np.uint8)
+    return np.round(pixels[:rows, :pixels.shape[1] // 2]).astype(np.uint8)
 
 
 # The status bar's height at a UI scale of 1 (pixels; 3.4's factory layout, measured on 10a).
