@@ -166,7 +166,7 @@ class RAYTRACE_OT_render_image(bpy.types.Operator):
         wm.progress_begin(0, self.job.total)
         wm.modal_handler_add(self)
         self.started = self.published_at = time.perf_counter()
-        self.published = 0
+        self.published, self.progress_due = 0, False
         self.show_progress(context)
         return {"RUNNING_MODAL"}
 
@@ -181,13 +181,17 @@ class RAYTRACE_OT_render_image(bpy.types.Operator):
         status.show(context, self.progress_text)
 
     def tick(self, context):
-        """One timer tick: copy the image into Blender and show the progress if PUBLISH_EVERY has
-        passed since the last copy and tiles came in (each redraws what shows them), else trace
-        for TRACE_BUDGET. True when every tile is in."""
+        """One timer tick: copy the image into Blender if PUBLISH_EVERY has passed since the last copy
+        and tiles came in, or show the progress after a copy (each redraws what shows it; a tick of
+        its own, the copy's being the longest), else trace for TRACE_BUDGET. True when every tile is in."""
         now = time.perf_counter()
         if self.job.done > self.published and now - self.published_at >= PUBLISH_EVERY:
             self.job.publish()
             self.published, self.published_at = self.job.done, now
+            self.progress_due = True
+            return False
+        if self.progress_due:
+            self.progress_due = False
             self.show_progress(context)
             return False
         return self.job.step(TRACE_BUDGET)

@@ -478,7 +478,7 @@ class CallbackTimes:
     while it runs): wraps the registered classes' methods for the rest of the session."""
 
     def __init__(self, *classes):
-        self.calls = []  # (class name, method, seconds, event type)
+        self.calls = []  # (class name, method, seconds, event type, seconds of this thread's CPU)
         self.operator = None  # the last operator called
         self.esc_at = None
         self.esc_seen = []
@@ -491,12 +491,12 @@ class CallbackTimes:
             if event.type == "ESC" and self.esc_at is not None:
                 self.esc_seen.append(time.perf_counter() - self.esc_at)
                 self.esc_at = None
-            start = time.perf_counter()
+            start, cpu = time.perf_counter(), time.thread_time()
             self.operator = op
             try:
                 return inner(op, context, event)
             finally:
-                self.calls.append((owner, method, time.perf_counter() - start, event.type))
+                self.calls.append((owner, method, time.perf_counter() - start, event.type, time.thread_time() - cpu))
         return call
 
     def press_esc(self, window):
@@ -507,8 +507,11 @@ class CallbackTimes:
     def since(self, mark):
         calls = self.calls[mark:]
         longest = max(calls, key=lambda c: c[2]) if calls else None
+        # Wall time on a loaded machine is mostly waiting for a core: the CPU the call took beside it.
         return {"calls": len(calls), "longest": longest, "over_0.1_s": sum(c[2] > 0.1 for c in calls),
-                "invoke": max([c[2] for c in calls if c[1] == "invoke"], default=None)}
+                "invoke": max([c[2] for c in calls if c[1] == "invoke"], default=None),
+                "longest_cpu": max([c[4] for c in calls], default=None),
+                "over_0.1_s_cpu": sum(c[4] > 0.1 for c in calls)}
 
 
 TIMES = None
