@@ -28,12 +28,15 @@ import numpy as np
 
 from ..core.errors import SettingTypeError, UserError, check_count
 from ..core.hit import MISS
-from ..core.integrator import secondary_rays, shadow_candidates
+from ..core.aggregate import Aggregate
+from ..core.integrator import secondary_rays
+from ..core.pixel_trace import PixelHits, trace_pixels
 from ..core.scene import Settings
 from ..core.shading import light_directions
-from ..core.spheres import ROBUST_ROOTS, any_hit, robust_roots
+from ..core.spheres import ROBUST_ROOTS, inverse_3x3, robust_roots
 from . import verify_solids
 from ..bridge.fitting import MIN_INNER_RADIUS_FRACTION
+from .verify_cast import ObjectCaster
 from .verify_solids import SolidCheck
 
 CLASSES = ("agree", "silhouette_band", "not_modelled", "float32_slack", "genuine")
@@ -112,9 +115,31 @@ class ShapeModel:
     normal_slack: np.ndarray
     parts: list
     off_mesh: list = field(default_factory=list)  # (name, why its traced sphere is not its mesh's)
+    # Shapes measured only when a ray needs them (shape_model): measure(model, k) fills shape k's
+    # rho, outer, face_normals, face_rho and normal_slack; outer_bound: what outer can be at most.
+    measure: object = None
+    measured: np.ndarray = None
+    outer_bound: np.ndarray = None
+    # Per shape, its mesh part's segments between two corners of one face, (m, 2, 3) world (the
+    # edges and the diagonals a face's triangles may have), None where unknown (mesh_segments).
+    segments: list = None
 
     def __len__(self):
         return len(self.centre)
+
+    def require(self, shapes):
+        """Measure the shapes `shapes` (indices; negative ones are no shape) not measured yet."""
+        if self.measure is None:
+            return
+        shapes = np.asarray(shapes, dtype=np.int64).ravel()
+        for k in np.unique(shapes[(shapes >= 0) & (shapes < len(self))]).tolist():
+            if not self.measured[k]:
+                self.measure(self, k)
+                self.measured[k] = True
+
+    def bound_radius(self):
+        """Per shape, the world radius of a ball that holds the ball `outer` (measured or not)."""
+        return self.radius * (self.outer if self.outer_bound is None else np.maximum(self.outer, self.outer_bound))
 
 
 def _mesh_faces(obj, depsgraph, cache):
@@ -144,6 +169,12 @@ def _mesh_faces(obj, depsgraph, cache):
     return cache[key]
 
 
+def vertex_noise(centre_size, sigma_max, sigma_min):
+    """How far (unit space) a mesh's vertices may lie off the sphere traced for it: the vertex noise
+    the reader accepts (1e-4) plus the float32 rounding of placing them in the world."""
+    return MAX_VERTEX_NOISE + SLACK_ULPS * EPS32 * (centre_size + sigma_max) / sigma_min
+
+
 def _measure_part(shapes, k, source, mesh, singular):
     """Shape k's mesh part in the unit space of the sphere we trace: its face normals there, each
     face's own plane distance (nan for faces of other parts), rho (the nearest), outer (the
@@ -154,7 +185,7 @@ def _measure_part(shapes, k, source, mesh, singular):
     a_matrix = shapes.inverse[k] @ world[:3, :3]
     offset = shapes.inverse[k] @ (world[:3, 3] - shapes.centre[k])
     # Normals go by A^-T = M^T W^-T.
-    unit = local_normals @ (shapes.matrix[k].T @ np.linalg.inv(world[:3, :3]).T).T
+    unit = local_normals @ (shapes.matrix[k].T @ inverse_3x3(world[None, :3, :3])[0].T).T
     unit /= np.maximum(np.linalg.norm(unit, axis=1), 1e-300)[:, None]
     in_part = np.zeros(len(local_normals), dtype=bool)
     in_part[source["faces"]] = True
@@ -168,9 +199,7 @@ def _measure_part(shapes, k, source, mesh, singular):
     np.minimum.at(own, face_of_corner[corners], along)
     own[~in_part] = np.nan
     rho, outer = min(float(np.nanmin(own)), 1.0), max(float(distance.max()), 1.0)
-    # The traced sphere must sit on the mesh's vertices: within the vertex noise the
-    # reader accepts (1e-4) plus the float32 rounding of placing them in the world.
-    noise = MAX_VERTEX_NOISE + SLACK_ULPS * EPS32 * (np.linalg.norm(shapes.centre[k]) + singular[0]) / singular[-1]
+    noise = vertex_noise(np.linalg.norm(shapes.centre[k]), singular[0], singular[-1])
     off = max(distance.max() - 1.0, 1.0 - distance.min())
     # ... and its faces must keep a sphere's distance (the rule of docs/scene.md), or the
     # traced shape is no approximation of this mesh, whatever the reader decided.
@@ -183,6 +212,54 @@ def _measure_part(shapes, k, source, mesh, singular):
     return unit, own, rho, outer, problem
 
 
+def mesh_segments(mesh, source):
+    """The segments between any two corners of one face of a shape's mesh part, (m, 2, 3) in world
+    space: the face's edges and every diagonal its triangles can have."""
+    _, co, corner_vert, face_of_corner, _ = mesh
+    in_part = np.zeros(int(face_of_corner.max()) + 1 if len(face_of_corner) else 0, dtype=bool)
+    in_part[source["faces"]] = True
+    first = np.flatnonzero(np.r_[True, face_of_corner[1:] != face_of_corner[:-1]])
+    size = np.diff(np.r_[first, len(face_of_corner)])
+    first, size = first[in_part[face_of_corner[first]]], size[in_part[face_of_corner[first]]]
+    pairs = [(first[size > b] + a, first[size > b] + b) for b in range(1, int(size.max(initial=0)))
+             for a in range(b)]
+    if not pairs:
+        return np.zeros((0, 2, 3))
+    a = np.concatenate([p[0] for p in pairs])
+    b = np.concatenate([p[1] for p in pairs])
+    world = np.asarray(source["matrix_world"], dtype=np.float64)
+    points = co[corner_vert[np.stack((a, b), axis=1)]]
+    return points @ world[:3, :3].T + world[:3, 3]
+
+
+def near_mesh_edge(model, k, origin, direction, reach):
+    """Whether each ray's line passes within `reach` (world) of a segment of shape k's mesh part
+    (per-ray k; False where the segments are unknown): Blender's float32 triangle test is not
+    watertight, so a ray that close to an edge may fall between the faces that share it."""
+    out = np.zeros(len(k), dtype=bool)
+    if model.segments is None:
+        return out
+    model.require(k)
+    for kk in np.unique(k[k >= 0]).tolist():
+        segments = model.segments[kk]
+        if segments is None or not len(segments):
+            continue
+        a, e = segments[:, 0], segments[:, 1] - segments[:, 0]
+        for rows in np.array_split(np.flatnonzero(k == kk), max(1, np.count_nonzero(k == kk) // 256)):
+            w = a[None] - origin[rows, None]  # (rays, segments, 3)
+            de = e @ direction[rows].T  # (segments, rays)
+            ee = np.einsum("ij,ij->i", e, e)
+            dw = np.einsum("rsi,ri->rs", w, direction[rows])
+            ew = np.einsum("rsi,si->rs", w, e)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                u = np.clip(np.nan_to_num((de.T * dw - ew) / (ee - de.T ** 2)), 0.0, 1.0)
+            closest = w + u[..., None] * e[None]
+            along = np.einsum("rsi,ri->rs", closest, direction[rows])
+            gap = np.linalg.norm(closest - along[..., None] * direction[rows, None], axis=2)
+            out[rows] = (gap <= reach[rows, None]).any(axis=1)
+    return out
+
+
 def _fitted_mesh(mesh, source):
     """_mesh_faces of a shape's object if it is the mesh its sphere was fitted to, else None (a
     geometry-nodes instance's mesh is not its instancer's own; then the fit's bounds apply)."""
@@ -193,40 +270,46 @@ def _fitted_mesh(mesh, source):
 
 
 def shape_model(reading, depsgraph):
-    """ShapeModel of a SceneReading's shapes, each measured against its own mesh part."""
+    """ShapeModel of a SceneReading's shapes, each measured against its own mesh part when a ray
+    first needs it (ShapeModel.require): a scene of 20,000 spheres checked at 5,000 pixels measures
+    the few it meets."""
     shapes = reading.data.shapes
     n = len(shapes)
     singular = np.linalg.svd(shapes.matrix, compute_uv=False) if n else np.zeros((0, 3))
     sources = reading.sources[:n]  # the spheres' (the solids after them: verify_solids)
     rho, outer = np.zeros(n), np.ones(n)
     translations = np.array([np.asarray(s["matrix_world"])[:3, 3] for s in sources]).reshape(n, 3)
-    face_normals, face_rho, parts, normal_slack, off_mesh = [], [], [], np.zeros(n), []
-    cache = {}
+    meshes, parts, cache = [], [], {}
     for k, source in enumerate(sources):
         mesh = _fitted_mesh(_mesh_faces(source["object"], depsgraph, cache), source)
-        faces = source.get("faces")
-        if mesh is None or faces is None:
-            face_normals.append(None)
-            face_rho.append(None)
-            parts.append(None)
+        if mesh is None or source.get("faces") is None:
+            mesh = None
             rho[k] = float(source["inner_radius_fraction"])
-            continue
-        unit, own, rho[k], outer[k], problem = _measure_part(shapes, k, source, mesh, singular[k])
-        face_normals.append(unit)
+        meshes.append(mesh)
+        parts.append(None if mesh is None else np.asarray(source["faces"]))
+    # A part's vertices lie within vertex_noise of the traced sphere or it gets no band (outer 1):
+    # 1 + noise bounds outer before it is measured.
+    noise = vertex_noise(np.linalg.norm(shapes.centre, axis=1), singular[:, 0], singular[:, -1])
+
+    def measure(model, k):
+        unit, own, model.rho[k], model.outer[k], problem = _measure_part(shapes, k, sources[k], meshes[k],
+                                                                         singular[k])
         if problem is not None:
-            off_mesh.append((source["name"], problem))
-            rho[k], outer[k] = 1.0, 1.0  # no band: every disagreement is genuine
+            model.off_mesh.append((sources[k]["name"], problem))
+            model.rho[k], model.outer[k] = 1.0, 1.0  # no band: every disagreement is genuine
             own[~np.isnan(own)] = 1.0
-        face_rho.append(own)
-        parts.append(np.asarray(faces))
-        condition = singular[k, 0] / singular[k, -1]
-        radius_per_edge = mesh[4]  # the part's radius over its shortest edge (_mesh_faces)
-        normal_slack[k] = NORMAL_ULPS * EPS32 * (radius_per_edge + condition)
+        model.face_normals[k], model.face_rho[k] = unit, own
+        if model.segments is not None:
+            model.segments[k] = mesh_segments(meshes[k], sources[k])
+        radius_per_edge = meshes[k][4]  # the part's radius over its shortest edge (_mesh_faces)
+        model.normal_slack[k] = NORMAL_ULPS * EPS32 * (radius_per_edge + singular[k, 0] / singular[k, -1])
+
     return ShapeModel(
         centre=shapes.centre, matrix=shapes.matrix, inverse=shapes.inverse, radius=singular[:, 0] if n else np.zeros(0),
         sigma_min=singular[:, -1] if n else np.zeros(0), rho=rho, outer=outer, names=tuple(s["name"] for s in sources),
-        translations=translations, face_normals=face_normals, face_rho=face_rho, normal_slack=normal_slack,
-        parts=parts, off_mesh=off_mesh,
+        translations=translations, face_normals=[None] * n, face_rho=[None] * n, normal_slack=np.zeros(n),
+        parts=parts, measure=measure, measured=np.array([mesh is None for mesh in meshes], dtype=bool),
+        outer_bound=1.0 + noise, segments=[None] * n,
     )
 
 
@@ -336,28 +419,71 @@ class Scan:
 
 
 def scan_shapes(model, origin, direction, t_min, t_max, blender_k, ours_k, skip=None, extra_slack=0.0):
-    """Run every shape over the rays (only the disagreeing few reach here)."""
+    """Run every shape over the rays (only the disagreeing few reach here): the pairs of a ray and a
+    shape it can come near (scan_pairs), all at once, each ray's minima gathered over its pairs."""
     n = len(direction)
     must, must_s = np.full(n, np.inf), np.full(n, np.inf)
     te, tu, se, su = (np.full(n, np.inf) for _ in range(4))
     nearest, certain = np.full(n, np.inf), np.full(n, np.inf)
     claimed, claimed_s = np.full(n, np.nan), np.full(n, np.nan)
-    for k in range(len(model)):
-        s = slack(model, k, origin, t_min) + extra_slack
-        (E, U, L), (E_s, U_s, L_s), p = reach_with_slack(model, k, origin, direction, t_min, t_max, s)
-        root = ROBUST_ROOTS.nearest(p.t_near, p.t_far, t_min, t_max)
+    extra = np.broadcast_to(np.asarray(extra_slack, dtype=np.float64), (n,))
+    ray, k = scan_pairs(model, origin, direction, t_min, t_max, extra, (blender_k, ours_k))
+    if len(ray):
+        model.require(k)
+        o, d, lo, hi = origin[ray], direction[ray], t_min[ray], t_max[ray]
+        s = slack(model, k, o, lo) + extra[ray]
+        (E, U, L), (E_s, U_s, L_s), p = reach_with_slack(model, k, o, d, lo, hi, s)
+        root = ROBUST_ROOTS.nearest(p.t_near, p.t_far, lo, hi)
         if skip is not None:
-            skipped = skip == k
+            skipped = skip[ray] == k
             L, L_s, root = np.where(skipped, np.inf, L), np.where(skipped, np.inf, L_s), np.where(skipped, np.inf, root)
-        must, must_s = np.fmin(must, L), np.fmin(must_s, L_s)
-        nearest = np.fmin(nearest, root + s)
+        np.minimum.at(must, ray, L)
+        np.minimum.at(must_s, ray, L_s)
+        np.minimum.at(nearest, ray, root + s)
         sure = p.b < 1.0 - s / model.sigma_min[k]
-        certain = np.fmin(certain, np.where(sure, root - s, np.inf))
-        hit_here = blender_k == k
-        te[hit_here], tu[hit_here], se[hit_here], su[hit_here] = E[hit_here], U[hit_here], E_s[hit_here], U_s[hit_here]
-        mine = ours_k == k
-        claimed[mine], claimed_s[mine] = root[mine], s[mine]
+        np.minimum.at(certain, ray, np.where(sure, root - s, np.inf))
+        hit_here = np.flatnonzero(blender_k[ray] == k)
+        te[ray[hit_here]], tu[ray[hit_here]], se[ray[hit_here]], su[ray[hit_here]] = (
+            E[hit_here], U[hit_here], E_s[hit_here], U_s[hit_here])
+        mine = np.flatnonzero(ours_k[ray] == k)
+        claimed[ray[mine]], claimed_s[ray[mine]] = root[mine], s[mine]
     return Scan(must, must_s, (te, tu), (se, su), nearest, certain, claimed, claimed_s)
+
+
+# (ray, shape) pairs scan_pairs tests at a time: its temporaries stay some tens of MiB.
+PAIR_CHUNK = 1 << 20
+
+
+def scan_pairs(model, origin, direction, t_min, t_max, extra_slack, named):
+    """(ray, shape) pairs to scan, each pair once: every shape whose ball (bound_radius grown by the
+    largest slack any of these rays gives it) a ray's segment [0, t_max + slack] passes through, and
+    each ray's shapes in `named` (index arrays, negative: none).
+    A shape a ray does not come near has no root and no reach on it: it changes no minimum."""
+    n = len(direction)
+    if not n or not len(model):
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    o_size = float(np.linalg.norm(origin, axis=-1).max()) if np.ndim(origin) > 1 else float(np.linalg.norm(origin))
+    c_size = np.linalg.norm(model.centre, axis=1)
+    finite_min = float(np.max(np.where(np.isfinite(t_min), np.abs(t_min), 0.0)))
+    s_max = SLACK_ULPS * EPS32 * (2.0 * o_size + 2.0 * c_size + model.radius + finite_min) + float(extra_slack.max())
+    grow = s_max / model.sigma_min
+    radius = (model.bound_radius() + model.radius * grow) * (1.0 + 1e-9) + s_max
+    far = t_max + float(s_max.max())
+    ray, shape = [], []
+    step = max(1, PAIR_CHUNK // len(model))
+    for first in range(0, n, step):
+        rows = np.arange(first, min(first + step, n))
+        v = model.centre[None, :, :] - np.broadcast_to(origin, (n, 3))[rows, None, :]
+        along = np.clip(np.einsum("rki,ri->rk", v, direction[rows]), 0.0, far[rows, None])
+        gap = np.linalg.norm(v - along[..., None] * direction[rows, None, :], axis=2)
+        r, k = np.nonzero(gap <= radius[None, :])
+        ray.append(rows[r])
+        shape.append(k)
+    ours = [np.flatnonzero((k >= 0) & (k < len(model))) for k in named]
+    ray += ours
+    shape += [k[rows] for k, rows in zip(named, ours)]
+    pairs = np.unique(np.concatenate(ray).astype(np.int64) * len(model) + np.concatenate(shape).astype(np.int64))
+    return np.divmod(pairs, len(model))
 
 
 def explain(scan, blender_k, blender_t):
@@ -398,19 +524,23 @@ def finish(steps):
             return done.value
 
 
-def cast_steps(scene, depsgraph, origins, directions, distances, stage="rays"):
-    """scene.ray_cast for each ray, CAST_CHUNK at a time: yields (stage, rays done, rays in all)
-    after each chunk; returns (hits, seconds spent in the calls)."""
+def cast_steps(scene, depsgraph, origins, directions, distances, stage="rays", caster=None):
+    """scene.ray_cast for each ray, CAST_CHUNK at a time (caster: a verify_cast.ObjectCaster, which gives
+    the same answers object by object): yields (stage, rays done, rays in all) after each chunk;
+    returns (hits, seconds spent in the calls)."""
     ray_cast = scene.ray_cast
-    o_list = np.ascontiguousarray(origins, dtype=np.float64).tolist()
-    d_list = np.ascontiguousarray(directions, dtype=np.float64).tolist()
-    t_list = np.minimum(np.asarray(distances, dtype=np.float64), FLT_MAX).tolist()
+    o_list = np.ascontiguousarray(origins, dtype=np.float64)
+    d_list = np.ascontiguousarray(directions, dtype=np.float64)
+    t_list = np.minimum(np.asarray(distances, dtype=np.float64), FLT_MAX)
     hits, seconds, total = [], 0.0, len(o_list)
     for begin in range(0, total, CAST_CHUNK):
         end = min(begin + CAST_CHUNK, total)
         start = time.perf_counter()
-        hits += [ray_cast(depsgraph, o, d, distance=t)
-                 for o, d, t in zip(o_list[begin:end], d_list[begin:end], t_list[begin:end])]
+        if caster is not None:
+            hits += caster.cast(o_list[begin:end], d_list[begin:end], t_list[begin:end])
+        else:
+            hits += [ray_cast(depsgraph, o, d, distance=t) for o, d, t in zip(
+                o_list[begin:end].tolist(), d_list[begin:end].tolist(), t_list[begin:end].tolist())]
         seconds += time.perf_counter() - start
         yield stage, end, total
     return hits, seconds
@@ -747,50 +877,82 @@ def check_primary(model, o, d, t_min, t_max, ours_k, ours_t, ours_n, bl):
     cls = np.full(n, GENUINE, dtype=np.int8)
     fraction = np.full(n, np.nan)
     blender_t = np.einsum("ij,ij->i", bl.location - o, d)
+    model.require(ours_k)
+    model.require(bl.shape)
     both_miss = (ours_k == MISS) & (bl.shape == BLENDER_MISS)
     cls[both_miss] = AGREE
     matched = (ours_k >= 0) & ((bl.shape == ours_k) | coincident(model, ours_k, bl.shape))
+    rays = (o, d, t_min, t_max, ours_k, ours_t, ours_n, bl, blender_t)
     same = np.flatnonzero(matched)
     if len(same):
-        k = ours_k[same]
-        s = slack(model, k, o[same], t_min[same])
-        # The bounds of the very face Blender met (its own plane distance), else the shape's.
-        rho = _hit_face_rho(model, k, bl.face[same])
-        (E, U, _), (E_s, U_s, _), p = reach_with_slack(model, k, o[same], d[same], t_min[same], t_max[same], s, rho)
-        root = ROBUST_ROOTS.nearest(p.t_near, p.t_far, t_min[same], t_max[same])
-        t_o, t_b = ours_t[same], blender_t[same]
-        with np.errstate(invalid="ignore"):
-            distance_ok = (np.abs(t_o - root) <= s) & (E_s <= t_b) & (t_b <= U_s)
-            delta = t_b - t_o
-            # The bound on each side, from our sphere's own root (E <= root <= U).
-            fraction[same] = np.where(delta >= 0, delta / (U - root + s), -delta / (root - E + s))
-        # The face Blender meets lies under a cap of the sphere that holds our hit point.
-        ours_unit = np.einsum("nji,nj->ni", model.matrix[k], ours_n[same])  # M^T n
-        ours_unit /= np.linalg.norm(ours_unit, axis=1)[:, None]
-        face_unit = _gather_normals(model, bl.shape, bl.face, bl.normal, same)
-        cos_angle = np.einsum("ij,ij->i", ours_unit, face_unit)
-        # Only an entry can be compared with an entry, an exit with an exit (a ray
-        # starting between mesh and sphere enters the mesh where we leave the
-        # sphere). A mesh whose faces point inwards is never compared: no false alarm.
-        same_side = np.sign(np.einsum("ij,ij->i", p.d_unit, ours_unit)) == np.sign(
-            np.einsum("ij,ij->i", p.d_unit, face_unit))
-        allowed = np.arccos(np.clip(p.rho, -1.0, 1.0)) + model.normal_slack[k] + s / model.sigma_min[k]
-        with np.errstate(invalid="ignore"):
-            normal_ok = ~same_side | (np.arccos(np.clip(cos_angle, -1.0, 1.0)) <= allowed)
-        cls[same] = np.where(distance_ok & normal_ok, AGREE, GENUINE)
+        cls[same], fraction[same] = _classify_matched(model, same, *rays)
     rest = np.flatnonzero(~both_miss & ~matched)
     if len(rest):
-        scan = scan_shapes(model, o[rest], d[rest], t_min[rest], t_max[rest], bl.shape[rest], ours_k[rest])
-        t_o, k_o = ours_t[rest], ours_k[rest]
-        with np.errstate(invalid="ignore"):
-            claim_ok = np.where(
-                k_o >= 0,
-                (np.abs(t_o - scan.claimed_root) <= scan.claimed_slack) & (t_o <= scan.nearest_root + scan.claimed_slack),
-                ~np.isfinite(scan.certain_root),
-            )
-        exact, loose = explain(scan, bl.shape[rest], blender_t[rest])
-        cls[rest] = class_of(exact, loose, claim_ok, bl.shape[rest])
+        cls[rest] = _classify_rest(model, rest, *rays)
     return cls, fraction
+
+
+def _classify_matched(model, same, o, d, t_min, t_max, ours_k, ours_t, ours_n, bl, blender_t):
+    """check_primary's rays `same` (ours and Blender's on one shape): their class and fraction."""
+    k = ours_k[same]
+    s = slack(model, k, o[same], t_min[same])
+    # The bounds of the very face Blender met (its own plane distance), else the shape's.
+    rho = _hit_face_rho(model, k, bl.face[same])
+    (E, U, _), (E_s, U_s, _), p = reach_with_slack(model, k, o[same], d[same], t_min[same], t_max[same], s, rho)
+    root = ROBUST_ROOTS.nearest(p.t_near, p.t_far, t_min[same], t_max[same])
+    t_o, t_b = ours_t[same], blender_t[same]
+    with np.errstate(invalid="ignore"):
+        distance_ok = (np.abs(t_o - root) <= s) & (E_s <= t_b) & (t_b <= U_s)
+        delta = t_b - t_o
+        # The bound on each side, from our sphere's own root (E <= root <= U).
+        fraction = np.where(delta >= 0, delta / (U - root + s), -delta / (root - E + s))
+    # The face Blender meets lies under a cap of the sphere that holds our hit point.
+    ours_unit = np.einsum("nji,nj->ni", model.matrix[k], ours_n[same])  # M^T n
+    ours_unit /= np.linalg.norm(ours_unit, axis=1)[:, None]
+    face_unit = _gather_normals(model, bl.shape, bl.face, bl.normal, same)
+    cos_angle = np.einsum("ij,ij->i", ours_unit, face_unit)
+    # Only an entry can be compared with an entry, an exit with an exit (a ray
+    # starting between mesh and sphere enters the mesh where we leave the
+    # sphere). A mesh whose faces point inwards is never compared: no false alarm.
+    same_side = np.sign(np.einsum("ij,ij->i", p.d_unit, ours_unit)) == np.sign(
+        np.einsum("ij,ij->i", p.d_unit, face_unit))
+    allowed = np.arccos(np.clip(p.rho, -1.0, 1.0)) + model.normal_slack[k] + s / model.sigma_min[k]
+    with np.errstate(invalid="ignore"):
+        normal_ok = ~same_side | (np.arccos(np.clip(cos_angle, -1.0, 1.0)) <= allowed)
+        cls = np.where(distance_ok & normal_ok, AGREE, GENUINE).astype(np.int8)
+        # Blender on the far side of the mesh we both meet, our hit right: through a crack at an edge?
+        through = (cls == GENUINE) & (np.abs(t_o - root) <= s) & (t_b >= p.t_far - p.beta - s)
+    excuse_cracks(model, cls, through, k, o[same], d[same], t_o)
+    return cls, fraction
+
+
+def _classify_rest(model, rest, o, d, t_min, t_max, ours_k, ours_t, ours_n, bl, blender_t):
+    """check_primary's rays `rest` (not both missing, not on one shape): their class."""
+    scan = scan_shapes(model, o[rest], d[rest], t_min[rest], t_max[rest], bl.shape[rest], ours_k[rest])
+    t_o, k_o = ours_t[rest], ours_k[rest]
+    with np.errstate(invalid="ignore"):
+        claim_ok = np.where(
+            k_o >= 0,
+            (np.abs(t_o - scan.claimed_root) <= scan.claimed_slack) & (t_o <= scan.nearest_root + scan.claimed_slack),
+            ~np.isfinite(scan.certain_root),
+        )
+    exact, loose = explain(scan, bl.shape[rest], blender_t[rest])
+    cls = class_of(exact, loose, claim_ok, bl.shape[rest])
+    # Our hit right, Blender's beyond it or none: through a crack at an edge?
+    with np.errstate(invalid="ignore"):
+        through = (cls == GENUINE) & (k_o >= 0) & claim_ok & ~(blender_t[rest] <= t_o)
+    excuse_cracks(model, cls, through, k_o, o[rest], d[rest], t_o)
+    return cls
+
+
+def excuse_cracks(model, cls, through, k, o, d, t):
+    """cls FLOAT32_SLACK for the rays `through` (a mask: our hit on shape k at t right, Blender's
+    beyond it) that pass within Blender's float32 slack of an edge of k's mesh (near_mesh_edge):
+    its triangle test may let them fall between two faces (docs/verify.md, "Cracks at edges")."""
+    rows = np.flatnonzero(through)
+    if len(rows):
+        near = near_mesh_edge(model, k[rows], o[rows], d[rows], slack(model, k[rows], o[rows], t[rows]))
+        cls[rows[near]] = FLOAT32_SLACK
 
 
 def check_primary_with_solids(model, solid_check, o, d, t_min, t_max, ours_k, ours_t, ours_n, bl):
@@ -828,9 +990,10 @@ def shadow_origins(model, k, p, n_out, l):
     return q, np.linalg.norm(q - p, axis=1), leaving
 
 
-def check_shadows(scene, depsgraph, reading, settings, model, pixels, result, skipped_names, solid_check=None):
-    """Our shadow verdicts against Blender's for each hit pixel and light: class per ray."""
-    return finish(check_shadows_steps(scene, depsgraph, reading, settings, model, pixels, result, skipped_names,
+def check_shadows(scene, depsgraph, reading, settings, model, checked, skipped_names, solid_check=None):
+    """Our shadow verdicts against Blender's for each hit pixel (of `checked`, a PixelHits) and light:
+    class per ray."""
+    return finish(check_shadows_steps(scene, depsgraph, reading, settings, model, checked, skipped_names,
                                       solid_check))
 
 
@@ -868,24 +1031,24 @@ def shadow_classes(model, o, d, rays, skip, differ, bl, ours, k, shift, leaving)
     return class_of(exact, loose, claim_ok, bl.shape[differ])
 
 
-def check_shadows_steps(scene, depsgraph, reading, settings, model, pixels, result, skipped_names, solid_check=None):
+def check_shadows_steps(scene, depsgraph, reading, settings, model, checked, skipped_names, solid_check=None,
+                        caster=None):
     """check_shadows, yielding cast_steps' progress per light."""
-    ny, nx = result.distance.shape
-    k_flat = result.object_index.reshape(-1)[pixels]
-    hit = k_flat >= 0
-    pix = pixels[hit]
+    hit = checked.object_index >= 0
+    pix = checked.pixels[hit]
     # Blender's ray_cast reports only the first face a ray meets: behind a shape that casts no
     # shadow (Object.visible_shadow off) it cannot say what blocks, so such scenes go unchecked.
     if not len(pix) or not len(reading.data.lights) or not settings.shadows or not reading.data.casts_shadow.all():
         return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int8), 0.0
-    k = k_flat[hit]
-    p = result.position.reshape(-1, 3)[pix]
-    n_out = result.normal.reshape(-1, 3)[pix]
-    d = result.direction.reshape(-1, 3)[pix]
+    k = checked.object_index[hit]
+    model.require(k)
+    p, n_out, d = checked.position[hit], checked.normal[hit], checked.direction[hit]
     n = np.where((np.einsum("ij,ij->i", n_out, d) < 0)[:, None], n_out, -n_out)
     dtype = settings.dtype
     all_pix, all_cls, seconds = [], [], 0.0
     data = reading.data
+    # Our tracer's own shadow test (the aggregate's paths decide each pair as core.spheres.any_hit does).
+    spheres = Aggregate(data.shapes, settings.root_method, dtype)
     for light in range(len(data.lights)):
         if not data.lights.casts_shadow[light]:
             continue  # the light's shadow switch is off: our tracer casts no shadow rays for it
@@ -895,12 +1058,13 @@ def check_shadows_steps(scene, depsgraph, reading, settings, model, pixels, resu
             continue
         l_lit = np.ascontiguousarray(l[lit])
         rays, skip = secondary_rays(p[lit], l_lit, n_out[lit], k[lit], distance[lit], dtype)
-        ours = any_hit(data.shapes, rays, settings.root_method, dtype, skip, shadow_candidates(data, light, p[lit]))
+        ours = spheres.occluded(rays, skip)
         by_spheres = ours
         if solid_check is not None:
             ours = solid_check.every_caster.occluded(rays, skip)
         q, shift, leaving = solid_shadow_origins(model, solid_check, k[lit], p[lit], n[lit], n_out[lit], l_lit)
-        hits, spent = yield from cast_steps(scene, depsgraph, q, l_lit, distance[lit], f"shadow rays, light {light}")
+        hits, spent = yield from cast_steps(scene, depsgraph, q, l_lit, distance[lit], f"shadow rays, light {light}",
+                                            caster)
         seconds += spent
         bl = map_hits(hits, model, skipped_names)
         blender_blocked = bl.shape != BLENDER_MISS
@@ -939,27 +1103,31 @@ def verify_result(result, scene, depsgraph, settings=None, max_rays=None, seed=0
 def verify_result_steps(result, scene, depsgraph, settings=None, max_rays=None, seed=0):
     """verify_result step by step: yields (stage, rays done, rays of the stage) as Blender's
     ray casts go (so a modal operator shows progress and stops on Esc); returns the report."""
+    ny, nx = result.distance.shape
+    checked = PixelHits.of_passes(result, sample_pixels(nx, ny, max_rays, seed))
+    return (yield from verify_pixels_steps(checked, result.reading, nx, ny, scene, depsgraph, settings))
+
+
+def verify_pixels_steps(checked, reading, nx, ny, scene, depsgraph, settings=None):
+    """The check of our pixel-centre rays `checked` (core.pixel_trace.PixelHits of reading's scene
+    on its nx x ny raster) against Blender's ray casts, step by step; returns the VerifyReport."""
     start = time.perf_counter()
     settings = settings or Settings()
-    reading = result.reading
-    ny, nx = result.distance.shape
     model = shape_model(reading, depsgraph)
     skipped_names = {name for name, _ in reading.skipped}
-    pixels = sample_pixels(nx, ny, max_rays, seed)
-    o = np.ascontiguousarray(np.broadcast_to(result.origin, (ny, nx, 3)).reshape(-1, 3)[pixels], dtype=np.float64)
-    d = np.ascontiguousarray(result.direction.reshape(-1, 3)[pixels], dtype=np.float64)
+    pixels, o, d = checked.pixels, checked.origin, checked.direction
     o_bl, d_bl, t_min, t_max, frame_width = blender_camera_rays(scene, depsgraph, pixels, nx, ny)
     camera_ok = camera_agrees(o, d, o_bl, d_bl, frame_width)
-    hits, seconds = yield from cast_steps(scene, depsgraph, o + t_min[:, None] * d, d, t_max - t_min, "primary rays")
+    caster = ObjectCaster.of(depsgraph)
+    hits, seconds = yield from cast_steps(scene, depsgraph, o + t_min[:, None] * d, d, t_max - t_min, "primary rays",
+                                          caster)
     bl = map_hits(hits, model, skipped_names)
-    ours_k = result.object_index.reshape(-1)[pixels]
-    ours_t = result.distance.reshape(-1)[pixels]
-    ours_n = result.normal.reshape(-1, 3)[pixels]
     solid_check = SolidCheck.of(reading, settings) if len(reading.data.solids) else None
-    cls, fraction = check_primary_with_solids(model, solid_check, o, d, t_min, t_max, ours_k, ours_t, ours_n, bl)
+    cls, fraction = check_primary_with_solids(model, solid_check, o, d, t_min, t_max, checked.object_index,
+                                              checked.distance, checked.normal, bl)
     cls[~camera_ok] = GENUINE
     shadow_pix, shadow_cls, shadow_seconds = yield from check_shadows_steps(
-        scene, depsgraph, reading, settings, model, pixels, result, skipped_names, solid_check)
+        scene, depsgraph, reading, settings, model, checked, skipped_names, solid_check, caster)
 
     primary_class = np.full(nx * ny, UNCHECKED, dtype=np.int8)
     primary_class[pixels] = cls
@@ -1024,26 +1192,63 @@ def verify_scene(scene=None, depsgraph=None, max_rays=None, image_name=IMAGE_NAM
 
 def verify_scene_steps(scene=None, depsgraph=None, max_rays=None, image_name=IMAGE_NAME, stepped=True, **settings):
     """verify_scene step by step (see verify_result_steps); the first steps are our own trace's
-    (api.trace_scene_steps; stepped=False: trace_scene, in one step, as verify_scene does)."""
-    from .api import resolve_scene, scene_settings, trace_scene, trace_scene_steps
-    from .scene import scene_depsgraph
+    (api.trace_scene_steps; stepped=False: trace_scene, in one step, as verify_scene does). With
+    max_rays below the raster's pixels, our trace is of the sampled pixels' rays only."""
+    from .api import resolve_scene, scene_settings
 
     scene = resolve_scene(scene, depsgraph)
-    depsgraph = scene_depsgraph(scene, depsgraph)  # a scene that is not the window's: its own
     if max_rays is not None:
         max_rays = check_count("max_rays", max_rays, 1)
     if image_name is not None and not isinstance(image_name, str):
         raise SettingTypeError(f"image_name must be a str or None, not {type(image_name).__name__}")
     start = time.perf_counter()
-    if stepped:
-        result = yield from trace_scene_steps(scene, depsgraph, **settings)  # validates the settings' names
-    else:
-        result = trace_scene(scene, depsgraph, **settings)
-    traced = time.perf_counter() - start
-    chosen = scene_settings(scene, settings)
-    report = yield from verify_result_steps(result, scene, depsgraph, chosen, max_rays)
-    report.time_ours = traced
-    report.rays_ours = result.distance.size * chosen.samples ** 2
+    chosen = scene_settings(scene, settings)  # validates the settings' names
+    traced = yield from _our_trace(scene, depsgraph, max_rays, stepped, settings)
+    seconds = time.perf_counter() - start
+    checked, reading, nx, ny = traced
+    report = yield from verify_pixels_steps(checked, reading, nx, ny, scene, traced.depsgraph, chosen)
+    report.time_ours = seconds
+    report.rays_ours = len(checked) if len(checked) < nx * ny else nx * ny * chosen.samples ** 2
     if image_name:
         write_error_image(report, image_name)
     return report
+
+
+@dataclass
+class OurTrace:
+    """What Verify checks: our pixel-centre rays of the sample, the reading, its raster."""
+
+    checked: PixelHits
+    reading: object
+    nx: int
+    ny: int
+    depsgraph: object
+
+    def __iter__(self):
+        return iter((self.checked, self.reading, self.nx, self.ny))
+
+
+def _our_trace(scene, depsgraph, max_rays, stepped, settings):
+    """OurTrace of the scene: the whole raster traced (all pixels checked), or with max_rays below
+    the raster's size only the sample's rays (core.pixel_trace)."""
+    from .api import scene_settings, trace_scene, trace_scene_steps
+    from .pick import raster_size
+    from .scene import read_scene, scene_depsgraph
+
+    depsgraph = scene_depsgraph(scene, depsgraph)  # a scene that is not the window's: its own
+    nx, ny = raster_size(scene)
+    if max_rays is not None and max_rays < nx * ny:
+        reading = read_scene(scene, depsgraph)
+        yield "our trace", 0, 1
+        nx, ny = reading.camera.nx, reading.camera.ny
+        pixels = sample_pixels(nx, ny, max_rays)
+        checked = trace_pixels(reading.camera, reading.data, scene_settings(scene, settings), pixels)
+        yield "our trace", 1, 1
+        return OurTrace(checked, reading, nx, ny, depsgraph)
+    if stepped:
+        result = yield from trace_scene_steps(scene, depsgraph, **settings)
+    else:
+        result = trace_scene(scene, depsgraph, **settings)
+    ny, nx = result.distance.shape
+    return OurTrace(PixelHits.of_passes(result, sample_pixels(nx, ny, max_rays)), result.reading, nx, ny, depsgraph)
+

@@ -78,22 +78,27 @@ def show_as_rendered(bpy, scene, label):
         raise CommandError(f"{label}: {error}") from None
     if window is not None and window.view_layer != layer:
         window.view_layer = layer
+    # Each value is set only where it differs: every set re-syncs the depsgraph's collections, which
+    # made opening a file of 20,000 objects take 63 s (load 4, nearly all of it here).
     for obj in scene.objects:
         if obj.library is None:
-            obj.hide_viewport = False
+            if obj.hide_viewport:
+                obj.hide_viewport = False
             for modifier in obj.modifiers:
-                modifier.show_viewport = modifier.show_render
-                if hasattr(modifier, "render_levels"):
+                if modifier.show_viewport != modifier.show_render:
+                    modifier.show_viewport = modifier.show_render
+                if hasattr(modifier, "render_levels") and modifier.levels != modifier.render_levels:
                     modifier.levels = modifier.render_levels
     for obj in layer.objects:
         if obj.hide_get(view_layer=layer):
             obj.hide_set(False, view_layer=layer)
     for collection in bpy.data.collections:
-        if collection.library is None:
+        if collection.library is None and collection.hide_viewport:
             collection.hide_viewport = False
 
     def show(layer_collection):
-        layer_collection.hide_viewport = False
+        if layer_collection.hide_viewport:
+            layer_collection.hide_viewport = False
         for child in layer_collection.children:
             show(child)
 

@@ -9,7 +9,10 @@ bpy = pytest.importorskip("bpy")
 
 from conftest import add_camera, add_light, add_uv_sphere  # noqa: E402
 from raytrace_addon.blender.api import trace_scene  # noqa: E402
-from raytrace_addon.blender.verify import verify_scene  # noqa: E402
+from raytrace_addon.blender import verify_cast  # noqa: E402
+from raytrace_addon.blender.verify import verify_result, verify_scene  # noqa: E402
+from raytrace_addon.core import Shapes  # noqa: E402
+from test_verify_self import retrace  # noqa: E402
 
 
 def front_camera(scene, distance=8.0, **data):
@@ -131,3 +134,37 @@ def test_shadow_switches_and_glass_are_said_not_hidden(empty_scene):
     report = verified(empty_scene)
     assert report.shadow_rays == 0 and any("shadow visibility" in note for note in report.notes)
     assert any("refracted rays are not verified" in note for note in report.notes)
+
+
+def tiny_window(scene):
+    """Issue 21, case 16: an orthographic camera of scale 1e-6 aimed at a 32 x 16 sphere's centre (a
+    vertex of its mesh) at t = 9, 120 x 120 rays all within 1e-6 of that vertex."""
+    scene.render.resolution_x = scene.render.resolution_y = 120
+    add_camera(scene, location=(0.0, -10.0, 0.0), rotation=(np.pi / 2, 0.0, 0.0), type="ORTHO", ortho_scale=1e-6)
+    add_uv_sphere(scene, "Ball", radius=1.0)
+    add_light(scene, "SUN", "Sun", rotation=(0.5, 0.2, 0.0))
+    return scene
+
+
+@pytest.mark.parametrize("caster", ["objects", "scene.ray_cast"])
+def test_a_tiny_orthographic_window_falls_through_cracks(empty_scene, monkeypatch, caster):
+    """Blender's float32 triangle test lets rays within its slack of an edge fall between the faces
+    (scene.ray_cast missed 3840 of these 14,400, the object casts 480): float32_slack, not genuine."""
+    if caster == "scene.ray_cast":
+        monkeypatch.setattr(verify_cast.ObjectCaster, "of", classmethod(lambda cls, depsgraph: None))
+    report = verified(tiny_window(empty_scene))
+    assert report.primary_counts["float32_slack"] > 100  # the cracks happen (before: genuine)
+    assert report.primary_counts["agree"] > 0.7 * report.primary_rays
+
+
+def test_a_tiny_orthographic_window_still_catches_a_wrong_sphere(empty_scene):
+    """The same window with our sphere 2 % too big: its hits come 0.02 early, past the mesh's faces
+    (at most 0.96 % of r inside the sphere) and past any crack's excuse (Blender's own hit is on the
+    near side): genuine."""
+    scene = tiny_window(empty_scene)
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    result = trace_scene(scene, depsgraph)
+    shapes = result.reading.data.shapes
+    wrong = retrace(result, shapes=Shapes(shapes.centre, shapes.matrix * 1.02))
+    report = verify_result(wrong, scene, depsgraph)
+    assert report.primary_counts["genuine"] > 0.7 * report.primary_rays, "\n".join(report.summary())
