@@ -143,7 +143,8 @@ class TermRecorder(Recorder):
 
     def surface(self, surface, ambient):
         self.at = {"k": surface.k, "p": surface.p, "n": surface.n, "n_out": surface.n_out,
-                   "sees_outside": surface.sees_outside, "kd": surface.kd, "ambient": ambient.copy(), "d": surface.d}
+                   "sees_outside": surface.sees_outside, "kd": surface.kd, "ambient": ambient.copy(), "d": surface.d,
+                   "m": surface.k if surface.m is None else surface.m}
 
     def light(self, light, l, distance, n_dot_l):
         self.lights[light] = {"l": l, "distance": distance, "n_dot_l": n_dot_l}
@@ -203,8 +204,10 @@ def shading_steps(scene, settings, rays, hit, depth=0, transmissions=0):
     Integrator(scene, settings).shade(rays, hit, depth, transmissions, recorder=recorder)
     at = recorder.at
     k = int(at["k"][0])
+    # The hit's own material: its face's where the object's faces wear several (core.face_materials).
+    m = int(at["m"][0])
     sees_outside = bool(at["sees_outside"][0])
-    materials = scene.materials
+    materials = scene.material_table
     specular_on = settings.specular and materials.has_specular
     lights = []
     for light in range(len(scene.lights)):
@@ -229,17 +232,10 @@ def shading_steps(scene, settings, rays, hit, depth=0, transmissions=0):
         "sphere": bool(k < len(scene.shapes) and scene.shapes.is_sphere[k]),
         "solid": None if k < len(scene.shapes) else _solid_kind(scene, k),
         "kd": _vec(at["kd"][0]), "Ia": _vec(scene.ambient), "ambient": _vec(at["ambient"][0]),
-        "ks": _vec(materials.ks[k]), "phong_p": float(materials.p[k]), "specular_on": bool(specular_on),
-        "lights": lights, "glass": None, "bounces": [],
+        "material_row": m, "face_material": m != k,
+        "ks": _vec(materials.ks[m]), "phong_p": float(materials.p[m]), "specular_on": bool(specular_on),
+        "lights": lights, "glass": _glass_steps(materials, m, at, sees_outside), "bounces": [],
     }
-    if materials.transmission[k] > 0:
-        ior = float(materials.ior[k])
-        eta = ior if sees_outside else 1.0 / ior
-        steps["glass"] = {
-            "transmission": float(materials.transmission[k]), "ior": ior, "eta": eta,
-            "F": float(refraction(at["d"][:1], at["n"][:1], np.array([eta]))[1][0]),
-            "kr": _vec(materials.kr[k]), "kt": _vec(materials.kt[k]),
-        }
     bounce = recorder.bounce
     if bounce is not None:
         for b in range(len(bounce["rays"])):
@@ -253,6 +249,19 @@ def shading_steps(scene, settings, rays, hit, depth=0, transmissions=0):
             })
     steps["L"] = _vec(recorder.L[0])
     return steps
+
+
+def _glass_steps(materials, m, at, sees_outside):
+    """The glass terms of material row m at the recorded hit `at`, or None for an opaque one."""
+    if not materials.transmission[m] > 0:
+        return None
+    ior = float(materials.ior[m])
+    eta = ior if sees_outside else 1.0 / ior
+    return {
+        "transmission": float(materials.transmission[m]), "ior": ior, "eta": eta,
+        "F": float(refraction(at["d"][:1], at["n"][:1], np.array([eta]))[1][0]),
+        "kr": _vec(materials.kr[m]), "kt": _vec(materials.kt[m]),
+    }
 
 
 def _solid_kind(scene, k):
@@ -506,7 +515,9 @@ def _shading_lines(sh, n, lines, step):
             else "the plane's n, facing the ray" if sh["solid"] == "flat" else "the met face's outward n")
     lines.append(f"{step}. Unit normal n = {rule} = {n(sh['n'])}  (seen from {sh['seen_from']})")
     step += 1
-    lines.append(f"{step}. Shading: kd = {n(sh['kd'])}; ambient kd * Ia = {n(sh['kd'])} * {n(sh['Ia'])} = {n(sh['ambient'])}")
+    own = " (the material of the face the hit lies on)" if sh.get("face_material") else ""
+    lines.append(f"{step}. Shading{own}: kd = {n(sh['kd'])}; ambient kd * Ia = {n(sh['kd'])} * {n(sh['Ia'])} = "
+                 f"{n(sh['ambient'])}")
     for light in sh["lights"]:
         _light_lines(light, sh, n, lines)
     glass = sh.get("glass")
