@@ -511,8 +511,10 @@ def class_of(exact, loose, claim_ok, blender_k):
 # --- Blender's side ------------------------------------------------------------
 
 
-# Rays re-cast between two progress reports of a step-by-step verify (about 0.1 s of ray_cast).
+# Rays re-cast between two progress reports of a step-by-step verify (about 0.1 s of ray_cast), and
+# with the object casts (verify_cast: 2,000 rays took up to 0.098 s, niced at load 6; half that a step).
 CAST_CHUNK = 50_000
+OBJECT_CAST_CHUNK = 1_000
 
 
 def finish(steps):
@@ -533,8 +535,9 @@ def cast_steps(scene, depsgraph, origins, directions, distances, stage="rays", c
     d_list = np.ascontiguousarray(directions, dtype=np.float64)
     t_list = np.minimum(np.asarray(distances, dtype=np.float64), FLT_MAX)
     hits, seconds, total = [], 0.0, len(o_list)
-    for begin in range(0, total, CAST_CHUNK):
-        end = min(begin + CAST_CHUNK, total)
+    chunk = CAST_CHUNK if caster is None else OBJECT_CAST_CHUNK
+    for begin in range(0, total, chunk):
+        end = min(begin + chunk, total)
         start = time.perf_counter()
         if caster is not None:
             hits += caster.cast(o_list[begin:end], d_list[begin:end], t_list[begin:end])
