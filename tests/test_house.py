@@ -114,7 +114,6 @@ BPY_USERS = (f"{PACKAGE}.blender", f"{PACKAGE}.commands", f"{PACKAGE}.bench")
 BLENDER_SIDE_WITHOUT_BPY = {
     f"{PACKAGE}.blender": "the package's docstring",
     f"{PACKAGE}.blender.engine_id": "the engine's bl_idname, a leaf so that no import cycle needs it",
-    f"{PACKAGE}.blender.verify_solids": "verify's classifier: its move to bridge/ is the verify issue's",
     f"{PACKAGE}.blender.verify_cast": "Blender's ray casts object by object: it calls the depsgraph and "
                                       "Object.ray_cast handed to it, with nothing to import from bpy",
 }

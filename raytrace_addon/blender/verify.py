@@ -26,18 +26,18 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..core.aggregate import Aggregate
 from ..core.errors import SettingTypeError, UserError, check_count
 from ..core.hit import MISS
-from ..core.aggregate import Aggregate
 from ..core.integrator import secondary_rays
 from ..core.pixel_trace import PixelHits, trace_pixels
 from ..core.scene import Settings
 from ..core.shading import light_directions
 from ..core.spheres import ROBUST_ROOTS, inverse_3x3, robust_roots
-from . import verify_solids
+from ..bridge import verify_solids
 from ..bridge.fitting import MIN_INNER_RADIUS_FRACTION
+from ..bridge.verify_solids import SolidCheck
 from .verify_cast import ObjectCaster
-from .verify_solids import SolidCheck
 
 CLASSES = ("agree", "silhouette_band", "not_modelled", "float32_slack", "genuine")
 AGREE, SILHOUETTE_BAND, NOT_MODELLED, FLOAT32_SLACK, GENUINE = range(len(CLASSES))

@@ -20,7 +20,7 @@ from ..core.hit import MISS
 from ..core.rays import Rays
 from ..core.solid_hits import PLANES
 from ..core.solids import FLAT
-from ..bridge.solid_fitting import ray_cast_bound
+from .solid_fitting import ray_cast_bound
 
 AGREE, SILHOUETTE_BAND, NOT_MODELLED, FLOAT32_SLACK, GENUINE = range(5)
 OTHER_OBJECT = -2
