@@ -33,7 +33,7 @@ from ..core.integrator import secondary_rays
 from ..core.pixel_trace import PixelHits, trace_pixels
 from ..core.scene import Settings
 from ..core.shading import light_directions
-from ..core.spheres import ROBUST_ROOTS, inverse_3x3, robust_roots
+from ..core.spheres import ROBUST_ROOTS, inverse_3x3, robust_roots, unit_space
 from ..bridge import verify_solids
 from ..bridge.fitting import MIN_INNER_RADIUS_FRACTION
 from ..bridge.verify_solids import SolidCheck
@@ -337,9 +337,8 @@ def passage(model, k, origin, direction, grow=0.0, radius=1.0, rho=None):
     """The ray against shape k (per-row array or one index) in its unit space: the ball of `radius`
     (1: our sphere; model.outer: the ball the mesh lies in) grown by `grow`, and the mesh's
     inner ball rho (default: the shape's; per ray: the face Blender hit)."""
-    inverse, c = model.inverse[k], model.centre[k]
-    o_u = np.einsum("...ij,...j->...i", inverse, origin - c)
-    d_u = np.einsum("...ij,...j->...i", inverse, direction)
+    o_u, d_u = unit_space(model.inverse[k], model.centre[k], np.asarray(origin, dtype=np.float64),
+                          np.asarray(direction, dtype=np.float64))
     t_near, t_far = robust_roots(o_u, d_u, np.zeros(3), radius + grow)
     a = np.einsum("...i,...i->...", d_u, d_u)
     along = np.einsum("...i,...i->...", o_u, d_u) / a
