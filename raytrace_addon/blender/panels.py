@@ -145,7 +145,7 @@ class VerifySection:
         self.layout.column().operator("raytrace.verify", icon="CHECKMARK")
 
 
-# Verify's picture, class by class (verify.error_image_rgba draws them).
+# Verify's picture, class by class (bridge/verify_classes.error_image_rgba draws them).
 LEGEND = (
     ("Grey", "agrees"),
     ("Blue", "silhouette band"),

@@ -169,9 +169,10 @@ def test_a_stopped_job_leaves_whole_tiles(threads):
 
 def test_error_view_is_the_verify_picture():
     from raytrace_addon.blender import verify
+    from raytrace_addon.bridge.verify_classes import error_image_rgba
 
     scene = new_scene(NX, NY)
     assert bpy.ops.raytrace.render_image(image_name="E", view_mode="ERROR") == {"FINISHED"}
     report = verify.verify_scene(scene, image_name=None)
     assert report.primary_rays == NX * NY
-    np.testing.assert_array_equal(pixels(bpy.data.images["E"]), verify.error_image_rgba(report))
+    np.testing.assert_array_equal(pixels(bpy.data.images["E"]), error_image_rgba(report))

@@ -10,8 +10,9 @@ bpy = pytest.importorskip("bpy")
 
 from conftest import EPS32, add_camera, add_cube, add_light, add_monkey, add_uv_sphere  # noqa: E402
 from raytrace_addon.blender.api import trace_scene  # noqa: E402
-from raytrace_addon.blender.verify import FLT_MAX, SLACK_ULPS, blender_camera_rays, cast, cast_steps, finish, \
+from raytrace_addon.blender.verify import FLT_MAX, blender_camera_rays, cast, cast_steps, finish, \
     verify_result, verify_scene  # noqa: E402
+from raytrace_addon.bridge.verify_classes import SLACK_ULPS  # noqa: E402
 from raytrace_addon.blender.verify_cast import ObjectCaster  # noqa: E402
 
 
@@ -48,7 +49,7 @@ def test_a_budget_traces_only_the_checked_rays(empty_scene):
 def test_object_casts_are_scene_ray_casts(empty_scene):
     """Hit by hit on camera rays and on rays from anywhere (inside objects too, some short): the
     same object, face and instance, and a location within twice Blender's own float32 slack
-    (verify.SLACK_ULPS: 3 eps32 of |o| + |c| + |o - c| + r + t, r = 2 bounding every object here):
+    (verify_classes.SLACK_ULPS: 3 eps32 of |o| + |c| + |o - c| + r + t, r = 2 bounding every object here):
     each side is one float32 cast of the same triangle, so each is within one slack of it."""
     scene = crowd(empty_scene)
     source = bpy.data.collections.new("Source")

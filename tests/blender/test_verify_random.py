@@ -25,7 +25,8 @@ import bmesh  # noqa: E402
 from raytrace_addon.blender.api import trace_scene  # noqa: E402
 from raytrace_addon.blender.build import uv_sphere_mesh  # noqa: E402
 from raytrace_addon.blender.scene import read_camera  # noqa: E402
-from raytrace_addon.blender.verify import CLASSES, verify_scene  # noqa: E402
+from raytrace_addon.blender.verify import verify_scene  # noqa: E402
+from raytrace_addon.bridge.verify_classes import CLASSES  # noqa: E402
 from raytrace_addon.core.camera import viewing_rays  # noqa: E402
 
 from conftest import add_camera, add_cube, add_light, add_uv_sphere  # noqa: E402

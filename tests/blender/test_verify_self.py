@@ -10,8 +10,9 @@ bpy = pytest.importorskip("bpy")
 
 from conftest import add_camera, add_cube, add_light, add_monkey, add_uv_sphere  # noqa: E402
 from raytrace_addon.blender.api import trace_scene  # noqa: E402
-from raytrace_addon.blender.verify import (  # noqa: E402
-    AGREE, CLASS_COLOURS, GENUINE, IMAGE_NAME, NOT_MODELLED, error_image_rgba, verify_result, verify_scene,
+from raytrace_addon.blender.verify import IMAGE_NAME, verify_result, verify_scene  # noqa: E402
+from raytrace_addon.bridge.verify_classes import (  # noqa: E402
+    AGREE, CLASS_COLOURS, GENUINE, NOT_MODELLED, error_image_rgba,
 )
 from raytrace_addon.core import AUX_OUTPUTS, Settings, Shapes, render  # noqa: E402
 from raytrace_addon.core.film import FramePasses  # noqa: E402

@@ -6,7 +6,7 @@ docs/verify.md's bounds in closed form. Tolerance 1e-12: float64 algebra on numb
 
 import numpy as np
 
-from raytrace_addon.blender.verify import (
+from raytrace_addon.bridge.verify_classes import (
     AGREE, BLENDER_MISS, FLOAT32_SLACK, GENUINE, NOT_MODELLED, OTHER_OBJECT, SILHOUETTE_BAND, ShapeModel,
     _hit_face_rho, class_of, coincident, mesh_reach, passage,
 )
