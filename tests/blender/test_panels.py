@@ -46,7 +46,7 @@ def test_data_views_are_stored_as_non_color(mode, colorspace):
     assert bpy.data.images["Views"].colorspace_settings.name == expected
 
 
-def test_verify_goes_step_by_step_and_a_stopped_run_writes_nothing():
+def test_verify_goes_step_by_step_and_a_stopped_run_writes_nothing(monkeypatch):
     from raytrace_addon.blender import verify
 
     scene = new_scene(40, 30)
@@ -56,18 +56,17 @@ def test_verify_goes_step_by_step_and_a_stopped_run_writes_nothing():
     assert stages[:7] == [("our trace", done, 6) for done in range(7)] and stages[7][0] == "primary rays", stages
     steps.close()  # Esc
     assert "Stepped" not in bpy.data.images
-    old_chunk, verify.CAST_CHUNK = verify.CAST_CHUNK, 300  # progress every 300 rays
-    try:
-        seen = []
-        steps = verify.verify_scene_steps(scene, image_name="Stepped")
-        while True:
-            try:
-                seen.append(next(steps))
-            except StopIteration as done:
-                report = done.value
-                break
-    finally:
-        verify.CAST_CHUNK = old_chunk
+    # Progress every 300 rays, whether the rays go to scene.ray_cast or to each object's own.
+    monkeypatch.setattr(verify, "CAST_CHUNK", 300)
+    monkeypatch.setattr(verify, "OBJECT_CAST_CHUNK", 300)
+    seen = []
+    steps = verify.verify_scene_steps(scene, image_name="Stepped")
+    while True:
+        try:
+            seen.append(next(steps))
+        except StopIteration as done:
+            report = done.value
+            break
     primary = [done for stage, done, total in seen if stage == "primary rays"]
     assert primary == [300, 600, 900, 1200]  # 40 x 30 pixels, 300 at a time
     assert any(stage.startswith("shadow rays") for stage, _, _ in seen)
