@@ -71,7 +71,10 @@ class ObjectCaster:
         radius += BALL_PAD * (radius + np.linalg.norm(centre, axis=1)) + 1e-30
         inverses = np.zeros_like(matrices)
         if n:  # closed form: LAPACK's threads wait for a busy core on each small matrix (core.spheres.inverse_3x3)
-            inverses[:, :3, :3] = inverse_3x3(matrices[:, :3, :3])
+            with np.errstate(divide="ignore", invalid="ignore"):
+                inverses[:, :3, :3] = inverse_3x3(matrices[:, :3, :3])
+            if not np.isfinite(inverses).all():
+                return None  # an object scaled to nothing along an axis has no local space: scene.ray_cast
             inverses[:, :3, 3] = -np.einsum("nij,nj->ni", inverses[:, :3, :3], matrices[:, :3, 3])
             inverses[:, 3, 3] = 1.0
         return cls(depsgraph, objects, matrices, inverses, lo, hi, BallTree(Shapes.spheres(centre, radius)))

@@ -6,7 +6,6 @@ worker and a killed parent leave nothing behind."""
 import dataclasses
 import errno
 import gc
-import glob
 import os
 import random
 import signal
@@ -323,8 +322,6 @@ def test_exit_leaves_no_worker_and_no_file():
     assert run.returncode == 0, run.stderr
     *pids, film = run.stdout.split()
     assert not wait_until_gone([int(pid) for pid in pids]) and not os.path.exists(film)
-    assert not [path for path in glob.glob("/dev/shm/raytrace-*") if os.stat(path).st_uid == os.getuid()
-                and path == film]
 
 
 def test_processes_is_a_flag():
@@ -468,15 +465,18 @@ def test_a_refused_first_candidate_is_made_up_by_the_next(monkeypatch, tmp_path)
     pool.close_all()
     monkeypatch.setattr(pool, "enabled", True)
     monkeypatch.setattr(interpreter, "_accepted", [])
-    monkeypatch.setattr(interpreter, "candidate_interpreters", lambda: [str(fake), sys.executable])
+    # Then the real candidates (in Debian's Blender 3.4 sys.executable is refused too, and the next passes).
+    candidates = interpreter.candidate_interpreters()
+    passing = next(path for path in candidates if interpreter.check_interpreter(path) is None)
+    monkeypatch.setattr(interpreter, "candidate_interpreters", lambda: [str(fake), *candidates])
     camera, scene = demo_camera(40, 24), demo_scene()
     try:
         for _ in range(2):  # the first may be over (traced here) before the refusal is read
             result = render(camera, scene, Settings(threads=2, tile_size=8))
             assert result.complete and not result.notes
             assert np.array_equal(result.rgba, render(camera, scene, Settings(processes=False)).rgba)
-        assert interpreter._accepted == [sys.executable]
-        assert {child.executable for p in pool._every for child in p.children} == {sys.executable}
+        assert interpreter._accepted == [passing]
+        assert {child.executable for p in pool._every for child in p.children} == {passing}
     finally:
         pool.close_all()
 
