@@ -114,3 +114,13 @@ def uv_sphere_inner_fraction(segments, rings):
     if rings % 2:
         return c * math.cos(h)
     return c * math.cos(h) / math.sqrt(c * c * math.sin(h) ** 2 + math.cos(h) ** 2)
+
+
+def run_steps(steps):
+    """Run a step generator (a *_steps function's) to its end: what it yielded, and its return value."""
+    seen = []
+    while True:
+        try:
+            seen.append(next(steps))
+        except StopIteration as done:
+            return seen, done.value

@@ -5,6 +5,7 @@ import pytest
 
 bpy = pytest.importorskip("bpy")
 
+from conftest import run_steps  # noqa: E402
 from integration_scenes import new_scene  # noqa: E402
 
 pytestmark = pytest.mark.usefixtures("registered")
@@ -59,14 +60,7 @@ def test_verify_goes_step_by_step_and_a_stopped_run_writes_nothing(monkeypatch):
     # Progress every 300 rays, whether the rays go to scene.ray_cast or to each object's own.
     monkeypatch.setattr(verify, "CAST_CHUNK", 300)
     monkeypatch.setattr(verify, "OBJECT_CAST_CHUNK", 300)
-    seen = []
-    steps = verify.verify_scene_steps(scene, image_name="Stepped")
-    while True:
-        try:
-            seen.append(next(steps))
-        except StopIteration as done:
-            report = done.value
-            break
+    seen, report = run_steps(verify.verify_scene_steps(scene, image_name="Stepped"))
     primary = [done for stage, done, total in seen if stage == "primary rays"]
     assert primary == [300, 600, 900, 1200]  # 40 x 30 pixels, 300 at a time
     assert any(stage.startswith("shadow rays") for stage, _, _ in seen)

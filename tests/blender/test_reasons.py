@@ -12,7 +12,7 @@ import pytest
 bpy = pytest.importorskip("bpy")
 import bmesh  # noqa: E402
 
-from conftest import add_camera, add_light, add_uv_sphere, link  # noqa: E402
+from conftest import add_camera, add_light, add_uv_sphere, link, run_steps  # noqa: E402
 from raytrace_addon.__main__ import main  # noqa: E402
 from raytrace_addon.blender import notes  # noqa: E402
 from raytrace_addon.blender.scene import read_scene  # noqa: E402
@@ -123,14 +123,7 @@ def test_the_stepped_trace_is_the_trace(empty_scene):
     from raytrace_addon.blender.api import trace_scene, trace_scene_steps
 
     scene = monkey_and_ball(empty_scene)
-    steps = trace_scene_steps(scene, processes=False, tile_size=4)
-    seen = []
-    while True:
-        try:
-            seen.append(next(steps))
-        except StopIteration as done:
-            stepped = done.value
-            break
+    seen, stepped = run_steps(trace_scene_steps(scene, processes=False, tile_size=4))
     whole = trace_scene(scene)
     assert seen == [("our trace", k, 12) for k in range(13)]  # 16 x 12 in tiles of 4: 4 x 3
     np.testing.assert_array_equal(stepped.rgba, whole.rgba)
