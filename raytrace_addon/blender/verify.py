@@ -118,6 +118,10 @@ def shape_model(reading, depsgraph):
 # with the object casts (verify_cast: 2,000 rays took up to 0.098 s, niced at load 6; half that a step).
 CAST_CHUNK = 50_000
 OBJECT_CAST_CHUNK = 1_000
+# Rays classified (primary) or set up and classified (shadow) between two steps: each ray's class is
+# its own, so chunks give the report one pass would. At 1920x1080 with 500 spheres one pass took
+# 4.3 s (primary) and 17.5 s (shadows) for 2,073,600 rays (docs/verify.md, "In the window").
+CLASSIFY_CHUNK = 10_000
 
 
 def finish(steps):
@@ -268,58 +272,79 @@ def check_shadows(scene, depsgraph, reading, settings, model, checked, skipped_n
 
 def check_shadows_steps(scene, depsgraph, reading, settings, model, checked, skipped_names, solid_check=None,
                         caster=None):
-    """check_shadows, yielding cast_steps' progress per light."""
-    hit = checked.object_index >= 0
-    pix = checked.pixels[hit]
+    """check_shadows, yielding progress per light, CLASSIFY_CHUNK of the hit pixels at a time."""
+    hit = np.flatnonzero(checked.object_index >= 0)
     # Blender's ray_cast reports only the first face a ray meets: behind a shape that casts no
     # shadow (Object.visible_shadow off) it cannot say what blocks, so such scenes go unchecked.
-    if not len(pix) or not len(reading.data.lights) or not settings.shadows or not reading.data.casts_shadow.all():
+    if not len(hit) or not len(reading.data.lights) or not settings.shadows or not reading.data.casts_shadow.all():
         return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int8), 0.0
-    k = checked.object_index[hit]
-    model.require(k)
-    p, n_out, d = checked.position[hit], checked.normal[hit], checked.direction[hit]
-    n = np.where((np.einsum("ij,ij->i", n_out, d) < 0)[:, None], n_out, -n_out)
-    dtype = settings.dtype
+    model.require(checked.object_index[hit])
     all_pix, all_cls, seconds = [], [], 0.0
     data = reading.data
     # Our tracer's own shadow test (the aggregate's paths decide each pair as core.spheres.any_hit does).
-    spheres = Aggregate(data.shapes, settings.root_method, dtype)
+    spheres = Aggregate(data.shapes, settings.root_method, settings.dtype)
     for light in range(len(data.lights)):
         if not data.lights.casts_shadow[light]:
             continue  # the light's shadow switch is off: our tracer casts no shadow rays for it
-        l, distance = light_directions(data.lights, light, p)
-        lit = np.flatnonzero(np.einsum("ij,ij->i", n, l) > 0)
-        if not len(lit):
-            continue
-        l_lit = np.ascontiguousarray(l[lit])
-        rays, skip = secondary_rays(p[lit], l_lit, n_out[lit], k[lit], distance[lit], dtype)
-        ours = spheres.occluded(rays, skip)
-        by_spheres = ours
-        if solid_check is not None:
-            ours = solid_check.every_caster.occluded(rays, skip)
-        q, shift, leaving = solid_shadow_origins(model, solid_check, k[lit], p[lit], n[lit], n_out[lit], l_lit)
-        hits, spent = yield from cast_steps(scene, depsgraph, q, l_lit, distance[lit], f"shadow rays, light {light}",
-                                            caster)
-        seconds += spent
-        bl = map_hits(hits, model, skipped_names)
-        blender_blocked = bl.shape != BLENDER_MISS
-        cls = np.full(len(lit), AGREE, dtype=np.int8)
-        differ = np.flatnonzero(ours != blender_blocked)
-        if solid_check is not None and len(differ):
-            solid_check.remap(bl)
-            # Our solids or Blender's hit on one decide these; the spheres' model all others.
-            involved = differ[(bl.shape[differ] >= solid_check.n_spheres) | (ours[differ] & ~by_spheres[differ])]
-            cls[involved] = verify_solids.classify_shadows(solid_check, rays, skip, involved, blender_blocked,
-                                                           p[lit], k[lit])
-            differ = np.setdiff1d(differ, involved)
-        if len(differ):
-            cls[differ] = shadow_classes(model, p[lit][differ], l_lit[differ], rays, skip, differ, bl, ours,
-                                         k[lit][differ], shift[differ], leaving[differ])
-        all_pix.append(pix[lit])
-        all_cls.append(cls)
+        for begin in range(0, len(hit), CLASSIFY_CHUNK):
+            rows = hit[begin:begin + CLASSIFY_CHUNK]
+            pix, cls, spent = yield from _rescaled(
+                _light_shadow_steps(scene, depsgraph, settings, model, checked, rows, data.lights, light, spheres,
+                                    skipped_names, solid_check, caster), begin, len(rows), len(hit))
+            seconds += spent
+            all_pix.append(pix)
+            all_cls.append(cls)
     if not all_pix:
         return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int8), seconds
     return np.concatenate(all_pix), np.concatenate(all_cls), seconds
+
+
+def _rescaled(steps, done, size, total):
+    """Re-yield a chunk's steps (stage, rays done, rays of the chunk) as progress over all `total`:
+    `done` before the chunk, `size` its share; return its value."""
+    while True:
+        try:
+            stage, end, of = next(steps)
+        except StopIteration as result:
+            return result.value
+        yield stage, done + (size * end) // max(of, 1), total
+
+
+def _light_shadow_steps(scene, depsgraph, settings, model, checked, rows, lights, light, spheres, skipped_names,
+                        solid_check, caster):
+    """The shadow rays of the hit pixels `rows` (indices into checked) towards one light: ours, Blender's
+    casts (yielding their progress) and the class of each; returns (pixels, classes, seconds in casts)."""
+    k = checked.object_index[rows]
+    p, n_out, d = checked.position[rows], checked.normal[rows], checked.direction[rows]
+    n = np.where((np.einsum("ij,ij->i", n_out, d) < 0)[:, None], n_out, -n_out)
+    l, distance = light_directions(lights, light, p)
+    lit = np.flatnonzero(np.einsum("ij,ij->i", n, l) > 0)
+    if not len(lit):
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int8), 0.0
+    l_lit = np.ascontiguousarray(l[lit])
+    rays, skip = secondary_rays(p[lit], l_lit, n_out[lit], k[lit], distance[lit], settings.dtype)
+    ours = spheres.occluded(rays, skip)
+    by_spheres = ours
+    if solid_check is not None:
+        ours = solid_check.every_caster.occluded(rays, skip)
+    q, shift, leaving = solid_shadow_origins(model, solid_check, k[lit], p[lit], n[lit], n_out[lit], l_lit)
+    hits, seconds = yield from cast_steps(scene, depsgraph, q, l_lit, distance[lit], f"shadow rays, light {light}",
+                                          caster)
+    bl = map_hits(hits, model, skipped_names)
+    blender_blocked = bl.shape != BLENDER_MISS
+    cls = np.full(len(lit), AGREE, dtype=np.int8)
+    differ = np.flatnonzero(ours != blender_blocked)
+    if solid_check is not None and len(differ):
+        solid_check.remap(bl)
+        # Our solids or Blender's hit on one decide these; the spheres' model all others.
+        involved = differ[(bl.shape[differ] >= solid_check.n_spheres) | (ours[differ] & ~by_spheres[differ])]
+        cls[involved] = verify_solids.classify_shadows(solid_check, rays, skip, involved, blender_blocked,
+                                                       p[lit], k[lit])
+        differ = np.setdiff1d(differ, involved)
+    if len(differ):
+        cls[differ] = shadow_classes(model, p[lit][differ], l_lit[differ], rays, skip, differ, bl, ours,
+                                     k[lit][differ], shift[differ], leaving[differ])
+    return checked.pixels[rows][lit], cls, seconds
 
 
 def verify_result(result, scene, depsgraph, settings=None, max_rays=None, seed=0):
@@ -352,10 +377,9 @@ def verify_pixels_steps(checked, reading, nx, ny, scene, depsgraph, settings=Non
     caster = ObjectCaster.of(depsgraph)
     hits, seconds = yield from cast_steps(scene, depsgraph, o + t_min[:, None] * d, d, t_max - t_min, "primary rays",
                                           caster)
-    bl = map_hits(hits, model, skipped_names)
     solid_check = SolidCheck.of(reading, settings) if len(reading.data.solids) else None
-    cls, fraction = check_primary_with_solids(model, solid_check, o, d, t_min, t_max, checked.object_index,
-                                              checked.distance, checked.normal, bl)
+    cls, fraction, unknown_objects = yield from _primary_classes_steps(model, solid_check, checked, t_min, t_max,
+                                                                       hits, skipped_names)
     cls[~camera_ok] = GENUINE
     shadow_pix, shadow_cls, shadow_seconds = yield from check_shadows_steps(
         scene, depsgraph, reading, settings, model, checked, skipped_names, solid_check, caster)
@@ -370,7 +394,7 @@ def verify_pixels_steps(checked, reading, nx, ny, scene, depsgraph, settings=Non
         primary_class=primary_class.reshape(ny, nx), shadow_class=shadow_class.reshape(ny, nx),
         fraction=frac.reshape(ny, nx), primary_counts=counts_of(cls), shadow_counts=counts_of(shadow_cls),
         primary_rays=len(pixels), shadow_rays=len(shadow_cls), time_blender=seconds + shadow_seconds,
-        skipped=list(reading.skipped), unknown_objects=sorted(bl.unknown_objects),
+        skipped=list(reading.skipped), unknown_objects=sorted(unknown_objects),
         camera_mismatches=int(np.count_nonzero(~camera_ok)), shapes_traced=len(reading.sources),
     )
     report.notes += report_notes(model, reading, settings)
@@ -413,6 +437,23 @@ def verify_scene_steps(scene=None, depsgraph=None, max_rays=None, image_name=IMA
     if image_name:
         write_error_image(report, image_name)
     return report
+
+
+def _primary_classes_steps(model, solid_check, checked, t_min, t_max, hits, skipped_names):
+    """Blender's primary hits mapped to our shapes and each ray's class, CLASSIFY_CHUNK rays a step
+    (yielding progress); returns (classes, fractions, the unknown objects' names)."""
+    n = len(checked)
+    cls, fraction, unknown = np.empty(n, dtype=np.int8), np.empty(n), set()
+    o, d = checked.origin, checked.direction
+    for begin in range(0, n, CLASSIFY_CHUNK):
+        rows = slice(begin, min(begin + CLASSIFY_CHUNK, n))
+        bl = map_hits(hits[rows], model, skipped_names)
+        cls[rows], fraction[rows] = check_primary_with_solids(
+            model, solid_check, o[rows], d[rows], t_min[rows], t_max[rows], checked.object_index[rows],
+            checked.distance[rows], checked.normal[rows], bl)
+        unknown |= bl.unknown_objects  # after the solids' remap, which takes theirs out
+        yield "classifying primary rays", rows.stop, n
+    return cls, fraction, unknown
 
 
 @dataclass

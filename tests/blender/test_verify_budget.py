@@ -8,7 +8,7 @@ import pytest
 
 bpy = pytest.importorskip("bpy")
 
-from conftest import EPS32, add_camera, add_cube, add_light, add_monkey, add_uv_sphere  # noqa: E402
+from conftest import EPS32, add_camera, add_cube, add_light, add_monkey, add_uv_sphere, run_steps  # noqa: E402
 from raytrace_addon.blender.api import trace_scene  # noqa: E402
 from raytrace_addon.blender.verify import FLT_MAX, blender_camera_rays, cast, cast_steps, finish, \
     verify_result, verify_scene  # noqa: E402
@@ -107,3 +107,25 @@ def test_scenes_the_object_casts_cannot_answer_go_to_scene_ray_cast(empty_scene)
     ball = trace_scene(scene, depsgraph).object_index.ravel() == 0
     assert report.primary_rays == 64 * 48 and ball.sum() > 20
     assert (report.primary_class.ravel()[ball] == 0).all(), "\n".join(report.summary())
+
+
+def test_classes_in_chunks_are_the_classes_in_one_pass(empty_scene, monkeypatch):
+    """Verify classifies its rays CLASSIFY_CHUNK at a time, a step each, so the window gets its turn;
+    each ray's class is its own, so chunks of 7 rays give the report of one pass, spheres, the
+    convex cube and the skipped monkey among them."""
+    from raytrace_addon.blender import verify
+
+    scene = crowd(empty_scene)
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    one_pass = verify_scene(scene, depsgraph, image_name=None)
+    assert verify.CLASSIFY_CHUNK >= 64 * 48
+    monkeypatch.setattr(verify, "CLASSIFY_CHUNK", 7)
+    seen, chunked = run_steps(verify.verify_scene_steps(scene, depsgraph, image_name=None, stepped=False))
+    classified = [done for stage, done, _ in seen if stage == "classifying primary rays"]
+    assert classified == list(range(7, 64 * 48, 7)) + [64 * 48]
+    shadow = [(stage, done, total) for stage, done, total in seen if stage.startswith("shadow rays")]
+    assert shadow and all(done <= total for _, done, total in shadow)
+    for name in ("primary_class", "shadow_class", "fraction"):
+        np.testing.assert_array_equal(getattr(chunked, name), getattr(one_pass, name), err_msg=name)
+    assert chunked.primary_counts == one_pass.primary_counts and chunked.shadow_counts == one_pass.shadow_counts
+    assert chunked.unknown_objects == one_pass.unknown_objects and chunked.shadow_rays == one_pass.shadow_rays > 0
