@@ -149,11 +149,13 @@ def tiny_window(scene):
 @pytest.mark.parametrize("caster", ["objects", "scene.ray_cast"])
 def test_a_tiny_orthographic_window_falls_through_cracks(empty_scene, monkeypatch, caster):
     """Blender's float32 triangle test lets rays within its slack of an edge fall between the faces
-    (scene.ray_cast missed 3840 of these 14,400, the object casts 480): float32_slack, not genuine."""
+    (scene.ray_cast missed 3840 of these 14,400, the object casts 480 in bpy 5.0.1 and Blender 3.4;
+    bpy 5.3.1's object casts miss none): float32_slack, not genuine."""
     if caster == "scene.ray_cast":
         monkeypatch.setattr(verify_cast.ObjectCaster, "of", classmethod(lambda cls, depsgraph: None))
     report = verified(tiny_window(empty_scene))
-    assert report.primary_counts["float32_slack"] > 100  # the cracks happen (before: genuine)
+    if caster == "scene.ray_cast" or bpy.app.version < (5, 3, 0):
+        assert report.primary_counts["float32_slack"] > 100  # the cracks happen (before: genuine)
     assert report.primary_counts["agree"] > 0.7 * report.primary_rays
 
 
