@@ -22,10 +22,21 @@ from .vectors import dot
 # for each element) rather than gathering the ones in play.
 DENSE = 0.75
 
+def shared_vector(a):
+    """The one 3-vector of `a` when it is one (a 1-D array, or a broadcast one: a camera's origin, a
+    sun's direction), else None."""
+    a = np.asarray(a)
+    if a.ndim == 1:
+        return a
+    return a[0] if len(a) and a.strides[0] == 0 else None
+
+
 def plane_t(normal, h, origin, direction):
-    """t = (h - n . e) / (n . d) for each ray (nan or inf where the ray runs along the plane)."""
+    """t = (h - n . e) / (n . d) for each ray (nan or inf where the ray runs along the plane); n . d
+    once where every ray has one direction (the same number as for each)."""
+    one = shared_vector(direction)
     with np.errstate(divide="ignore", invalid="ignore"):
-        return (h - dot(origin, normal)) / dot(direction, normal)
+        return (h - dot(origin, normal)) / dot(direction if one is None else one, normal)
 
 
 def frame_coordinates(frame, points):
@@ -62,8 +73,9 @@ def flat_distances(normal, h, frame, edges, origin, direction, t_min, t_max):
     n = len(direction)
     origin = np.asarray(origin)
     # Rays from one point (a camera's, a broadcast origin): that point once, the same arithmetic.
-    one_point = origin.ndim == 1 or origin.strides[0] == 0
-    start = origin.reshape(-1, 3)[0] if one_point else origin
+    start = shared_vector(origin)
+    one_point = start is not None
+    start = origin if start is None else start
     t = plane_t(normal, h, start, direction)
     t = np.broadcast_to(t, n)
     in_range = (t >= t_min) & (t <= t_max)
@@ -85,9 +97,17 @@ def flat_distances(normal, h, frame, edges, origin, direction, t_min, t_max):
     return out
 
 
-def facing_normal(normal, direction):
+def facing_normal(normal, direction, h=None, origin=None):
     """The plane's normal (one, or one per ray) on the side each ray comes from (a flat shape is
-    two-sided), stored column by column (core.vectors)."""
+    two-sided), stored column by column (core.vectors).
+
+    Given the plane's h and one origin for every ray, for rays that met the plane (n . x = h) at
+    t > 0 by plane_t: they come from the origin's side. t = (h - n . e) / (n . d) has the sign of
+    both, so n . d > 0 just where h - n . e > 0, the number plane_t divided (unless it is 0)."""
+    if h is not None and shared_vector(origin) is not None and np.ndim(normal) == 1:
+        ahead = h - dot(shared_vector(origin), normal)
+        if ahead != 0:
+            return np.broadcast_to(-normal if ahead > 0 else normal, (len(direction), 3))
     away = dot(direction, normal) > 0
     if np.ndim(normal) > 1:
         return np.where(away[:, None], -normal, normal)

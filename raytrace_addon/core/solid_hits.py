@@ -20,7 +20,7 @@ import numpy as np
 
 from . import vectors
 from .hit import MISS
-from .polygons import DENSE, facing_normal, flat_distances
+from .polygons import DENSE, facing_normal, flat_distances, shared_vector
 from .polyhedra import convex_distances, hit_faces
 from .solids import FLAT
 from .spheres import complete_hits, may_meet
@@ -46,7 +46,7 @@ class PlaneTests:
     def normals(solids, s, origin, direction, t):
         normals, h = solids.planes(s)
         if solids.kind[s] == FLAT:
-            return facing_normal(normals[0], direction)
+            return facing_normal(normals[0], direction, h[0], origin)
         return normals[hit_faces(normals, h, origin, direction, t)]
 
 
@@ -92,21 +92,32 @@ def nearest_solids(solids, tests, rays, skip, found, first_index, screen=True, o
             rows = solid_candidates(solids, s, origin, direction, rows)
         if len(rows) == 0:
             continue
-        t = _distances(solids, tests, s, rays, origin, direction, rows)
+        # Up to the nearest hit so far only: a hit beyond it changes nothing, and a flat solid
+        # tests its outline on the rays whose plane lies nearer.
+        t = _distances(solids, tests, s, rays, origin, direction, rows, np.minimum(rays.t_max, found.distance))
         closer = t < found.distance[rows]
         found.distance[rows[closer]] = t[closer]
         found.object_index[rows[closer]] = first_index + s
     return found
 
 
-def _distances(solids, tests, s, rays, origin, direction, rows):
-    """tests' distances to solid s of the rays `rows`; of most rays, found for every ray (each by
-    the same arithmetic) rather than gathering them."""
+def _distances(solids, tests, s, rays, origin, direction, rows, t_max=None):
+    """tests' distances to solid s of the rays `rows` (within [rays.t_min, t_max], rays.t_max by
+    default; per ray of the batch); of most rays, found for every ray (each by the same arithmetic)
+    rather than gathering them."""
+    t_max = rays.t_max if t_max is None else t_max
     if len(rows) > DENSE * len(direction):
-        t = tests.distances(solids, s, origin, direction, rays.t_min, rays.t_max)
+        t = tests.distances(solids, s, origin, direction, rays.t_min, t_max)
         return t if len(rows) == len(t) else t[rows]
-    return tests.distances(solids, s, vectors.rows(origin, rows), vectors.rows(direction, rows),
-                           rays.t_min[rows], rays.t_max[rows])
+    gather = _flat_rows if solids.kind[s] == FLAT else vectors.rows
+    return tests.distances(solids, s, gather(origin, rows), gather(direction, rows), rays.t_min[rows], t_max[rows])
+
+
+def _flat_rows(vectors_of_rays, rows):
+    """vectors.rows, a vector shared by every ray (a camera's origin, a sun's direction) kept one,
+    broadcast: a flat solid's arithmetic takes its product with the plane's normal once."""
+    one = shared_vector(vectors_of_rays)
+    return vectors.rows(vectors_of_rays, rows) if one is None else np.broadcast_to(one, (len(rows), 3))
 
 
 def any_solid(solids, tests, rays, skip, casters, first_index, blocked, screen=True):
@@ -151,7 +162,10 @@ def complete_solid_hits(solids, tests, origin, direction, hit, n_spheres):
         return solid_rows
     every = len(solid_rows) > DENSE * len(hit) and not (k == MISS).any()
     rows = slice(None) if every else solid_rows
-    o = origin if np.ndim(origin) == 1 or len(origin) != len(hit) or every else vectors.rows(origin, solid_rows)
+    origin = np.asarray(origin)
+    if origin.ndim == 2 and origin.strides[0] == 0:  # rays from one point (a camera's): that point
+        origin = origin[0]
+    o = origin if origin.ndim == 1 or len(origin) != len(hit) or every else vectors.rows(origin, solid_rows)
     d = direction if every else vectors.rows(direction, solid_rows)
     t = hit.distance[rows]
     position = o + t[:, None] * d

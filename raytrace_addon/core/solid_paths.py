@@ -118,15 +118,18 @@ class SolidPaths:
             best[sphere_rows], index[sphere_rows] = sphere_hit.distance, sphere_hit.object_index
         columns = batch.shape[1]
         for s, r, c in rectangles:
+            # Each solid up to the nearest hit so far (as nearest_solids: the same answers, and a flat
+            # solid tests its outline only where its plane is nearer).
             origin = np.broadcast_to(every.origin, (size, 3))
             if r.stop - r.start == batch.shape[0] and c.stop - c.start == columns:  # the whole block: no gathers
-                t = PLANES.distances(self.solids, s, origin, every.direction, every.t_min, every.t_max)
+                t = PLANES.distances(self.solids, s, origin, every.direction, every.t_min,
+                                     np.minimum(every.t_max, best))
                 closer = np.flatnonzero(t < best)
                 best[closer], index[closer] = t[closer], n_spheres + s
                 continue
             flat = (np.arange(r.start, r.stop)[:, None] * columns + np.arange(c.start, c.stop)).ravel()
             t = PLANES.distances(self.solids, s, vectors.rows(origin, flat), vectors.rows(every.direction, flat),
-                                 every.t_min[flat], every.t_max[flat])
+                                 every.t_min[flat], np.minimum(every.t_max[flat], best[flat]))
             closer = t < best[flat]
             best[flat[closer]], index[flat[closer]] = t[closer], n_spheres + s
         rows = np.flatnonzero(index != MISS)

@@ -87,6 +87,41 @@ def test_a_flat_ring_has_a_hole_and_two_sides():
         np.testing.assert_allclose(normal, [(0, 0, 1), (0, 0, -1)], atol=1e-15)
 
 
+@pytest.mark.parametrize("height", [1.0, -0.5, 0.0], ids=["above", "below", "on"])
+def test_rays_from_one_point_get_the_normal_each_ray_would_get(height):
+    """The plane's facing normal and t for rays from one point (a camera's, a broadcast) and along
+    one direction (a sun's) are the numbers each ray's own arithmetic gives, bit for bit: the
+    shortcuts (n . e once, n . d once, the origin's side for the side) change no decision."""
+    rng = np.random.default_rng(11)
+    n = 20000
+    corners, turn = square_turned(rng)
+    solids = Solids.of([faces_part(FLAT, corners, [(0, 1, 2, 3)])])
+    e = turn @ (0.3, -0.2, height)
+    direction = unit(rng.normal(size=(n, 3)))
+    lo, hi = np.zeros(n), np.full(n, np.inf)
+    one_point = solid_hits.PLANES.distances(solids, 0, np.broadcast_to(e, (n, 3)), direction, lo, hi)
+    each = solid_hits.PLANES.distances(solids, 0, np.tile(e, (n, 1)), direction, lo, hi)
+    np.testing.assert_array_equal(one_point, each)
+    met = np.flatnonzero(np.isfinite(each))
+    assert 0.1 * n < len(met) < 0.9 * n or height == 0.0
+    t, d = each[met], direction[met]
+    np.testing.assert_array_equal(solid_hits.PLANES.normals(solids, 0, e, d, t),
+                                  solid_hits.PLANES.normals(solids, 0, np.tile(e, (len(met), 1)), d, t))
+    # One direction, many origins (a sun's shadow rays).
+    points = rng.uniform(-1, 1, (n, 3))
+    sun = unit([0.3, -0.4, 0.8])
+    shared = solid_hits.PLANES.distances(solids, 0, points, np.broadcast_to(sun, (n, 3)), lo, hi)
+    np.testing.assert_array_equal(shared, solid_hits.PLANES.distances(solids, 0, points, np.tile(sun, (n, 1)), lo, hi))
+    assert np.isfinite(shared).any()
+
+
+def square_turned(rng):
+    """A square of half side 5 about the origin in a random plane through it (a slanted ground),
+    and the rotation that turned it from z = 0."""
+    turn, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+    return 5.0 * np.array([(-1, -1, 0), (1, -1, 0), (1, 1, 0), (-1, 1, 0)], dtype=float) @ turn.T, turn
+
+
 def test_bad_solid_data_is_refused():
     with pytest.raises(SolidError):
         Solids.of([box_part((np.nan, 0, 0), (1, 1, 1))])
