@@ -9,7 +9,8 @@ connected part, from its float32 vertices and Blender's own loop triangles:
    for corners far from a thin seed) joins, and the plane is fitted again to
    all their vertices (least squares);
 2. FLAT: one plane holds every vertex within tau. Its outline is the edges
-   that one face uses (holes included); an edge that three faces share is refused;
+   its triangles' boundary runs, with their winding (core.solids.oriented_outline: holes are
+   holes, overlapping faces cover); an edge that three faces share is refused;
 3. CONVEX: closed (every edge joins exactly two faces), and every vertex lies
    behind every merged plane within tau;
 4. anything else is skipped: "not a sphere, a flat shape or a convex solid"
@@ -24,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..core.errors import UserError
-from ..core.solids import CONVEX, FLAT, SolidPart
+from ..core.solids import CONVEX, FLAT, SolidPart, oriented_outline
 from .fitting import connected_parts
 
 EPS32 = float(np.finfo(np.float32).eps)
@@ -47,8 +48,9 @@ class SolidFit:
     normals (k, 3) unit and h (k,): its merged planes n . x = h (outward for CONVEX; one for FLAT);
     face (k,): a mesh face of each plane; triangles (T, 3): vertex ids, with triangle_faces (T,)
     their mesh faces and triangle_plane (T,) the plane each lies on (-1: no area), by which a hit
-    wears its face's material; outline (E, 2): vertex ids of a FLAT part's outline; tolerance: tau
-    in mesh units.
+    wears its face's material; outline (E, 2): vertex ids of a FLAT part's outline, with
+    outline_winding (E,) their winding weights (core.solids.oriented_outline); tolerance: tau in
+    mesh units.
     """
 
     kind: int
@@ -61,6 +63,7 @@ class SolidFit:
     reach: float
     triangle_faces: np.ndarray = None
     triangle_plane: np.ndarray = None
+    outline_winding: np.ndarray = None
 
 
 def tolerance_of(points):
@@ -156,6 +159,19 @@ def _within(corners, unit, rows, normal, h, tau, oriented):
     return rows[sided & (np.abs(corners[rows] @ normal - h) <= tau).all(axis=1)]
 
 
+def _facing_out(points, triangles, centre):
+    """The triangles wound to face away from the centre: Blender draws and ray_casts a face either
+    way it winds (a scale of -1 applied, a face flipped), and a convex solid has its centre behind
+    every face. Turning them so decides nothing wrongly: a mesh with every vertex behind every
+    triangle's plane turned so lies on its convex hull's boundary, and closed, is that hull."""
+    corners = points[triangles]
+    normal = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
+    inward = np.einsum("ij,ij->i", normal, centre - corners[:, 0]) > 0
+    turned = triangles.copy()
+    turned[inward, 1], turned[inward, 2] = triangles[inward, 2], triangles[inward, 1]
+    return turned
+
+
 def fit_solid_part(points, triangles, triangle_faces, edges, uses):
     """SolidFit of one part: points (n, 3) float64 (the mesh's, all of them), triangles (T, 3) and
     their faces, the part's edges and their face counts; NotASolid with the reason otherwise."""
@@ -168,6 +184,8 @@ def fit_solid_part(points, triangles, triangle_faces, edges, uses):
         raise NotASolid("an edge joins three or more faces")
     closed = bool((uses == 2).all())
     centre = points[ids].mean(axis=0)
+    if closed:
+        triangles = _facing_out(points, triangles, centre)
 
     def behind(normal, h):
         ahead = points[ids] @ normal - h
@@ -185,7 +203,8 @@ def fit_solid_part(points, triangles, triangle_faces, edges, uses):
         if (plane_of == -2).any():
             raise NotASolid("open (an edge joins one face only) and not flat: its faces are not in one plane "
                             "(a tube without caps, a bowl, a terrain)")
-        return SolidFit(FLAT, normals, h, face[:1], triangles, edges[uses == 1], tau, reach, triangle_faces, plane_of)
+        outline, winding = oriented_outline(triangles, points, normals[0])
+        return SolidFit(FLAT, normals, h, face[:1], triangles, outline, tau, reach, triangle_faces, plane_of, winding)
     if len(normals) == 1:
         raise NotASolid("flat, but closed: its faces cover one another and leave no outline")
     outward = (centre @ normals.T - h) < 0
@@ -234,7 +253,7 @@ def world_part(fit, points, matrix):
     tolerance = fit.tolerance * stretch + TOLERANCE_ULPS * EPS32 * float(np.abs(shift).max())
     outline = world[fit.outline] if fit.kind == FLAT else None
     return SolidPart(fit.kind, n_w / length[:, None], h_w, world[fit.triangles], outline, fit.face, tolerance,
-                     fit.triangle_plane, fit.triangle_faces)
+                     fit.triangle_plane, fit.triangle_faces, fit.outline_winding)
 
 
 @dataclass(frozen=True)

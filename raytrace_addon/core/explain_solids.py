@@ -58,7 +58,7 @@ def solid_steps(solids, names, first_index, e, d, t_min, t_max):
                 p = e + t * d
                 x, y = (float(c[0]) for c in frame_coordinates(solids.frame[s], p[None]))
                 step["p"] = _vec(p)
-                step["crossings"] = int(_crossings(solids.outline(s), x, y))
+                step["crossings"], step["winding"] = _crossings(solids.outline(s), solids.outline_winding(s), x, y)
         else:
             enter, leave, face_in, face_out = (float(x[0]) for x in crossings(normals, h, e, d[None]))
             step.update({"planes": len(h), "t_enter": enter, "t_exit": leave,
@@ -72,13 +72,15 @@ def solid_steps(solids, names, first_index, e, d, t_min, t_max):
     return steps
 
 
-def _crossings(edges, x, y):
-    """How many of the outline's edges a ray from (x, y) along +x crosses (polygons.inside_outline's rule)."""
-    count = 0
-    for ax, ay, bx, by in edges.tolist():
+def _crossings(edges, winding, x, y):
+    """How many of the outline's edges a ray from (x, y) along +x crosses, and their winding sum
+    (polygons.inside_outline's rule)."""
+    count, total = 0, 0
+    for (ax, ay, bx, by), weight in zip(edges.tolist(), np.asarray(winding).tolist()):
         if ay != by and (y < ay) != (y < by) and x < ax + (y - ay) * (bx - ax) / (by - ay):
             count += 1
-    return count
+            total += weight if by > ay else -weight
+    return count, total
 
 
 def format_solid_steps(steps, n):
@@ -90,9 +92,9 @@ def format_solid_steps(steps, n):
             lines.append(f"      plane n.x = h: n = {n(s['n'])}, h = {n(s['h'])}; "
                          f"t = (h - n.e) / (n.d) = ({n(s['h'])} - {n(s['n_dot_e'])}) / {n(s['n_dot_d'])} = {n(s['t'])}")
             if "p" in s:
-                odd = "odd: inside" if s["crossings"] % 2 else "even: outside"
+                inside = "not 0: inside" if s["winding"] else "0: outside"
                 lines.append(f"      p = e + t d = {n(s['p'])}; a ray from p crosses the outline "
-                             f"{s['crossings']} times ({odd})")
+                             f"{s['crossings']} times, winding {s['winding']} ({inside})")
         else:
             lines.append(f"      {s['planes']} face planes: t_enter = {n(s['t_enter'])} (largest going in, "
                          f"n = {n(s['enter_plane']['n'])}), t_exit = {n(s['t_exit'])} (smallest going out, "

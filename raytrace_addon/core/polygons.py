@@ -45,31 +45,36 @@ def frame_coordinates(frame, points):
     return dot(relative, frame[1]), dot(relative, frame[2])
 
 
-def inside_outline(edges, x, y):
-    """True where (x, y) lies inside the outline (E, 4: ax, ay, bx, by) by the even-odd rule.
+def inside_outline(edges, x, y, winding=None):
+    """True where (x, y) lies inside the outline (E, 4: ax, ay, bx, by): by the even-odd rule, or
+    with winding (E,) (solids.oriented_outline) by the nonzero rule: the crossed edges, each
+    +winding where it rises from a to b and -winding where it falls, do not sum to 0. For faces that
+    do not overlap the two agree; where faces overlap, the nonzero rule keeps what they cover.
 
     An edge is crossed when it straddles the line through the point (one end
     above, one not: each vertex counts on one side only, so a vertex is never
     counted twice) and meets that line right of the point. One edge at a time,
     over the points it straddles only (a horizontal edge straddles none).
     """
-    inside = np.zeros(len(x), dtype=bool)
-    for ax, ay, bx, by in edges.tolist():
+    count = np.zeros(len(x), dtype=np.int64)
+    weights = np.ones(len(edges), dtype=np.int64) if winding is None else np.asarray(winding)
+    for (ax, ay, bx, by), weight in zip(edges.tolist(), weights.tolist()):
         if ay == by:
             continue
+        step = weight if by > ay else -weight
         straddles = (y < ay) != (y < by)
         rows = np.flatnonzero(straddles)
         if len(rows) > DENSE * len(x):  # most points (a ground plane's side): no gathers
             with np.errstate(invalid="ignore"):
-                inside ^= straddles & (x < ax + (y - ay) * (bx - ax) / (by - ay))
+                count += step * (straddles & (x < ax + (y - ay) * (bx - ax) / (by - ay)))
             continue
-        crossing = ax + (y[rows] - ay) * (bx - ax) / (by - ay)
-        inside[rows] ^= x[rows] < crossing
-    return inside
+        count[rows] += step * (x[rows] < ax + (y[rows] - ay) * (bx - ax) / (by - ay))
+    return count % 2 == 1 if winding is None else count != 0
 
 
-def flat_distances(normal, h, frame, edges, origin, direction, t_min, t_max):
-    """Distance along each ray to the polygon (inf where it is missed or out of [t_min, t_max])."""
+def flat_distances(normal, h, frame, edges, origin, direction, t_min, t_max, winding=None):
+    """Distance along each ray to the polygon (inf where it is missed or out of [t_min, t_max]);
+    winding: the outline's (inside_outline)."""
     n = len(direction)
     origin = np.asarray(origin)
     # Rays from one point (a camera's, a broadcast origin): that point once, the same arithmetic.
@@ -86,13 +91,13 @@ def flat_distances(normal, h, frame, edges, origin, direction, t_min, t_max):
     if len(rows) > DENSE * n:  # most rays (a ground plane's camera rays): every ray, no gathers
         with np.errstate(invalid="ignore"):
             points = (start if one_point else origin) + t[:, None] * direction
-            in_range &= inside_outline(edges, *frame_coordinates(frame, points))
+            in_range &= inside_outline(edges, *frame_coordinates(frame, points), winding)
         out[in_range] = t[in_range]
         return out
     in_range = rows
     t_in = t[in_range]
     points = (start if one_point else vectors.rows(origin, in_range)) + t_in[:, None] * vectors.rows(direction, in_range)
-    met = inside_outline(edges, *frame_coordinates(frame, points))
+    met = inside_outline(edges, *frame_coordinates(frame, points), winding)
     out[in_range[met]] = t_in[met]
     return out
 

@@ -39,7 +39,7 @@ class PlaneTests:
         normals, h = solids.planes(s)
         if solids.kind[s] == FLAT:
             return flat_distances(normals[0], h[0], solids.frame[s], solids.outline(s), origin, direction,
-                                  t_min, t_max)
+                                  t_min, t_max, solids.outline_winding(s))
         return convex_distances(normals, h, origin, direction, t_min, t_max)
 
     @staticmethod

@@ -39,7 +39,8 @@ class SolidPart:
     edges (E, 2, 3). triangles: (T, 3, 3) world-space corners. face: (k,) a mesh face each plane
     came from. tolerance: how far this surface may lie from the mesh's own triangles (world units;
     docs/scene.md). triangle_plane (T,): the plane each triangle lies on (-1: it has no area;
-    None: all on plane 0); triangle_face (T,): its mesh face (per-face materials; None: all 0)."""
+    None: all on plane 0); triangle_face (T,): its mesh face (per-face materials; None: all 0).
+    winding (E,): a FLAT outline's edge's winding weight (oriented_outline)."""
 
     kind: int
     normals: np.ndarray
@@ -50,6 +51,27 @@ class SolidPart:
     tolerance: float = 0.0
     triangle_plane: np.ndarray = None
     triangle_face: np.ndarray = None
+    winding: np.ndarray = None
+
+
+def oriented_outline(triangles, points, normal):
+    """A flat shape's outline from its triangles (T, 3 vertex ids into points): (edges (E, 2) ids,
+    winding (E,) ints). Each triangle of some area runs its edges counter-clockwise about the
+    normal, whichever way Blender winds it; an edge's winding is how many times they run it from
+    its lower id to its higher, less the other way. Inner edges (two neighbours run them both
+    ways) cancel; what is left is the boundary, an edge twice where two faces overlap. A point is
+    inside where the edges a ray from it crosses, each +winding going up and -winding going down,
+    do not sum to 0 (polygons.inside_outline): covered by some face, as Blender draws it."""
+    triangles = np.asarray(triangles, dtype=np.int64).reshape(-1, 3)
+    corners = np.asarray(points, dtype=np.float64)[triangles]
+    side = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]) @ np.asarray(normal)
+    loops = triangles[side != 0]
+    turned = side[side != 0] < 0
+    loops[turned, 1], loops[turned, 2] = triangles[side != 0][turned, 2], triangles[side != 0][turned, 1]
+    a, b = loops.ravel(), np.roll(loops, -1, axis=1).ravel()
+    pairs, which = np.unique(np.column_stack((np.minimum(a, b), np.maximum(a, b))), axis=0, return_inverse=True)
+    winding = np.bincount(which.ravel(), weights=np.where(a < b, 1, -1), minlength=len(pairs)).astype(np.int64)
+    return pairs[winding != 0], winding[winding != 0]
 
 
 def _starts(counts):
@@ -72,7 +94,8 @@ class Solids:
 
     Planes of solid s: rows plane_start[s]:plane_start[s + 1] of plane_normal, plane_h and
     plane_face. A flat solid's 2-D frame: frame[s] = (origin, u, v); its outline's edges in
-    those coordinates: rows edge_start[s]:edge_start[s + 1] of edges (ax, ay, bx, by).
+    those coordinates: rows edge_start[s]:edge_start[s + 1] of edges (ax, ay, bx, by), with
+    their winding weights edge_winding (oriented_outline).
     Its triangles: rows triangle_start[s]:triangle_start[s + 1] of triangles (T, 3, 3), each one's
     plane (triangle_plane: a row of plane_normal, -1 for a triangle of no area) and mesh face.
     centre, radius: the bounding sphere (every triangle inside, with room for rounding).
@@ -86,6 +109,7 @@ class Solids:
     frame: np.ndarray
     edges: np.ndarray
     edge_start: np.ndarray
+    edge_winding: np.ndarray
     triangles: np.ndarray
     triangle_start: np.ndarray
     triangle_plane: np.ndarray
@@ -127,6 +151,8 @@ class Solids:
             plane_start=plane_start,
             frame=np.array(frames, dtype=np.float64).reshape(-1, 3, 3),
             edges=cat(edges, (0, 4)), edge_start=_starts([len(e) for e in edges]),
+            edge_winding=cat([np.zeros(0, dtype=np.int64) if p.kind != FLAT
+                              else np.asarray(p.winding, dtype=np.int64).reshape(-1) for p in parts], (0,)).astype(np.int64),
             triangles=cat(triangles, (0, 3, 3)), triangle_start=_starts([len(t) for t in triangles]),
             triangle_plane=cat(triangle_plane, (0,)).astype(np.int64),
             triangle_face=cat([_per_triangle(p, p.triangle_face) for p in parts], (0,)).astype(np.int64),
@@ -140,6 +166,9 @@ class Solids:
 
     def outline(self, s):
         return self.edges[self.edge_start[s]:self.edge_start[s + 1]]
+
+    def outline_winding(self, s):
+        return self.edge_winding[self.edge_start[s]:self.edge_start[s + 1]]
 
     def triangles_of(self, s):
         return self.triangles[self.triangle_start[s]:self.triangle_start[s + 1]]
@@ -164,8 +193,9 @@ def _check(part):
         raise SolidError(f"unknown solid kind {part.kind!r}")
     if len(np.asarray(part.triangles).reshape(-1, 9)) == 0:
         raise SolidError("a solid needs at least one triangle")
-    if part.kind == FLAT and (len(np.asarray(part.h).reshape(-1)) != 1 or part.outline is None):
-        raise SolidError("a flat solid has one plane and an outline")
+    if part.kind == FLAT and (len(np.asarray(part.h).reshape(-1)) != 1 or part.outline is None or part.winding is None
+                              or len(np.asarray(part.winding).reshape(-1)) != len(np.asarray(part.outline).reshape(-1, 6))):
+        raise SolidError("a flat solid has one plane and an outline with a winding weight per edge")
 
 
 def _outline_in_frame(part):
@@ -202,9 +232,9 @@ def faces_part(kind, vertices, faces, tolerance=0.0):
     """A SolidPart from vertices (n, 3) and faces (vertex index loops, counter-clockwise seen from
     outside for a convex solid), each face one plane (Newell's normal) and fanned into triangles
     (a flat part's faces all on the first one's plane).
-    A flat part's outline is the edges used by one face only."""
+    A flat part's outline: oriented_outline of its triangles."""
     vertices = np.asarray(vertices, dtype=np.float64).reshape(-1, 3)
-    normals, h, triangles, face_of, triangle_face = [], [], [], [], []
+    normals, h, fans, face_of, triangle_face = [], [], [], [], []
     for f, loop in enumerate(faces):
         points = vertices[list(loop)]
         newell = np.cross(points, np.roll(points, -1, axis=0)).sum(axis=0)
@@ -212,24 +242,16 @@ def faces_part(kind, vertices, faces, tolerance=0.0):
         normals.append(n)
         h.append(float((points @ n).mean()))
         face_of.append(f)
-        triangles.extend((points[0], points[i], points[i + 1]) for i in range(1, len(points) - 1))
-        triangle_face.extend([f] * (len(points) - 2))
+        fans.extend((loop[0], loop[i], loop[i + 1]) for i in range(1, len(loop) - 1))
+        triangle_face.extend([f] * (len(loop) - 2))
     triangle_face = np.array(triangle_face, dtype=np.int64)
+    triangles = vertices[np.array(fans, dtype=np.int64)]
     if kind == FLAT:
-        return SolidPart(FLAT, normals[:1], h[:1], np.array(triangles), _boundary(vertices, faces), None, tolerance,
-                         np.zeros_like(triangle_face), triangle_face)
-    return SolidPart(CONVEX, np.array(normals), np.array(h), np.array(triangles), None, np.array(face_of), tolerance,
+        outline, winding = oriented_outline(fans, vertices, normals[0])
+        return SolidPart(FLAT, normals[:1], h[:1], triangles, vertices[outline], None, tolerance,
+                         np.zeros_like(triangle_face), triangle_face, winding)
+    return SolidPart(CONVEX, np.array(normals), np.array(h), triangles, None, np.array(face_of), tolerance,
                      triangle_face, triangle_face)
-
-
-def _boundary(vertices, faces):
-    """(E, 2, 3): the edges of `faces` that belong to one face only."""
-    count = {}
-    for loop in faces:
-        for a, b in zip(loop, list(loop[1:]) + [loop[0]]):
-            key = (min(a, b), max(a, b))
-            count[key] = count.get(key, 0) + 1
-    return np.array([(vertices[a], vertices[b]) for (a, b), uses in count.items() if uses == 1])
 
 
 def box_part(centre, half_extents, rotation=None):

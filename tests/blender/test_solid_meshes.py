@@ -345,3 +345,51 @@ def test_the_default_cube_renders_with_blender_b(tmp_path):
     run = headless(tmp_path, "-E", "RAYTRACE_EUVW", "-o", "//out_####", "-f", "1")
     assert run.returncode == 0, run.stderr
     assert_cube_drawn(png_pixels(tmp_path / "out_0001.png"), on_cube)
+
+
+def mesh_object(scene, name, vertices, faces, location=(0.0, 0.0, 0.0)):
+    mesh = bpy.data.meshes.new(name)
+    mesh.from_pydata(vertices, [], faces)
+    mesh.update()
+    obj = bpy.data.objects.new(name, mesh)
+    obj.location = location
+    scene.collection.objects.link(obj)
+    return obj
+
+
+def test_flipped_normals_and_overlapping_faces_are_drawn_as_blender_draws_them():
+    """A cube and a cylinder whose normals point inwards (a scale of -1 applied), a cube with one face
+    flipped, and a flat mesh of two connected squares that overlap: Blender draws and ray_casts each
+    face whichever way it winds, and the overlap as covered. Before: both cubes and the cylinder
+    were skipped as "not convex", and the overlap was drawn as a hole."""
+    import bmesh
+    scene = ground_scene()
+    bpy.data.objects.remove(scene.objects["Ground"])
+    bpy.data.objects.remove(scene.objects["Ball"])
+    scene.render.resolution_x, scene.render.resolution_y = 64, 36
+    bpy.ops.mesh.primitive_cube_add(location=(-2.0, 0.0, 1.0), scale=(-0.7, 0.5, 0.9), rotation=(0.3, 0.2, 0.1))
+    bpy.context.active_object.name = "InsideOut"
+    bpy.ops.mesh.primitive_cylinder_add(vertices=7, location=(2.0, 1.0, 1.0), scale=(-0.5, -0.5, -0.8))
+    bpy.ops.mesh.primitive_cube_add(location=(0.0, 2.0, 1.5), scale=(0.5, 0.5, 0.5))
+    flipped = bpy.context.active_object
+    flipped.name = "OneFlipped"
+    mesh = bmesh.new()
+    mesh.from_mesh(flipped.data)
+    mesh.faces.ensure_lookup_table()
+    bmesh.ops.reverse_faces(mesh, faces=[mesh.faces[1]])
+    mesh.to_mesh(flipped.data)
+    mesh.free()
+    c, s = math.cos(0.5), math.sin(0.5)
+    overlap = mesh_object(scene, "Overlap", [(0, 0, 0), (1, 0, 0), (1, 1, 0), (0, 1, 0), (c, s, 0), (c - s, s + c, 0),
+                                            (-s, c, 0)], [(0, 1, 2, 3), (0, 4, 5, 6)], (0.3, -1.5, 0.2))
+    overlap.scale = (1.5, 1.5, 1.5)
+    origin, direction, result = pixel_rays_of(scene)
+    assert not result.skipped, result.skipped
+    assert {"InsideOut", "Cylinder", "OneFlipped", "Overlap"} <= set(result.objects)
+    assert_agrees(scene, origin, direction, expect_hits=len(origin) // 10)
+    # Rays into the middle of the overlap (a hole by the even-odd rule) meet the mesh, in both.
+    eye = np.array(scene.camera.matrix_world.translation)
+    inside = np.array([overlap.matrix_world @ __import__("mathutils").Vector(p) for p in
+                       [(0.1 * i, 0.55 + 0.1 * j, 0.0) for i in range(1, 5) for j in range(4)]])
+    names, _, _ = ours(scene, np.broadcast_to(eye, inside.shape), inside - eye)
+    assert names == ["Overlap"] * len(inside) == blenders(scene, np.broadcast_to(eye, inside.shape), inside - eye)[0]

@@ -118,3 +118,17 @@ def test_a_capped_tube_is_convex_and_its_world_planes_follow_any_transform():
     assert ahead.max() <= part.tolerance  # every vertex behind every world plane
     centre = world.mean(axis=0)
     assert (centre @ part.normals.T - part.h).max() < 0  # outward normals, mirrored or not
+
+
+@pytest.mark.parametrize("reversed_faces", [range(6), [2]], ids=["inside-out", "one-face-flipped"])
+def test_a_cube_with_flipped_normals_is_the_same_convex_solid(reversed_faces):
+    """Blender draws and ray_casts a face whichever way it winds (a scale of -1 applied, a face
+    flipped in edit mode): the cube stays the cube, its planes outward."""
+    vertices, faces = cube(0.5, (2.0, 1.0, 0.0))
+    faces = [tuple(reversed(f)) if k in reversed_faces else f for k, f in enumerate(faces)]
+    (solid,) = fit(vertices, faces)
+    (expected,) = fit(*cube(0.5, (2.0, 1.0, 0.0)))
+    assert solid.kind == CONVEX and len(solid.h) == 6
+    order = np.lexsort(np.round(solid.normals, 6).T), np.lexsort(np.round(expected.normals, 6).T)
+    np.testing.assert_allclose(solid.normals[order[0]], expected.normals[order[1]], atol=1e-12)
+    np.testing.assert_allclose(solid.h[order[0]], expected.h[order[1]], atol=1e-12)

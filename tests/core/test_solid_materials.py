@@ -38,7 +38,7 @@ def merged(part):
     area = np.linalg.norm(np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]), axis=1)
     triangle_plane = np.where(area > 1e-12, plane_of[part.triangle_plane], -1)
     return SolidPart(part.kind, np.asarray(part.normals)[first], np.asarray(part.h)[first], corners, part.outline,
-                     np.asarray(part.face)[first], part.tolerance, triangle_plane, part.triangle_face)
+                     np.asarray(part.face)[first], part.tolerance, triangle_plane, part.triangle_face, part.winding)
 
 
 def split_box():

@@ -122,6 +122,36 @@ def square_turned(rng):
     return 5.0 * np.array([(-1, -1, 0), (1, -1, 0), (1, 1, 0), (-1, 1, 0)], dtype=float) @ turn.T, turn
 
 
+def overlapping_squares(turn=0.5):
+    """Two unit squares in z = 0 sharing vertex 0, the second turned about it (they overlap), the
+    second wound the other way (a flipped face), and a third square overlapping both in the
+    middle, sharing an edge with the first and folded back over it."""
+    c, s = np.cos(turn), np.sin(turn)
+    vertices = [(0, 0, 0), (1, 0, 0), (1, 1, 0), (0, 1, 0), (c, s, 0), (c - s, s + c, 0), (-s, c, 0), (0.5, 0, 0),
+                (0.5, 1, 0)]
+    return vertices, [(0, 1, 2, 3), (0, 6, 5, 4), (1, 2, 8, 7)]
+
+
+def test_overlapping_faces_cover_their_overlap_as_every_triangle_does():
+    """Faces of one flat mesh that overlap (connected, as a duplicated face turned in edit mode):
+    the outline's even-odd rule would cut their overlap out as a hole; the nonzero winding rule
+    keeps every point some triangle covers, as Blender draws it."""
+    vertices, faces = overlapping_squares()
+    solids = Solids.of([faces_part(FLAT, vertices, faces)])
+    rng = np.random.default_rng(12)
+    n = 20000
+    target = np.column_stack((rng.uniform(-1, 1.5, n), rng.uniform(-0.2, 1.5, n), np.zeros(n)))
+    origin = target + (0.1, 0.2, 1.0)
+    direction = unit(target - origin)
+    lo, hi = np.zeros(n), np.full(n, np.inf)
+    planes = solid_hits.PLANES.distances(solids, 0, origin, direction, lo, hi)
+    triangles = solid_hits.TRIANGLES.distances(solids, 0, origin, direction, lo, hi)
+    # Rays within 1e-9 of an edge may be decided either way (probability about 1e-8 here).
+    np.testing.assert_array_equal(np.isfinite(planes), np.isfinite(triangles))
+    overlap = (target[:, 0] > 0.05) & (target[:, 0] < 0.45) & (target[:, 1] > 0.6) & (target[:, 1] < 0.95)
+    assert overlap.sum() > 100 and np.isfinite(planes[overlap]).all()
+
+
 def test_bad_solid_data_is_refused():
     with pytest.raises(SolidError):
         Solids.of([box_part((np.nan, 0, 0), (1, 1, 1))])
