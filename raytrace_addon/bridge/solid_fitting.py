@@ -227,7 +227,12 @@ def fit_solids(positions, corner_vert, face_sizes, triangles, triangle_faces):
         raise NotASolid("it has no faces")
     edges, uses = edge_uses(corner_vert, face_sizes)
     label = connected_parts(len(points), edges)
-    parts = np.unique(label[triangles[:, 0]])
+    corners = points[triangles]
+    has_area = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]).any(axis=1)
+    # A part of no area (a stray face on a line) is nothing Blender draws or ray_casts: left out.
+    parts = np.unique(label[triangles[has_area, 0]])
+    if len(parts) == 0:
+        raise NotASolid("it has no area")
     fits = []
     for part in parts:
         mine = label[triangles[:, 0]] == part

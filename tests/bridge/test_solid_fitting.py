@@ -132,3 +132,15 @@ def test_a_cube_with_flipped_normals_is_the_same_convex_solid(reversed_faces):
     order = np.lexsort(np.round(solid.normals, 6).T), np.lexsort(np.round(expected.normals, 6).T)
     np.testing.assert_allclose(solid.normals[order[0]], expected.normals[order[1]], atol=1e-12)
     np.testing.assert_allclose(solid.h[order[0]], expected.h[order[1]], atol=1e-12)
+
+
+def test_a_loose_face_of_no_area_is_left_out_not_the_whole_mesh():
+    """A stray face of no area (three points on a line, as imports leave them) is no part Blender
+    can draw or ray_cast: the plane beside it stays a flat shape. A mesh of such faces only is
+    refused, with its reason."""
+    square = [(0, 0, 0), (1, 0, 0), (1, 1, 0), (0, 1, 0)]
+    sliver = [(2, 0, 0), (2.5, 0, 0), (3, 0, 0)]
+    (solid,) = fit(np.array(square + sliver, dtype=np.float32), [(0, 1, 2, 3), (4, 5, 6)])
+    assert solid.kind == FLAT and len(solid.outline) == 4
+    with pytest.raises(NotASolid, match="no area"):
+        fit(np.array(sliver, dtype=np.float32), [(0, 1, 2)])
