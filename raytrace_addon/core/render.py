@@ -256,9 +256,13 @@ class TileTracer:
         self.film_arena = None
         allocate = filled
         in_flight = (self.samples_per_axis, min(max(1, int(settings.threads)), len(self.tiles)))  # limits.working_bytes
+        self._no_arena = None  # why the film is not in shared memory, when workers were wanted
         if settings.processes and pool.enabled and pool.unavailable() is None:
-            self.film_arena = pool.film_arena(film_buffers(camera, self.outputs, encoding, *in_flight))
-            allocate = pool.arena_allocator(self.film_arena)
+            try:
+                self.film_arena = pool.film_arena(film_buffers(camera, self.outputs, encoding, *in_flight))
+                allocate = pool.arena_allocator(self.film_arena)
+            except MemoryError as error:
+                self._no_arena = str(error)
         self.film = Film(camera, self.outputs, encoding, len(self.tiles), allocate, *in_flight)
         self.result = self.film.result
         self._renderer = None
@@ -299,21 +303,27 @@ class TileTracer:
             if self.settings.processes and pool.enabled:
                 try:
                     if self.film_arena is None:
-                        raise InterpreterError(pool.unavailable())
+                        raise InterpreterError(self._no_arena or pool.unavailable())
                     self._job = pool.PoolJob(self)
                 except InterpreterError as error:
                     self.result.notes.append(f"traced in Blender's own process, not in worker processes: {error}")
+                    if self.film_arena is not None:
+                        self.film_arena.unlink()  # no worker will map it
         return self._job or None
 
     def step(self, timeout=0.0):
         """The tiles finished since the last call. In the pool: those the workers finished, waiting at
         most `timeout` s (None: until one is); in this process: the next tile, traced now."""
+        done = self._finished_tiles(timeout)
+        self.result.tiles_done += len(done)
+        return done
+
+    def _finished_tiles(self, timeout):
+        """step()'s tiles, not yet counted in tiles_done."""
         if self.finished:
             return []
         job = self._start()
-        done = self._step_here() if job is None else self._step_pool(job, timeout)
-        self.result.tiles_done += len(done)
-        return done
+        return self._step_here() if job is None else self._step_pool(job, timeout)
 
     def _step_here(self):
         return [self.render_tile(self._here.popleft())]
@@ -354,7 +364,9 @@ class TileTracer:
             return
         try:
             while not self.finished:
-                yield from self.step(timeout=None)
+                for tile in self._finished_tiles(timeout=None):
+                    self.result.tiles_done += 1  # each as it is handed on: a caller may stop at any one
+                    yield tile
         finally:
             self.cancel()
 

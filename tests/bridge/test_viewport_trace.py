@@ -123,13 +123,15 @@ def test_a_step_ends_once_a_new_pass_begins_and_cancel_stops_at_once():
     camera, scene = demo_camera(320, 180), demo_scene()
     trace = ProgressiveTrace(camera, scene, Settings(), divisors=(4, 1), tile_size=32)
     # However long a step may run, it returns once the 80 x 45 pass (3 x 2 tiles) is whole
-    # and the next pass has its first tile, so that each pass is drawn whole.
+    # and the next pass (10 x 6 tiles) has its first tiles, so that each pass is drawn whole.
+    # (Workers may finish tiles together: a version counts steps that brought tiles, 2 or more.)
     assert trace.step(60.0)
-    assert trace.pass_number == 2 and trace.version == 6 + 1
+    assert trace.pass_number == 2 and 0 < trace.progress < 1 and trace.version >= 2
+    version = trace.version
     trace.cancel()
     assert trace.stopped_at is not None and not trace.step(60.0)
     # Nothing more is traced after cancel(): one version bump on the way out.
-    assert trace.cancelled and not trace.done and trace.error is None and trace.version == 6 + 1 + 1
+    assert trace.cancelled and not trace.done and trace.error is None and trace.version == version + 1
 
 
 def test_a_scene_error_in_the_trace_becomes_its_message():

@@ -1,11 +1,18 @@
 """Memory shared with the workers: file-backed mappings, and the scene sent through them.
 
 An Arena is one file mapped by the parent and every worker. It lies in /dev/shm when that
-has room and elsewhere in the temporary directory (a container's /dev/shm is often 64 MiB):
-posix_fallocate reserves its pages first, so a full tmpfs is an error here, not a SIGBUS
-when a tile writes. Its name is removed once every worker has mapped it (the mapping stays
-until the last array over it goes); plain files and mmap, not multiprocessing.shared_memory,
-whose attaching processes below Python 3.13 may unlink a segment when they exit.
+has room and elsewhere in the temporary directory (a container's /dev/shm is often 64 MiB),
+there only while the disk keeps half its free space and DISK_RESERVE: posix_fallocate
+reserves its pages first, so a full tmpfs is an error here, not a SIGBUS when a tile writes.
+Plain files and mmap, not multiprocessing.shared_memory, whose attaching processes below
+Python 3.13 may unlink a segment when they exit.
+
+A file's name lives only while workers may still need to map it: the owner removes it once
+every worker has (the mapping stays until the last array over it goes), when the Arena is
+collected, and at exit. A process killed first leaves the file behind, so every file is
+named raytrace-PID-....arena and its owner holds a lock on it (flock, released by the kernel
+when the owner dies, whatever its PID namespace); the first arena a process creates sweeps
+the unlocked ones older than SWEEP_AGE from every directory arenas use.
 
 The scene travels generically (flatten_tree, share_arrays, rebuild_tree): every numpy array reachable from
 the scene's dataclasses (SceneData, Shapes, Materials, Lights, any shape kind added later),
@@ -18,28 +25,57 @@ import hashlib
 import mmap
 import os
 import pickle
+import re
 import tempfile
+import time
+import weakref
 
 import numpy as np
+
+try:
+    import fcntl
+except ImportError:  # Windows: no flock; a killed owner's files stay (the temporary directory's cleanup)
+    fcntl = None
 
 ALIGN = 64  # bytes: every array starts on a cache line
 # Where an arena's file may lie, tried in order; the temporary directory comes last.
 SHARED_MEMORY_DIRECTORIES = ["/dev/shm"] if os.path.isdir("/dev/shm") else []
+DISK_RESERVE = 1 << 30  # bytes an arena on disk leaves free at least
+SWEEP_AGE = 60.0  # s: a younger unlocked file may be one whose owner is about to lock it
+PREFIX, SUFFIX = "raytrace-", ".arena"
+_OWNED_NAME = re.compile(r"raytrace-[0-9]+-[^/]*\.arena\Z")  # PREFIX, the owner's PID, mkstemp's letters
+_swept = []  # the directories this process has swept
+
+
+def directories():
+    """Where arenas' files may lie, in the order they are tried."""
+    return [*SHARED_MEMORY_DIRECTORIES, tempfile.gettempdir()]
+
+
+def _room(directory, size):
+    """Whether `directory` can take a file of `size` bytes (on disk: leaving half the free space)."""
+    try:
+        stat = os.statvfs(directory)
+    except (OSError, AttributeError):
+        return True  # no statvfs (Windows): posix_fallocate or the mapping itself decides
+    free = stat.f_bavail * stat.f_frsize
+    if directory in SHARED_MEMORY_DIRECTORIES:
+        return free >= size
+    return free - size >= max(DISK_RESERVE, free // 2)
 
 
 def _reserve(directory, size):
-    """A file of `size` bytes in `directory` whose pages are reserved, or None if there is no room."""
+    """(descriptor, path) of a new file of `size` bytes in `directory`, locked by this process
+    and its pages reserved, or None if there is no room."""
+    if not _room(directory, size):
+        return None
     try:
-        free = os.statvfs(directory)
-        if free.f_bavail * free.f_frsize < size:
-            return None
-    except (OSError, AttributeError):
-        pass  # no statvfs (Windows): posix_fallocate or the mapping itself decides
-    try:
-        descriptor, path = tempfile.mkstemp(prefix="raytrace-", suffix=".arena", dir=directory)
+        descriptor, path = tempfile.mkstemp(prefix=f"{PREFIX}{os.getpid()}-", suffix=SUFFIX, dir=directory)
     except OSError:
         return None
     try:
+        if fcntl is not None:
+            fcntl.flock(descriptor, fcntl.LOCK_EX | fcntl.LOCK_NB)
         if hasattr(os, "posix_fallocate"):
             os.posix_fallocate(descriptor, 0, size)
         else:
@@ -51,13 +87,66 @@ def _reserve(directory, size):
     return descriptor, path
 
 
+def _remove(path, descriptor):
+    """Remove an owned file's name, then let go of its lock."""
+    try:
+        os.unlink(path)
+    except OSError:
+        pass  # gone already; on Windows a mapped file cannot be removed
+    try:
+        os.close(descriptor)
+    except OSError:
+        pass
+
+
+def sweep(directory, now=None):
+    """Remove the arena files in `directory` that no living process holds (their owner was
+    killed before it could), leaving those younger than SWEEP_AGE; the names removed."""
+    if fcntl is None:
+        return []
+    now = time.time() if now is None else now
+    removed = []
+    try:
+        names = [n for n in os.listdir(directory) if _OWNED_NAME.match(n)]
+    except OSError:
+        return []
+    for name in names:
+        path = os.path.join(directory, name)
+        try:
+            descriptor = os.open(path, os.O_RDONLY)
+        except OSError:
+            continue
+        try:
+            status = os.fstat(descriptor)
+            if now - status.st_mtime < SWEEP_AGE:
+                continue
+            fcntl.flock(descriptor, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            if os.stat(path).st_ino == status.st_ino:
+                os.unlink(path)
+                removed.append(name)
+        except OSError:
+            pass  # locked: its owner lives; or gone meanwhile
+        finally:
+            os.close(descriptor)
+    return removed
+
+
+def _sweep_once():
+    for directory in directories():
+        if directory not in _swept:
+            _swept.append(directory)
+            sweep(directory)
+
+
 class Arena:
     """One shared mapping holding named arrays: layout[name] = (offset, shape, dtype, order)."""
 
-    def __init__(self, path, size, layout, mapping, owner):
+    def __init__(self, path, size, layout, mapping, descriptor=None):
         self.path, self.size, self.layout = path, size, layout
-        self.mapping, self.owner = mapping, owner
+        self.mapping, self.owner = mapping, descriptor is not None
         self.arrays = {name: self._view(name) for name in layout}
+        # The owner's: removes the name at unlink(), when collected, or at exit.
+        self._remove = weakref.finalize(self, _remove, path, descriptor) if self.owner else None
 
     @classmethod
     def create(cls, specs):
@@ -67,25 +156,27 @@ class Arena:
             layout[name] = (size, tuple(shape), np.dtype(dtype).str, order)
             size += -(-int(np.prod(shape, dtype=np.int64)) * np.dtype(dtype).itemsize // ALIGN) * ALIGN
         size = max(size, mmap.PAGESIZE)
-        for directory in [*SHARED_MEMORY_DIRECTORIES, tempfile.gettempdir()]:
+        _sweep_once()
+        for directory in directories():
             reserved = _reserve(directory, size)
             if reserved is not None:
                 break
         else:
-            raise MemoryError(f"no room for {size} bytes of shared memory")
+            raise MemoryError(f"no room for {size:,} bytes of memory shared with the workers")
         descriptor, path = reserved
         try:
             mapping = mmap.mmap(descriptor, size)
-        finally:
-            os.close(descriptor)
-        return cls(path, size, layout, mapping, owner=True)
+        except BaseException:
+            _remove(path, descriptor)
+            raise
+        return cls(path, size, layout, mapping, descriptor)
 
     @classmethod
     def attach(cls, path, size, layout):
         """The arena `path` as a worker sees it (its arrays read-write views)."""
         with open(path, "r+b") as file:
             mapping = mmap.mmap(file.fileno(), size)
-        return cls(path, size, layout, mapping, owner=False)
+        return cls(path, size, layout, mapping)
 
     def _view(self, name):
         offset, shape, dtype, order = self.layout[name]
@@ -97,10 +188,7 @@ class Arena:
         """Remove the file's name (the owner's, once every worker has mapped it); the memory stays
         while any array over it lives."""
         if self.owner and self.path is not None:
-            try:
-                os.unlink(self.path)
-            except OSError:
-                pass  # gone already; on Windows a mapped file cannot be removed (the next start sweeps it)
+            self._remove()
             self.path = None
 
 
