@@ -10,7 +10,7 @@ from contextlib import redirect_stdout
 import numpy as np
 
 from ..bridge.convert import note_subject, summarised_notes  # bpy-free
-from ..commands.outputs import JSON_FORMATS, write_text
+from ..outputs import JSON_FORMATS, write_text
 from .scenes import WEEKEND_SPAN
 
 # Runs of one measurement spreading wider than this (max / min) get a warning.

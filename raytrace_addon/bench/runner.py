@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..commands.outputs import atomic_output, write_text
+from ..outputs import atomic_output, write_text
 from ..core import Materials, SceneData, Settings, render
 from ..core.spheres import ROOT_METHODS
 from . import report
@@ -542,7 +542,7 @@ def write_outputs(results, out_dir, docs_dir=None, readme=None):
     """results.json, results.md and chart.png in out_dir; bench.md and bench.png in docs_dir;
     the summary section of the readme. Without matplotlib the tables are written all the
     same, without the chart, and one line says so. Every text is made before anything is
-    written; each file through commands.outputs (whole or not at all)."""
+    written; each file through raytrace_addon.outputs (whole or not at all)."""
     try:
         from .chart import write_chart
     except ImportError as error:

@@ -2,16 +2,16 @@
 one line on stderr and a non-zero exit, never a traceback.
 
 The helpers here are what the subcommands share: getting bpy, opening a .blend
-file and registering the add-on meanwhile; outputs.py checks and writes every
-output file.
+file and registering the add-on meanwhile; raytrace_addon/outputs.py (below both the
+commands and the benchmark, which writes through it too) checks and writes every output file.
 """
 
 import contextlib
 import os
 import sys
 
-from .outputs import (BLEND_FORMATS, JSON_FORMATS, CommandError, atomic_output, check_output,  # noqa: F401
-                      interrupts_deferred, write_text)
+from ..outputs import (BLEND_FORMATS, JSON_FORMATS, CommandError, atomic_output, check_output,  # noqa: F401
+                       interrupts_deferred, write_text)
 
 
 def require_bpy(purpose):

@@ -18,7 +18,7 @@ import stat
 import tempfile
 import threading
 
-from ..core.errors import UserError
+from .core.errors import UserError
 
 
 class CommandError(UserError):
