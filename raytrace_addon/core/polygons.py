@@ -66,9 +66,9 @@ def inside_outline(edges, x, y, winding=None):
         rows = np.flatnonzero(straddles)
         if len(rows) > DENSE * len(x):  # most points (a ground plane's side): no gathers
             with np.errstate(invalid="ignore"):
-                count += step * (straddles & (x < ax + (y - ay) * (bx - ax) / (by - ay)))
+                np.add(count, step, out=count, where=straddles & (x < ax + (y - ay) * (bx - ax) / (by - ay)))
             continue
-        count[rows] += step * (x[rows] < ax + (y[rows] - ay) * (bx - ax) / (by - ay))
+        count[rows[x[rows] < ax + (y[rows] - ay) * (bx - ax) / (by - ay)]] += step
     return count % 2 == 1 if winding is None else count != 0
 
 

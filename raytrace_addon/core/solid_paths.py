@@ -46,7 +46,7 @@ class _BlockOfRays(CameraRays):
     made: Rays = None
 
     def rays(self, index=None):
-        return self.made if index is None else self.made.subset(index)
+        return self.made if index is None else _subset(self.made, index)
 
 
 def _subset(rays, rows):
