@@ -529,11 +529,16 @@ def hidden_for_render(obj, visible_objects):
 def left_out_of_renders(instance, original, visible_objects):
     """Whether a render leaves out this instance of a viewport depsgraph (which holds more).
 
-    A plain object: by its own and its collections' render visibility. An instance:
-    by the instanced object's switch and by its instancer's visibility.
+    A plain object: by its own and its collections' render visibility; an instancer (vertices,
+    faces, particles) by its Show Instancer > Render switch; the child its parent puts on its
+    vertices or faces is drawn where it stands in the viewport only. An instance: by the instanced
+    object's switch and by its instancer's visibility.
     """
     if not instance.is_instance:
-        return hidden_for_render(original, visible_objects) is not None
+        parent = original.parent
+        return (hidden_for_render(original, visible_objects) is not None
+                or (original.is_instancer and not original.show_instancer_for_render)
+                or (parent is not None and parent.instance_type in ("VERTS", "FACES")))
     instancer = instance.parent
     if instancer is not None and hidden_for_render(instancer.original, visible_objects):
         return True

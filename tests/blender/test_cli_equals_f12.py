@@ -6,8 +6,8 @@ module, or a real blender -b), so the same numpy on both sides.
 
 The scenes: view layers (the first disabled; Render Single Layer), objects and collections hidden
 in the viewport, per-face and emptied materials, instances (a collection instance, linked
-duplicates), data linked from a library file, an animated frame, a view transform other than
-Standard with exposure, a modifier shown in renders only.
+duplicates, a vertex instancer not shown in renders), data linked from a library file, an animated
+frame, a view transform other than Standard with exposure, a modifier shown in renders only.
 
 The one exception is the README's: dither (Output > Post Processing) adds Blender's own noise to
 F12's 8-bit files and the command line adds none. The scenes here have dither 0; the last test
@@ -153,8 +153,20 @@ def render_only_modifier(scene, tmp_path):
     array.show_viewport = False  # rendered, not drawn: the viewport depsgraph has one sphere
 
 
+def instancer_not_rendered(scene, tmp_path):
+    """A triangle that puts copies of Small on its corners (Instancing > Vertices), itself unticked for
+    renders (Instancing > Show Instancer > Render): F12 draws the copies, not the triangle."""
+    mesh = bpy.data.meshes.new("Corners")
+    mesh.from_pydata([(-1.5, -1.0, 0.0), (1.5, -1.0, 0.0), (0.0, 1.5, 1.0)], [], [(0, 1, 2)])
+    holder = bpy.data.objects.new("Holder", mesh)
+    scene.collection.objects.link(holder)
+    holder.instance_type = "VERTS"
+    holder.show_instancer_for_render = False
+    bpy.data.objects["Small"].parent = holder
+
+
 SCENES = [view_layers, single_layer, hidden, materials, instances, linked, animation, view_transform,
-          render_only_modifier]
+          render_only_modifier, instancer_not_rendered]
 
 
 def build(tmp_path, make, dither=0.0):
