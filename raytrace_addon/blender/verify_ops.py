@@ -13,7 +13,7 @@ import traceback
 import bpy
 from bpy.props import IntProperty, StringProperty
 
-from . import images
+from . import images, status
 from ..core.errors import UserError, internal_error_message
 from .operators import scene_poll
 from .verify import IMAGE_NAME, verify_scene_steps
@@ -66,7 +66,8 @@ class RAYTRACE_OT_verify(bpy.types.Operator):
         self.timer = wm.event_timer_add(0.02, window=context.window)
         wm.progress_begin(0, PROGRESS_STEPS)
         wm.modal_handler_add(self)
-        context.workspace.status_text_set("Verify: starting (Esc to stop)")
+        self.stage = "starting"
+        self.show_progress(context, "Verify: starting (Esc to stop)")
         return {"RUNNING_MODAL"}
 
     def modal(self, context, event):
@@ -79,7 +80,7 @@ class RAYTRACE_OT_verify(bpy.types.Operator):
         deadline = time.perf_counter() + TICK_BUDGET
         try:
             while time.perf_counter() < deadline:
-                stage, done, total = next(self.verifying)
+                self.stage, done, total = next(self.verifying)
         except StopIteration as finished:
             self.end_modal(context)
             return self.finished(context, finished.value)
@@ -87,8 +88,13 @@ class RAYTRACE_OT_verify(bpy.types.Operator):
             self.end_modal(context)
             return self.failed(error)
         context.window_manager.progress_update(int(PROGRESS_STEPS * done / max(total, 1)))
-        context.workspace.status_text_set(f"Verify: {stage} {done:,} of {total:,} (Esc to stop)")
+        self.show_progress(context, f"Verify: {self.stage} {done:,} of {total:,} (Esc to stop)")
         return {"RUNNING_MODAL"}
+
+    def show_progress(self, context, text):
+        """The stage in the status bar of every window showing the workspace (as Render to Image's)."""
+        self.progress_text = text
+        status.show(context, text)
 
     def cancel(self, context):
         """Blender ends the modal run itself (a file is loaded, the window closes)."""
@@ -99,7 +105,7 @@ class RAYTRACE_OT_verify(bpy.types.Operator):
         wm = context.window_manager
         wm.event_timer_remove(self.timer)
         wm.progress_end()
-        context.workspace.status_text_set(None)
+        status.show(context, None)
 
     def failed(self, error):
         if isinstance(error, UserError):

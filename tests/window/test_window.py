@@ -165,11 +165,18 @@ def test_panels_pick_explain_and_render_to_image_as_a_user_sees_them(window_run)
 
 
 def test_verify_is_modal_and_esc_stops_it(window_run):
+    """At 1920 x 1080: stopped by Esc in its ray casts it writes nothing; run to its end it writes its
+    own image only (every other image's pixels as they were) and shows it; its progress was in the
+    main window's status bar (11_verify_running.png: the status bar's pixels equal those of the
+    operator's latest text set there)."""
     results, _ = window_run
     verify = step(results, "verify modal")
     assert verify["started"] == ["RUNNING_MODAL"]
     assert verify["image_after_esc"] is False  # stopped: nothing written
     assert verify["seconds"] is not None and verify["shown"]
+    assert verify["images_changed"] == [], verify
+    shown = verify["status_bar"]
+    assert shown["text"].startswith("Verify: primary rays ") and shown["pixels_differing"] == 0, shown
     # Its trace's tile pool lives inside one modal call: none of its threads between two calls.
     assert len(verify["tile_threads"]) >= 3 and not any(verify["tile_threads"]), verify["tile_threads"]
 
@@ -262,7 +269,41 @@ def test_callback_times_are_measured_and_esc_stops_the_modal_runs(window_run):
     assert "copy every PUBLISH_EVERY" in full
     assert len(full["stopped by Esc"]["esc_seconds"]) == 1, full
     verify = step(results, "verify callback times")
-    assert len(verify["stopped_by_esc"]["esc_seconds"]) == 1 and verify["to_its_end"]["calls"] > 3, verify
+    for run in (verify["stopped_by_esc"], verify["spheres_500"]):
+        assert len(run["esc_seconds"]) == 1 and len(run["esc_to_stopped"]) == 1, verify
+    assert verify["stopped_by_esc"]["reached_casts"] is not None and verify["spheres_500"]["reached_trace"] is not None
+    assert verify["to_its_end"]["calls"] > 3, verify
+    write_callback_log(full, verify)
+
+
+def write_callback_log(render, verify):
+    """The measured times, printed (pytest -s shows them) and kept in callback_times.log beside the
+    screenshots: per run the longest call and the calls over 0.1 s (wall; CPU beside), per Verify
+    stage, and the seconds from Esc to the operator's stop."""
+    import subprocess as sp
+
+    lines = [f"load average: {os.getloadavg()[0]:.1f} {os.getloadavg()[1]:.1f} {os.getloadavg()[2]:.1f}",
+             sp.run(["nproc"], capture_output=True, text=True).stdout.strip() + " cores"]
+    runs = {f"Render to Image 1920 x 1080, {label}": run for label, run in render.items()}
+    runs.update({"Verify 1920 x 1080, stopped by Esc in its casts": verify["stopped_by_esc"],
+                 f"Verify 1920 x 1080 to its end, {verify['to_its_end']['rays']:,} rays": verify["to_its_end"],
+                 "Verify invoked on 500 spheres, stopped by Esc": verify["spheres_500"]})
+    for label, run in runs.items():
+        longest = run["longest"]
+        lines.append(f"{label}: {run['calls']} calls, longest {longest[2]:.3f} s wall ({longest[1]}, "
+                     f"{longest[3]}), {run['over_0.1_s']} over 0.1 s; longest CPU {run['longest_cpu']:.3f} s; "
+                     f"invoke {run['invoke'] or 0:.3f} s")
+        if run.get("esc_to_stopped"):
+            lines.append(f"  Esc to stopped: {run['esc_to_stopped'][0]:.3f} s "
+                         f"(to the call that saw it {run['esc_seconds'][0]:.3f} s)")
+        for stage, seen in run.get("stages", {}).items():
+            if stage != "None":
+                lines.append(f"  {stage}: {seen['calls']} calls, longest {seen['longest']:.3f} s wall, "
+                             f"{seen['longest_cpu']:.3f} s CPU, {seen['over_0.1_s']} over 0.1 s")
+    text = "\n".join(lines) + "\n"
+    with open(os.path.join(SCREENSHOTS, "callback_times.log"), "w") as log:
+        log.write(text)
+    print(text)
 
 
 def test_the_construction_reads_at_the_default_view_and_leaves_the_camera_view_clear(window_run):

@@ -478,25 +478,32 @@ class CallbackTimes:
     while it runs): wraps the registered classes' methods for the rest of the session."""
 
     def __init__(self, *classes):
-        self.calls = []  # (class name, method, seconds, event type, seconds of this thread's CPU)
+        # (class name, method, seconds, event type, seconds of this thread's CPU, the operator's stage
+        # before the call: Verify's)
+        self.calls = []
         self.operator = None  # the last operator called
         self.esc_at = None
-        self.esc_seen = []
+        self.esc_seen = []  # seconds from Esc pressed to the call that sees it
+        self.esc_stopped = []  # seconds from Esc pressed to the end of that call (the operator stopped)
         for cls in classes:
             for name in ("invoke", "modal"):
                 setattr(cls, name, self.timed(cls.__name__, name, getattr(cls, name)))
 
     def timed(self, owner, method, inner):
         def call(op, context, event):
+            pressed = None
             if event.type == "ESC" and self.esc_at is not None:
-                self.esc_seen.append(time.perf_counter() - self.esc_at)
-                self.esc_at = None
+                pressed, self.esc_at = self.esc_at, None
+                self.esc_seen.append(time.perf_counter() - pressed)
             start, cpu = time.perf_counter(), time.thread_time()
-            self.operator = op
+            self.operator, stage = op, getattr(op, "stage", None)
             try:
                 return inner(op, context, event)
             finally:
-                self.calls.append((owner, method, time.perf_counter() - start, event.type, time.thread_time() - cpu))
+                end = time.perf_counter()
+                self.calls.append((owner, method, end - start, event.type, time.thread_time() - cpu, stage))
+                if pressed is not None:
+                    self.esc_stopped.append(end - pressed)
         return call
 
     def press_esc(self, window):
@@ -511,7 +518,25 @@ class CallbackTimes:
         return {"calls": len(calls), "longest": longest, "over_0.1_s": sum(c[2] > 0.1 for c in calls),
                 "invoke": max([c[2] for c in calls if c[1] == "invoke"], default=None),
                 "longest_cpu": max([c[4] for c in calls], default=None),
-                "over_0.1_s_cpu": sum(c[4] > 0.1 for c in calls)}
+                "over_0.1_s_cpu": sum(c[4] > 0.1 for c in calls), "stages": self.by_stage(calls)}
+
+    @staticmethod
+    def by_stage(calls):
+        """Per stage the call began in: calls, longest wall and CPU seconds, calls over 0.1 s wall."""
+        stages = {}
+        for _, _, wall, _, cpu, stage in calls:
+            seen = stages.setdefault(str(stage), {"calls": 0, "longest": 0.0, "longest_cpu": 0.0, "over_0.1_s": 0})
+            seen["calls"] += 1
+            seen["longest"], seen["longest_cpu"] = max(seen["longest"], wall), max(seen["longest_cpu"], cpu)
+            seen["over_0.1_s"] += wall > 0.1
+        return stages
+
+    def esc(self):
+        """The Esc measurements since the last call, then forgotten."""
+        found = {"esc_seconds": list(self.esc_seen), "esc_to_stopped": list(self.esc_stopped)}
+        self.esc_seen.clear()
+        self.esc_stopped.clear()
+        return found
 
 
 TIMES = None
@@ -557,8 +582,7 @@ def render_to_image_full_size(scene):
     yield 1.0
     times.press_esc(window)
     yield 0.5
-    runs["stopped by Esc"] = dict(esc_seconds=list(times.esc_seen), **times.since(mark))
-    times.esc_seen.clear()
+    runs["stopped by Esc"] = dict(**times.esc(), **times.since(mark))
     scene.render.resolution_x, scene.render.resolution_y = 960, 540
     record("render to image 1920 x 1080", runs=runs)
 
@@ -633,37 +657,127 @@ def sampled(alive):
 
 
 def verify_modal(scene):
-    """Verify in the window: modal with progress in the status bar; Esc stops it, writing nothing."""
+    """Verify in the window at the default 1920 x 1080, as a user starts it from the panel: every call
+    of its timed (CallbackTimes, by the stage it was in). Once stopped by Esc in its first ray casts,
+    after the workers' trace (nothing written); once to its end on a 40,000-ray sample (every pixel
+    with RAYTRACE_WINDOW_FULL_VERIFY=1: minutes); then invoked on a scene of 500 spheres and stopped.
+    The user's images stay as they were. The rendered viewport is off meanwhile (its passes at 1920 x
+    1080 would compete with the calls timed)."""
     from raytrace_addon.blender.verify import IMAGE_NAME
 
     window, properties = window_area("PROPERTIES")
     times = callback_times()
+    space = view3d()
+    shading, space.shading.type = space.shading.type, "SOLID"
     scene.raytrace.view_mode = "SHADED"
+    size = scene.render.resolution_x, scene.render.resolution_y
+    scene.render.resolution_x, scene.render.resolution_y = 1920, 1080
+    images_before = image_digests()
     mark = len(times.calls)
     with bpy.context.temp_override(window=window, area=properties):
         started = bpy.ops.raytrace.verify("INVOKE_DEFAULT")
-    yield 0.3
-    screenshot("11_verify_running.png")
+    casting = yield from wait_until(lambda: getattr(times.operator, "stage", None) == "primary rays", 300.0)
+    yield 0.5
+    status_check = verify_status_bar(window, times.operator)
     times.press_esc(window)
-    yield 0.3
-    stopped = dict(esc_seconds=list(times.esc_seen), **times.since(mark))
-    times.esc_seen.clear()
+    yield 0.5
+    stopped = dict(reached_casts=casting, **times.esc(), **times.since(mark))
     stopped_image = bpy.data.images.get(IMAGE_NAME) is not None
     mark = len(times.calls)
+    sample = {} if os.environ.get("RAYTRACE_WINDOW_FULL_VERIFY") else {"max_rays": 40_000}
     with bpy.context.temp_override(window=window, area=properties):
-        bpy.ops.raytrace.verify("INVOKE_DEFAULT", max_rays=40_000)  # to its end, on a sample: CI stays short
+        bpy.ops.raytrace.verify("INVOKE_DEFAULT", **sample)
     alive = []
-    took = yield from wait_until(lambda: sampled(alive) and bpy.data.images.get(IMAGE_NAME) is not None, 120.0)
-    record("verify callback times", stopped_by_esc=stopped, to_its_end=times.since(mark))
+    took = yield from wait_until(lambda: sampled(alive) and bpy.data.images.get(IMAGE_NAME) is not None, 1800.0)
     yield 0.5
+    to_its_end = dict(rays=sample.get("max_rays", 1920 * 1080), seconds=took, **times.since(mark))
+    images_after = image_digests()
     shown = [(w, a) for w in bpy.context.window_manager.windows for a in w.screen.areas
              if a.type == "IMAGE_EDITOR" and a.spaces.active.image is not None
              and a.spaces.active.image.name == IMAGE_NAME]
     if shown:
         screenshot_window(shown[0][0], "12_verify_image.png")
+    many = yield from verify_invoked_on_many_spheres(window, properties, times)
+    record("verify callback times", stopped_by_esc=stopped, to_its_end=to_its_end, spheres_500=many)
     record("verify modal", started=sorted(started), image_after_esc=stopped_image, seconds=took, tile_threads=alive,
-           shown=bool(shown))
+           shown=bool(shown), status_bar=status_check,
+           images_changed=sorted(name for name in images_before if images_after.get(name) != images_before[name]))
+    scene.render.resolution_x, scene.render.resolution_y = size
+    space.shading.type = shading
     yield from f12_error_paths(scene)
+
+
+def image_digests():
+    """Every image's size and a digest of its pixels (the user's images must stay as they are)."""
+    import hashlib
+
+    digests = {}
+    for image in bpy.data.images:
+        if image.type in ("RENDER_RESULT", "COMPOSITING") or not image.has_data:
+            continue
+        pixels = np.empty(len(image.pixels), dtype=np.float32)
+        image.pixels.foreach_get(pixels)
+        digests[image.name] = (tuple(image.size), hashlib.sha1(pixels.tobytes()).hexdigest())
+    return digests
+
+
+def verify_status_bar(window, operator):
+    """Verify's progress in the main window's status bar (10a's check: its pixels against the same
+    text set there by the test), kept as 11_verify_running.png."""
+    shown = status_bar_strip(window, "11_verify_running.png")
+    text = operator.progress_text
+    with bpy.context.temp_override(window=window):
+        bpy.context.workspace.status_text_set(text)
+    expected = status_bar_strip(window, "status_bar_reference.png", keep=False)
+    return {"text": text, "pixels_differing": int((shown != expected).any(axis=-1).sum())}
+
+
+def verify_invoked_on_many_spheres(window, properties, times, count=500):
+    """Verify invoked on a scene of `count` spheres (one UV sphere mesh, linked: 25 x 20 in the view)
+    at 1920 x 1080, stopped by Esc in its trace; its calls. The scene is removed after."""
+    before = window.scene
+    many = bpy.data.scenes.new(f"{count} spheres")
+    many.render.engine = "RAYTRACE_EUVW"
+    many.render.resolution_x, many.render.resolution_y = 1920, 1080
+    camera = bpy.data.objects.new("Camera", bpy.data.cameras.new("Camera"))
+    camera.location, camera.rotation_euler = (0.0, -14.0, 0.0), (math.radians(90.0), 0.0, 0.0)
+    many.collection.objects.link(camera)
+    many.camera = camera
+    light = bpy.data.objects.new("Light", bpy.data.lights.new("Light", "POINT"))
+    light.location = (4.0, -8.0, 6.0)
+    many.collection.objects.link(light)
+    mesh = bpy.data.meshes.new("Sphere")
+    import bmesh
+
+    shape = bmesh.new()
+    bmesh.ops.create_uvsphere(shape, u_segments=32, v_segments=16, radius=0.2)
+    shape.to_mesh(mesh)
+    shape.free()
+    made = [camera, light]
+    for k in range(count):
+        obj = bpy.data.objects.new(f"Sphere {k}", mesh)
+        obj.location = (-6.0 + 0.5 * (k % 25), 0.0, -4.75 + 0.5 * (k // 25))
+        many.collection.objects.link(obj)
+        made.append(obj)
+    window.scene = many
+    yield 0.5
+    mark = len(times.calls)
+    with bpy.context.temp_override(window=window, area=properties):
+        bpy.ops.raytrace.verify("INVOKE_DEFAULT")
+    traced = yield from wait_until(lambda: sum(c[5] == "our trace" for c in times.calls[mark:]) >= 3, 120.0)
+    times.press_esc(window)
+    yield 0.5
+    measured = dict(spheres=count, reached_trace=traced, **times.esc(), **times.since(mark))
+    window.scene = before
+    yield 0.3
+    bpy.data.scenes.remove(many)
+    camera_data, light_data = camera.data, light.data
+    for obj in made:
+        bpy.data.objects.remove(obj)
+    bpy.data.meshes.remove(mesh)
+    bpy.data.cameras.remove(camera_data)
+    bpy.data.lights.remove(light_data)
+    return measured
 
 
 def write_allowed():
