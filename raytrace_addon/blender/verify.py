@@ -11,6 +11,7 @@ rays are made into tuples in bulk before, and the hits classified with numpy aft
 
 import time
 from dataclasses import dataclass
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -122,6 +123,39 @@ OBJECT_CAST_CHUNK = 1_000
 # its own, so chunks give the report one pass would. At 1920x1080 with 500 spheres one pass took
 # 4.3 s (primary) and 17.5 s (shadows) for 2,073,600 rays (docs/verify.md, "In the window").
 CLASSIFY_CHUNK = 10_000
+# The chunks above are the most a step takes: each step of a stage takes as many rays as the last
+# step's time per ray gives in STEP_SECONDS (from FIRST_STEP rays, growing at most twice a step), so a
+# modal Verify hands the window back often whatever the scene costs a ray (10,000 rays beside a cube
+# took 0.24-0.32 s of CPU to classify, 1,000 object casts up to 0.084 s). None: the chunks, fixed.
+STEP_SECONDS = 0.02
+FIRST_STEP = 256
+
+
+class StepSize:
+    """How many items the next step of a stage takes (at most `most`)."""
+
+    def __init__(self, most, first=FIRST_STEP):
+        self.most = most
+        self.size = most if STEP_SECONDS is None else max(1, min(most, first))
+
+    def took(self, items, seconds):
+        """The last step did `items` in `seconds`."""
+        if STEP_SECONDS is not None and items:
+            fit = int(items * STEP_SECONDS / max(seconds, 1e-9))
+            self.size = max(1, min(self.most, 2 * self.size, fit))
+
+
+def chunk_steps(stage, total, most, work, first=FIRST_STEP):
+    """work(rows) for slices `rows` of range(total), sized by StepSize; yields (stage, items done,
+    total) after each."""
+    size, begin = StepSize(most, first), 0
+    while begin < total:
+        rows = slice(begin, min(begin + size.size, total))
+        start = time.perf_counter()
+        work(rows)
+        size.took(rows.stop - begin, time.perf_counter() - start)
+        yield stage, rows.stop, total
+        begin = rows.stop
 
 
 def finish(steps):
@@ -141,19 +175,19 @@ def cast_steps(scene, depsgraph, origins, directions, distances, stage="rays", c
     o_list = np.ascontiguousarray(origins, dtype=np.float64)
     d_list = np.ascontiguousarray(directions, dtype=np.float64)
     t_list = np.minimum(np.asarray(distances, dtype=np.float64), FLT_MAX)
-    hits, seconds, total = [], 0.0, len(o_list)
-    chunk = CAST_CHUNK if caster is None else OBJECT_CAST_CHUNK
-    for begin in range(0, total, chunk):
-        end = min(begin + chunk, total)
+    hits, seconds = [], [0.0]
+
+    def casts(rows):
         start = time.perf_counter()
         if caster is not None:
-            hits += caster.cast(o_list[begin:end], d_list[begin:end], t_list[begin:end])
+            hits.extend(caster.cast(o_list[rows], d_list[rows], t_list[rows]))
         else:
-            hits += [ray_cast(depsgraph, o, d, distance=t) for o, d, t in zip(
-                o_list[begin:end].tolist(), d_list[begin:end].tolist(), t_list[begin:end].tolist())]
-        seconds += time.perf_counter() - start
-        yield stage, end, total
-    return hits, seconds
+            hits.extend(ray_cast(depsgraph, o, d, distance=t) for o, d, t in zip(
+                o_list[rows].tolist(), d_list[rows].tolist(), t_list[rows].tolist()))
+        seconds[0] += time.perf_counter() - start
+
+    yield from chunk_steps(stage, len(o_list), CAST_CHUNK if caster is None else OBJECT_CAST_CHUNK, casts)
+    return hits, seconds[0]
 
 
 def cast(scene, depsgraph, origins, directions, distances):
@@ -212,13 +246,29 @@ def map_hits(hits, model, skipped_names):
     return out
 
 
-def write_error_image(report, name=IMAGE_NAME):
-    """The float image `name` showing error_image_rgba(report); only that image is touched."""
+def write_error_image(report, name=IMAGE_NAME, rgba=None):
+    """The float image `name` showing error_image_rgba(report) (rgba: that picture, made already); only
+    that image is touched."""
     from .images import write_image
 
-    image = write_image(name, error_image_rgba(report))
+    image = write_image(name, error_image_rgba(report) if rgba is None else rgba)
     report.image_name = image.name
     return image
+
+
+def _image_steps(report, name):
+    """write_error_image step by step: the picture a band of rows a step, then the copy into Blender
+    (one call: Image.pixels takes no band), in a step of its own."""
+    rgba = np.empty((report.ny, report.nx, 4), dtype=np.float32)
+
+    def colour(rows):
+        rgba[rows] = error_image_rgba(SimpleNamespace(
+            nx=report.nx, ny=rows.stop - rows.start, primary_class=report.primary_class[rows],
+            shadow_class=report.shadow_class[rows], fraction=report.fraction[rows]))
+
+    yield from chunk_steps("picture rows", report.ny, report.ny, colour, first=16)
+    write_error_image(report, name, rgba)
+    yield "picture rows", report.ny, report.ny
 
 
 def blender_camera_rays(scene, depsgraph, pixels, nx, ny):
@@ -286,14 +336,16 @@ def check_shadows_steps(scene, depsgraph, reading, settings, model, checked, ski
     for light in range(len(data.lights)):
         if not data.lights.casts_shadow[light]:
             continue  # the light's shadow switch is off: our tracer casts no shadow rays for it
-        for begin in range(0, len(hit), CLASSIFY_CHUNK):
-            rows = hit[begin:begin + CLASSIFY_CHUNK]
+        size, begin = StepSize(CLASSIFY_CHUNK), 0
+        while begin < len(hit):
+            rows = hit[begin:begin + size.size]
             pix, cls, spent = yield from _rescaled(
                 _light_shadow_steps(scene, depsgraph, settings, model, checked, rows, data.lights, light, spheres,
-                                    skipped_names, solid_check, caster), begin, len(rows), len(hit))
+                                    skipped_names, solid_check, caster, size), begin, len(rows), len(hit))
             seconds += spent
             all_pix.append(pix)
             all_cls.append(cls)
+            begin += len(rows)
     if not all_pix:
         return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int8), seconds
     return np.concatenate(all_pix), np.concatenate(all_cls), seconds
@@ -311,9 +363,11 @@ def _rescaled(steps, done, size, total):
 
 
 def _light_shadow_steps(scene, depsgraph, settings, model, checked, rows, lights, light, spheres, skipped_names,
-                        solid_check, caster):
+                        solid_check, caster, size):
     """The shadow rays of the hit pixels `rows` (indices into checked) towards one light: ours, Blender's
-    casts (yielding their progress) and the class of each; returns (pixels, classes, seconds in casts)."""
+    casts and the class of each, a step each (yielding progress; size: the StepSize of `rows`, told the
+    longer of the set-up and the classification); returns (pixels, classes, seconds in casts)."""
+    start = time.perf_counter()
     k = checked.object_index[rows]
     p, n_out, d = checked.position[rows], checked.normal[rows], checked.direction[rows]
     n = np.where((np.einsum("ij,ij->i", n_out, d) < 0)[:, None], n_out, -n_out)
@@ -328,8 +382,10 @@ def _light_shadow_steps(scene, depsgraph, settings, model, checked, rows, lights
     if solid_check is not None:
         ours = solid_check.every_caster.occluded(rays, skip)
     q, shift, leaving = solid_shadow_origins(model, solid_check, k[lit], p[lit], n[lit], n_out[lit], l_lit)
-    hits, seconds = yield from cast_steps(scene, depsgraph, q, l_lit, distance[lit], f"shadow rays, light {light}",
-                                          caster)
+    stage, set_up = f"shadow rays, light {light}", time.perf_counter() - start
+    yield stage, 0, len(lit)
+    hits, seconds = yield from cast_steps(scene, depsgraph, q, l_lit, distance[lit], stage, caster)
+    start = time.perf_counter()
     bl = map_hits(hits, model, skipped_names)
     blender_blocked = bl.shape != BLENDER_MISS
     cls = np.full(len(lit), AGREE, dtype=np.int8)
@@ -344,6 +400,8 @@ def _light_shadow_steps(scene, depsgraph, settings, model, checked, rows, lights
     if len(differ):
         cls[differ] = shadow_classes(model, p[lit][differ], l_lit[differ], rays, skip, differ, bl, ours,
                                      k[lit][differ], shift[differ], leaving[differ])
+    size.took(len(rows), max(set_up, time.perf_counter() - start))
+    yield stage, len(lit), len(lit)
     return checked.pixels[rows][lit], cls, seconds
 
 
@@ -372,8 +430,7 @@ def verify_pixels_steps(checked, reading, nx, ny, scene, depsgraph, settings=Non
     model = shape_model(reading, depsgraph)
     skipped_names = {name for name, _ in reading.skipped}
     pixels, o, d = checked.pixels, checked.origin, checked.direction
-    o_bl, d_bl, t_min, t_max, frame_width = blender_camera_rays(scene, depsgraph, pixels, nx, ny)
-    camera_ok = camera_agrees(o, d, o_bl, d_bl, frame_width)
+    t_min, t_max, camera_ok = yield from _camera_steps(scene, depsgraph, checked, nx, ny)
     caster = ObjectCaster.of(depsgraph)
     hits, seconds = yield from cast_steps(scene, depsgraph, o + t_min[:, None] * d, d, t_max - t_min, "primary rays",
                                           caster)
@@ -435,8 +492,23 @@ def verify_scene_steps(scene=None, depsgraph=None, max_rays=None, image_name=IMA
     report.time_ours = seconds
     report.rays_ours = len(checked) if len(checked) < nx * ny else nx * ny * chosen.samples ** 2
     if image_name:
-        write_error_image(report, image_name)
+        yield from _image_steps(report, image_name)
     return report
+
+
+def _camera_steps(scene, depsgraph, checked, nx, ny):
+    """Blender's camera rays through the checked pixels, and whether ours are the same, a chunk a step;
+    returns (t_min, t_max, agrees) of blender_camera_rays and camera_agrees."""
+    n = len(checked)
+    t_min, t_max, agrees = np.empty(n), np.empty(n), np.empty(n, dtype=bool)
+
+    def camera(rows):
+        o_bl, d_bl, t_min[rows], t_max[rows], frame_width = blender_camera_rays(
+            scene, depsgraph, checked.pixels[rows], nx, ny)
+        agrees[rows] = camera_agrees(checked.origin[rows], checked.direction[rows], o_bl, d_bl, frame_width)
+
+    yield from chunk_steps("Blender's camera rays", n, CLASSIFY_CHUNK, camera)
+    return t_min, t_max, agrees
 
 
 def _primary_classes_steps(model, solid_check, checked, t_min, t_max, hits, skipped_names):
@@ -445,14 +517,15 @@ def _primary_classes_steps(model, solid_check, checked, t_min, t_max, hits, skip
     n = len(checked)
     cls, fraction, unknown = np.empty(n, dtype=np.int8), np.empty(n), set()
     o, d = checked.origin, checked.direction
-    for begin in range(0, n, CLASSIFY_CHUNK):
-        rows = slice(begin, min(begin + CLASSIFY_CHUNK, n))
+
+    def classify(rows):
         bl = map_hits(hits[rows], model, skipped_names)
         cls[rows], fraction[rows] = check_primary_with_solids(
             model, solid_check, o[rows], d[rows], t_min[rows], t_max[rows], checked.object_index[rows],
             checked.distance[rows], checked.normal[rows], bl)
-        unknown |= bl.unknown_objects  # after the solids' remap, which takes theirs out
-        yield "classifying primary rays", rows.stop, n
+        unknown.update(bl.unknown_objects)  # after the solids' remap, which takes theirs out
+
+    yield from chunk_steps("classifying primary rays", n, CLASSIFY_CHUNK, classify)
     return cls, fraction, unknown
 
 

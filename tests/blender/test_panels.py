@@ -53,11 +53,19 @@ def test_verify_goes_step_by_step_and_a_stopped_run_writes_nothing(monkeypatch):
     scene = new_scene(40, 30)
     # Our trace goes tile by tile too: 40 x 30 in tiles of 16 is 3 x 2 tiles.
     steps = verify.verify_scene_steps(scene, image_name="Stepped", tile_size=16, processes=False)
-    stages = [next(steps) for _ in range(8)]
-    assert stages[:7] == [("our trace", done, 6) for done in range(7)] and stages[7][0] == "primary rays", stages
+    stages = [next(steps) for _ in range(7)]
+    assert stages == [("our trace", done, 6) for done in range(7)], stages
+    # Then Blender's camera rays of the 1,200 pixels, in steps sized by their time, then its casts.
+    while stages[-1][0] != "primary rays" and len(stages) < 7 + 1200:
+        stages.append(next(steps))
+    camera = stages[7:-1]
+    assert camera and all(stage == "Blender's camera rays" for stage, _, _ in camera), stages
+    assert camera[-1][1:] == (1200, 1200), stages
     steps.close()  # Esc
     assert "Stepped" not in bpy.data.images
-    # Progress every 300 rays, whether the rays go to scene.ray_cast or to each object's own.
+    # Progress every 300 rays, whether the rays go to scene.ray_cast or to each object's own (the
+    # chunks fixed: not sized by each step's time).
+    monkeypatch.setattr(verify, "STEP_SECONDS", None)
     monkeypatch.setattr(verify, "CAST_CHUNK", 300)
     monkeypatch.setattr(verify, "OBJECT_CAST_CHUNK", 300)
     seen, report = run_steps(verify.verify_scene_steps(scene, image_name="Stepped"))

@@ -120,6 +120,7 @@ def test_classes_in_chunks_are_the_classes_in_one_pass(empty_scene, monkeypatch)
     one_pass = verify_scene(scene, depsgraph, image_name=None)
     assert verify.CLASSIFY_CHUNK >= 64 * 48
     monkeypatch.setattr(verify, "CLASSIFY_CHUNK", 7)
+    monkeypatch.setattr(verify, "STEP_SECONDS", None)  # the chunks fixed: not sized by each step's time
     seen, chunked = run_steps(verify.verify_scene_steps(scene, depsgraph, image_name=None, stepped=False))
     classified = [done for stage, done, _ in seen if stage == "classifying primary rays"]
     assert classified == list(range(7, 64 * 48, 7)) + [64 * 48]
@@ -129,3 +130,28 @@ def test_classes_in_chunks_are_the_classes_in_one_pass(empty_scene, monkeypatch)
         np.testing.assert_array_equal(getattr(chunked, name), getattr(one_pass, name), err_msg=name)
     assert chunked.primary_counts == one_pass.primary_counts and chunked.shadow_counts == one_pass.shadow_counts
     assert chunked.unknown_objects == one_pass.unknown_objects and chunked.shadow_rays == one_pass.shadow_rays > 0
+
+
+def test_a_stage_sizes_its_steps_by_the_last_steps_time(monkeypatch):
+    """Each step takes the rays the last step's time per ray gives in STEP_SECONDS, at most twice the
+    last step's and the stage's chunk; the steps cover every ray once, in order."""
+    from raytrace_addon.blender import verify
+
+    monkeypatch.setattr(verify, "STEP_SECONDS", 0.02)
+    size = verify.StepSize(10_000, first=256)
+    assert size.size == 256
+    size.took(256, 0.001)  # 0.02 s would do 5,120: twice the last at most
+    assert size.size == 512
+    size.took(512, 0.1)  # five times too long: a fifth
+    assert size.size == 102
+    size.took(102, 0.0)
+    assert size.size == 204
+    for _ in range(10):
+        size.took(size.size, 1e-6)
+    assert size.size == 10_000
+    size.took(10_000, 1e3)
+    assert size.size == 1
+    covered = []
+    steps = list(verify.chunk_steps("stage", 1_000, 300, lambda rows: covered.extend(range(1_000)[rows]), first=7))
+    assert covered == list(range(1_000)) and steps[-1] == ("stage", 1_000, 1_000) and steps[0][1] == 7
+    assert all(b - a <= 300 for (_, a, _), (_, b, _) in zip(steps, steps[1:]))
