@@ -233,6 +233,41 @@ def test_cancelling_stops_within_a_tile_per_worker_and_the_next_render_is_whole(
          traced(camera, scene, Settings(processes=False, threads=1), ()))
 
 
+def test_a_film_is_kept_for_the_next_render_once_no_result_holds_it():
+    """The pool keeps a film's file for the next render of its size and passes: not while any view
+    of the last result lives, and a film used again holds its fill values wherever no tile was traced."""
+    camera, scene = demo_camera(96, 54), demo_scene()
+    settings, outputs = Settings(threads=2, tile_size=4), ("distance",)
+    here = traced(camera, scene, Settings(processes=False, threads=1), outputs)
+    first = TileTracer(camera, scene, settings, outputs)
+    kept = first.film_arena
+    for _ in first.run():
+        pass
+    corner = first.result.rgba[:4, :4][::2]  # a view of a view keeps the film in use
+    del first
+    gc.collect()
+    second = TileTracer(camera, scene, settings, outputs)
+    assert second.film_arena is not kept
+    for _ in second.run():
+        pass
+    same(second.result, here)
+    del corner
+    gc.collect()
+    third = TileTracer(camera, scene, settings, outputs)  # second's result still held
+    assert third.film_arena is kept
+    collected = third.step(timeout=None)
+    third.cancel()
+    rgba, distance = third.result.rgba, third.result.distance
+    touched = [t for t in third.tiles if (rgba[t.j0:t.j1, t.i0:t.i1, 3] == 1).all()]
+    untouched = [t for t in third.tiles if (rgba[t.j0:t.j1, t.i0:t.i1] == 0).all()
+                 and np.isposinf(distance[t.j0:t.j1, t.i0:t.i1]).all()]
+    assert len(touched) + len(untouched) == len(third.tiles)
+    assert all(t in touched for t in collected) and len(touched) <= len(collected) + 2 * pool.DEPTH
+    del third, rgba, distance
+    gc.collect()
+    same(traced(camera, scene, settings, outputs), here)
+
+
 def test_a_killed_worker_is_a_clear_error_and_the_next_render_starts_new_workers():
     camera, scene = demo_camera(96, 54), demo_scene()
     tracer = TileTracer(camera, scene, Settings(threads=2, tile_size=4))

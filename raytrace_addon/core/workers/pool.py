@@ -16,12 +16,16 @@ A worker that dies mid-render ends the render with WorkerDied; the next render s
 """
 
 import atexit
+import os
 import pickle
 import signal
 import struct
 import threading
 import time
+import weakref
 from collections import deque
+
+import numpy as np
 
 from ..errors import UserError
 from . import arena as shared
@@ -34,6 +38,11 @@ WORKER_IDLE_SECONDS = IDLE_SECONDS + 30.0  # later than the parent's, so it neve
 DEPTH = 1  # tiles a worker holds: the one it traces (a waiting one would be given before the parent knows who finishes first)
 TILE = struct.Struct("<ciiiiii")  # b"T", job, tile index, i0, i1, j0, j1
 REPLY = struct.Struct("<cii")  # b"D" (done) or b"S" (skipped: its job was cancelled), job, tile index
+# A film's arena up to KEEP_FILM_BYTES is kept for the next render of the same size and passes (a
+# 1920x1080 colour film is 33 MB): creating one costs the parent posix_fallocate's zeroing, and every
+# worker its mapping and a page fault a page (numbers in docs/speed.md, "The pool").
+KEEP_FILM_BYTES = 64 << 20
+KEPT_FILMS = 2  # the F12 size and the viewport's, say
 PACKAGE = __name__.rsplit(".core.", 1)[0]
 ENTRY = "core.workers.worker"
 
@@ -44,6 +53,7 @@ _lock = threading.Lock()  # F12 (Blender's render thread) and the window may bot
 _idle = []  # pools not in use, most recently used last
 _every = []  # every open pool, in use or not (closed at exit)
 _unavailable = []  # why no interpreter passed, once found (until close_all)
+_films = []  # FilmArenas kept between renders, most recently used first
 
 
 class WorkerDied(UserError):
@@ -142,7 +152,12 @@ class Pool:
         for launch in self.launches:
             launch.close()
         self.launches = []
+        farewell = pickle.dumps(("close",))
         for child in self.children:
+            try:
+                child.channel.send_bytes(farewell)  # so it leaves the files' names to us
+            except OSError:
+                pass
             child.channel.close()
         for child in self.children:
             child.close()
@@ -223,7 +238,6 @@ class PoolJob:
         self.film_arena = tracer.film_arena
         self.queue = deque(range(len(self.tiles)))
         self.remaining = len(self.tiles)
-        self.attached = 0
         self.open = True
         self.id = 0
         self.count = int(tracer.settings.threads)
@@ -234,7 +248,7 @@ class PoolJob:
             pool.share_scene(tracer.scene)
             pool.jobs += 1
             self.id = pool.jobs
-            f = self.film_arena
+            f = self.film_arena.arena
             self.message = pickle.dumps(("job", self.id, tracer.camera, tracer.settings, tracer.film.outputs,
                                          tracer.film.encoding, tracer.tile_size, f.path, f.size, f.layout),
                                         protocol=pickle.HIGHEST_PROTOCOL)
@@ -308,11 +322,7 @@ class PoolJob:
             return []  # a cancelled render's tile
         if kind == b"D":
             return [reply[2]]
-        if kind == "attached":
-            self.attached += 1
-            if self.attached == self.count:
-                self.film_arena.unlink()  # every worker of this render has mapped it
-        elif kind == "error":
+        if kind == "error":
             _, _, user, message, trace = reply
             raise UserError(message) if user else WorkerFailed(f"{message}\n(in a worker process)\n{trace}")
         return []
@@ -334,7 +344,10 @@ class PoolJob:
         except WorkerDied:
             pass  # the pool is closed; the next render starts another
         finally:
-            self.film_arena.unlink()
+            if pool.broken or any(child.in_hand for child in self.children):
+                self.film_arena.unlink()  # a worker may still write a tile into it
+            else:
+                keep_film(self.film_arena)  # its file stays named: a worker that joins later maps it
             release(pool)
 
 
@@ -343,18 +356,91 @@ def unavailable():
     return _unavailable[0] if _unavailable else None
 
 
+class FilmArena:
+    """A film's arena and whether a render's film still uses it: its buffers are handed out as new
+    views of the mapping each render (views()), so once every array over them (the RenderResult's,
+    and any view a caller took of them) is gone, the arena may hold the next render's film."""
+
+    def __init__(self, specs):
+        self.arena = shared.Arena.create(specs)
+        self.specs = specs
+        self.inode = os.stat(self.arena.path).st_ino
+        self._views = []  # weak references to the arrays that own the last render's views
+
+    @property
+    def path(self):
+        return self.arena.path
+
+    def unlink(self):
+        self.arena.unlink()
+
+    @property
+    def named(self):
+        """Its file's name is still its own (a worker that joins a render maps it by name)."""
+        try:
+            return self.path is not None and os.stat(self.path).st_ino == self.inode
+        except OSError:
+            return False
+
+    @property
+    def free(self):
+        """No array over the last render's views lives (a view's base is the array over the mapping
+        that every view of it, and every view of those, keeps alive)."""
+        return not any(view() is not None for view in self._views)
+
+    def views(self, buffers):
+        """New views of the arena, each holding its buffer's fill value."""
+        arrays = {}
+        for name, (_, _, fill) in buffers.items():
+            view = self.arena._view(name)
+            arrays[name] = view
+            if fill != 0 or self._views:  # a new file's pages are zero; a kept one holds the last film
+                view[...] = fill
+        self._views = [weakref.ref(view.base if isinstance(view.base, np.ndarray) else view)
+                       for view in arrays.values()]
+        return arrays
+
+
 def film_arena(buffers):
-    """An arena for a film's buffers (film.film_buffers), each holding its fill value."""
-    arena = shared.Arena.create({name: (shape, dtype, "C") for name, (shape, dtype, _) in buffers.items()})
-    for name, (_, _, fill) in buffers.items():
-        if fill != 0:  # the file's pages are zero already
-            arena.arrays[name][...] = fill
-    return arena
+    """A FilmArena for a film's buffers (film.film_buffers), each holding its fill value, and
+    `handout`, the views to hand the Film: the kept arena of the same buffers no film uses any more
+    (its file still named, so every worker of the pool may map it), else a new one."""
+    specs = {name: (shape, dtype, "C") for name, (shape, dtype, _) in buffers.items()}
+    with _lock:
+        kept = next((f for f in _films if f.specs == specs and f.free and f.named), None)
+        if kept is not None:
+            _films.remove(kept)
+    film = kept or FilmArena(specs)
+    film.handout = film.views(buffers)  # arena_allocator's, once each: the arena holds no view itself
+    return film
 
 
-def arena_allocator(arena):
-    """A Film allocator handing out the arena's buffers."""
-    return lambda name, shape, dtype, fill: arena.arrays[name]
+def keep_film(film):
+    """`film` (a FilmArena whose render is over) kept for a next render of its buffers, if it is small
+    enough; the oldest kept beyond KEPT_FILMS go (their files' names removed)."""
+    if film.arena.size > KEEP_FILM_BYTES or film.path is None:
+        film.unlink()
+        return
+    with _lock:
+        _films.insert(0, film)
+        dropped = _films[KEPT_FILMS:]
+        del _films[KEPT_FILMS:]
+    for old in dropped:
+        old.unlink()
+
+
+def drop_films():
+    """Every kept film let go (their files' names removed; the memory goes with the last view)."""
+    with _lock:
+        dropped = list(_films)
+        _films.clear()
+    for film in dropped:
+        film.unlink()
+
+
+def arena_allocator(film):
+    """A Film allocator handing out film_arena's views."""
+    return lambda name, shape, dtype, fill: film.handout.pop(name)
 
 
 def acquire(count):
@@ -413,6 +499,9 @@ def close_idle():
     with _lock:
         for pool in [p for p in _idle if p.idle_for() > IDLE_SECONDS]:
             _close(pool)
+        idle = not _every
+    if idle:
+        drop_films()
 
 
 def close_all():
@@ -425,6 +514,7 @@ def close_all():
             else:
                 pool.broken = True  # release() closes it
         _unavailable.clear()
+    drop_films()
 
 
 atexit.register(close_all)

@@ -47,6 +47,7 @@ class Worker:
         self.job, self.film_arena, self.renderer = 0, None, None
         self.aggregates = {}  # (scene key, method, dtype): the aggregate, kept across renders of one scene
         self.cancelled = 0
+        self.closed = False
         self.mapped = {}  # path: inode, of the shared files mapped
 
     def loads(self, frame):
@@ -62,6 +63,8 @@ class Worker:
             while wait_readable([self.channel], 0):
                 pending.append(self.read())
             message = pending.popleft()
+            if message[0] == "close":
+                return
             if message[0] == b"T":
                 self.tile(*message[1:])
             else:
@@ -73,6 +76,8 @@ class Worker:
         message = TILE.unpack(frame) if frame[:1] == b"T" else self.loads(frame)
         if message[0] == "cancel":
             self.cancelled = max(self.cancelled, message[1])
+        elif message[0] == "close":
+            self.closed = True
         return message
 
     def map(self, path, size, layout):
@@ -82,6 +87,14 @@ class Worker:
         except OSError:
             pass
         return arena
+
+    def holds(self, arena, path):
+        """Whether `arena` is the mapping of the file `path` names now (the parent keeps a film's file
+        for the next render of its size: its pages stay mapped here, no fault per page)."""
+        try:
+            return arena is not None and arena.path == path and os.stat(path).st_ino == self.mapped.get(path)
+        except OSError:
+            return False
 
     def on_ping(self):
         names = THREAD_VARIABLES + tuple(KEEP_MEMORY)
@@ -104,7 +117,9 @@ class Worker:
     def on_job(self, job, camera, settings, outputs, encoding, tile_size, path, size, layout):
         self.job, self.renderer = job, None
         try:
-            self.film_arena = self.map(path, size, layout)
+            if not self.holds(self.film_arena, path):
+                self.film_arena = None  # the last film's mapping goes before the next is made
+                self.film_arena = self.map(path, size, layout)
         except FileNotFoundError:
             return  # the render was over (its film let go) before this worker came to it
         try:
@@ -137,7 +152,10 @@ class Worker:
         self.channel.send(("error", job, isinstance(error, UserError), str(error), trace))
 
     def forget_files(self):
-        """Remove the shared files' names the parent left (it died before every worker had mapped them)."""
+        """Remove the shared files' names the parent left: it died (end of file with no "close" first)
+        before it could. A parent that closed us removes its own, and may keep some for its next pool."""
+        if self.closed:
+            return
         for path, inode in self.mapped.items():
             try:
                 if os.stat(path).st_ino == inode:
