@@ -5,16 +5,22 @@ Every benchmark family's core render traced four ways side by side, in interleav
 full benchmark's sizes (1920x1080, One Weekend 1200x675) unless --size says otherwise. Then what
 the pool costs: the first render with a new pool against a warm one (One Weekend, and a render of
 16 x 9 pixels), and the parent's own CPU time during a render (the serial part the workers cannot
-share), with Amdahl's prediction from it.
+share), with Amdahl's prediction from it. Last, what the machine itself allows: One Weekend's
+1-thread render in two independent processes at once against one alone (--solo runs one such
+process), whose ratio bounds every 2-worker ratio above (cores that slow each other down, as two
+virtual CPUs on one physical core do, give less than 2x whatever the pool does).
 No Blender: the scenes as bench.scenes builds them, read_scene not included (the Blender
 benchmark, `python -m raytrace_addon bench`, times the families end to end). Prints the machine's
 load average at the start and the end: on a shared machine only the side-by-side ratios count.
 """
 
 import argparse
+import json
 import os
 import platform
 import statistics
+import subprocess
+import sys
 import time
 
 from ..core import Settings, render
@@ -76,6 +82,38 @@ def pool_costs(rounds):
     return weekend, tiny, here
 
 
+def solo(spec, rounds, start):
+    """`rounds` 1-thread renders of `spec` in this process from wall-clock time `start` on (a warm-up
+    before it): [(wall s, CPU s)] of each."""
+    bench = bench_scene(*spec)
+    settings = WAYS["1 thread"]
+    render(bench.camera, bench.data, settings)
+    while time.time() < start:
+        time.sleep(0.001)
+    return [timed_render(bench.camera, bench.data, settings) for _ in range(rounds)]
+
+
+def _solo_processes(spec, count, rounds):
+    """Each of `count` processes' solo() times, the processes started together."""
+    start = time.time() + 3.0  # after every process has imported numpy and warmed up
+    package_parent = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    command = [sys.executable, "-m", __name__, "--solo", str(start), str(rounds), *map(str, spec)]
+    processes = [subprocess.Popen(command, stdout=subprocess.PIPE, cwd=package_parent, text=True)
+                 for _ in range(count)]
+    return [json.loads(process.communicate()[0]) for process in processes]
+
+
+def machine_pair(spec, rounds):
+    """Medians of spec's 1-thread render alone and in two processes at once (wall s, CPU s), alone and
+    paired in turn: how much a second busy core slows each one down."""
+    alone, paired = [], []
+    for _ in range(rounds):
+        alone += _solo_processes(spec, 1, 2)[0]
+        for times in _solo_processes(spec, 2, 2):
+            paired += times
+    return tuple(tuple(statistics.median(t[k] for t in times) for k in (0, 1)) for times in (alone, paired))
+
+
 def amdahl(serial, cores):
     return 1.0 / (serial + (1.0 - serial) / cores)
 
@@ -85,7 +123,13 @@ def main(argv=None):
     parser.add_argument("--size", type=int, nargs=2, metavar=("NX", "NY"), help="every family at this size")
     parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--only", nargs="*", help="families to time, e.g. volume_lit")
+    parser.add_argument("--solo", nargs=6, metavar=("START", "ROUNDS", "FAMILY", "N", "NX", "NY"),
+                        help=argparse.SUPPRESS)  # one process of machine_pair's
     args = parser.parse_args(argv)
+    if args.solo:
+        start, rounds, family, n, nx, ny = args.solo
+        print(json.dumps(solo((family, int(n), int(nx), int(ny)), int(rounds), float(start))))
+        return 0
     print(f"{platform.node()}: {os.cpu_count()} cores, {platform.processor() or platform.machine()}; "
           f"medians of {args.rounds} interleaved rounds; load average {os.getloadavg()[0]:.2f} at start")
     print(f"{'scene':<24} {'1 worker':>9} {'2 workers':>9} {'2/1':>6} {'1 thread':>9} {'2 threads':>9} {'2/1':>6} "
@@ -102,6 +146,10 @@ def main(argv=None):
     print(f"pool: One Weekend {WEEKEND_SCENE[2]}x{WEEKEND_SCENE[3]}, 2 workers: first render with a new pool "
           f"{first:.3f} s, warm {warm:.3f} s (+{first - warm:.3f} s); 16x9: first {tiny_first:.3f} s, "
           f"warm {tiny_warm:.4f} s, in this process {here:.4f} s")
+    (alone, alone_cpu), (paired, paired_cpu) = machine_pair(WEEKEND_SCENE, args.rounds)
+    print(f"machine: One Weekend's 1-thread render alone {alone:.3f} s ({alone_cpu:.3f} s CPU), two at once in "
+          f"two processes {paired:.3f} s each ({paired_cpu:.3f} s CPU): at most {2 * alone / paired:.2f}x from "
+          f"2 workers here")
     print(f"load average {os.getloadavg()[0]:.2f} at the end")
     pool.close_all()
     return 0
