@@ -7,7 +7,8 @@ update_render_passes() and render() on the render job's thread. Entered while th
 inside a Python draw() that has let the GIL go (a sleep, or a loop longer than Python's switch
 interval), they save "forbidden", and, returning after that draw has ended, restore it for good:
 every later write from a timer or a script fails ("can't modify blend data in this state
-(drawing/rendering)"). tests/window reproduces it; docs/blender.md says what is proven.
+(drawing/rendering)"). tests/window reproduces it; docs/blender.md says what is proven. It is the
+render thread's entry that races, not our tiles: with the tiles in worker processes it is needed as before.
 
 A timer is the one place where the main thread is inside no such callback (timers leave the flag
 alone). So before the render thread enters the engine's Python (the render_pre handler, and the end
