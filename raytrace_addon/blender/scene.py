@@ -691,7 +691,7 @@ class _InstanceWalk:
             self.out.skip(name, "invisible to camera rays")
         elif kind != "MESH":
             self.out.skip(name, f"a {_TYPE_WORDS.get(kind, kind.lower() + ' object')}, not a mesh: "
-                                "the tracer finds spheres in meshes only")
+                                "the tracer traces meshes only (spheres, flat shapes and convex solids)")
         else:
             self.mesh_instance(obj, original, name, matrix)
 

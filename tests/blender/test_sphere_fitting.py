@@ -148,7 +148,8 @@ def test_other_meshes_are_skipped_in_words_a_user_understands(empty_scene):
     reasons = dict(reading(empty_scene).skipped)
     assert reasons["Subdivided"].startswith(SKIPPED)  # Blender splits its bent quads into creases turned in
     assert "not on one sphere" in reasons["Subdivided"] and "Subdivision Surface" in reasons["Subdivided"]
-    assert reasons["Blob"].startswith("a metaball, not a mesh")
+    assert reasons["Blob"] == ("a metaball, not a mesh: the tracer traces meshes only "
+                               "(spheres, flat shapes and convex solids)")
 
 
 # --- objects in edit mode -----------------------------------------------------------
