@@ -32,13 +32,15 @@ def _arena_files_of_this_process(arena):
 
 
 def _held_arena_files(pool):
-    """The files this process's pools still hold by design: each pool's scene while it is warm."""
-    return {p.scene_arena.path for p in pool._every if p.scene_arena is not None and p.scene_arena.path}
+    """The files this process's pools still hold by design: each pool's scene while it is warm, and
+    the films kept for the next render of their size."""
+    scenes = {p.scene_arena.path for p in pool._every if p.scene_arena is not None and p.scene_arena.path}
+    return scenes | {film.path for film in pool._films if film.path}
 
 
 @pytest.fixture(autouse=True)
 def no_arena_file_left():
-    """Every test leaves no shared-memory file of this process behind but the warm pools' scenes:
+    """Every test leaves no shared-memory file of this process behind but what the pools keep:
     a render, finished, cancelled, failed or dropped unstarted, removes its film's file."""
     from raytrace_addon.core.workers import arena, pool
 
