@@ -637,6 +637,7 @@ def read_scene(scene, depsgraph=None, camera=None):
     walk = _InstanceWalk(depsgraph)
     for instance in depsgraph.object_instances:
         walk.read(instance)
+    walk.skip_unmeshed()
     walk.fit_pending()
     if not walk.render_depsgraph:
         # Objects hidden in the viewport are not in a viewport depsgraph, yet renders show them.
@@ -664,6 +665,10 @@ class _InstanceWalk:
         self.instances = []
         self.face_cache = {}  # evaluated mesh address -> _face_data
         self.seen = set()
+        # Text, curves, metaballs: Blender meshes them into an instance of their own that follows
+        # (traced by the mesh rules); those that have none meanwhile are skipped at the end.
+        self.unmeshed = {}  # original name_full -> (name, type) of such objects
+        self.meshed = set()  # original name_full of the objects whose mesh was read
 
     def read(self, instance):
         """One object instance: a light, a mesh instance to fit, or a skip with its reason."""
@@ -690,10 +695,18 @@ class _InstanceWalk:
         elif not getattr(obj, "visible_camera", True):
             self.out.skip(name, "invisible to camera rays")
         elif kind != "MESH":
-            self.out.skip(name, f"a {_TYPE_WORDS.get(kind, kind.lower() + ' object')}, not a mesh: "
-                                "the tracer traces meshes only (spheres, flat shapes and convex solids)")
+            self.unmeshed.setdefault(original.name_full, (name, kind))
         else:
+            self.meshed.add(original.name_full)
             self.mesh_instance(obj, original, name, matrix)
+
+    def skip_unmeshed(self):
+        """Skip the objects of another type than mesh for which Blender made no mesh to trace."""
+        for key, (name, kind) in self.unmeshed.items():
+            if key not in self.meshed:
+                self.out.skip(name, f"a {_TYPE_WORDS.get(kind, kind.lower() + ' object')} with no surface "
+                                    "Blender makes a mesh of: the tracer traces meshes only (spheres, flat "
+                                    "shapes and convex solids)")
 
     def light(self, obj, name, matrix):
         entry, notes = light_entry(obj.data, matrix)

@@ -19,11 +19,30 @@ from ..core.aggregate import Aggregate
 from ..core.hit import MISS
 from ..core.rays import Rays
 from ..core.solid_hits import PLANES
-from ..core.solids import FLAT
 from .solid_fitting import ray_cast_bound
 
 AGREE, SILHOUETTE_BAND, NOT_MODELLED, FLOAT32_SLACK, GENUINE = range(5)
 OTHER_OBJECT = -2
+
+
+def surface_gap(triangles, point):
+    """How far `point` lies from the surface of `triangles` (m, 3, 3): over the triangles, the least
+    of its distance from the triangle's plane plus how far outside the triangle it falls (its
+    barycentric overshoot times the longer edge); 0 on the surface."""
+    a = triangles[:, 0]
+    e1, e2, w = triangles[:, 1] - a, triangles[:, 2] - a, point - a
+    d00, d01, d11 = (e1 * e1).sum(1), (e1 * e2).sum(1), (e2 * e2).sum(1)
+    d20, d21 = (w * e1).sum(1), (w * e2).sum(1)
+    denominator = d00 * d11 - d01 * d01
+    n = np.cross(e1, e2)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        beta = (d11 * d20 - d01 * d21) / denominator
+        gamma = (d00 * d21 - d01 * d20) / denominator
+        plane = np.abs((n * w).sum(1)) / np.linalg.norm(n, axis=1)
+        outside = np.maximum.reduce([np.zeros_like(beta), -beta, -gamma, beta + gamma - 1.0])
+        gap = plane + outside * np.sqrt(np.maximum(d00, d11))
+    gap = gap[denominator > 0]  # a triangle of no area has no surface
+    return float(gap.min()) if len(gap) else np.inf
 
 
 @dataclass
@@ -58,15 +77,13 @@ class SolidCheck:
 
     def remap(self, bl):
         """Blender's hits on our solids, found as other objects by the spheres' mapping: the solid of that
-        name whose planes the hit lies nearest (a mesh of several parts: the part it hit)."""
+        name whose triangles the hit lies nearest (a mesh of several parts: the part it hit; coplanar
+        parts, the letters of a text, share their plane but not their triangles)."""
         names = np.array(self.names, dtype=object)
         for row in np.flatnonzero(bl.shape == OTHER_OBJECT):
             candidates = np.flatnonzero(names == bl.names[row])
             if len(candidates):
-                gaps = [np.abs(self.solids.planes(s)[0] @ bl.location[row] - self.solids.planes(s)[1]).min()
-                        if self.solids.kind[s] == FLAT else
-                        np.abs((self.solids.planes(s)[0] @ bl.location[row] - self.solids.planes(s)[1]).max())
-                        for s in candidates]
+                gaps = [surface_gap(self.solids.triangles_of(s), bl.location[row]) for s in candidates]
                 bl.shape[row] = self.n_spheres + candidates[int(np.argmin(gaps))]
         bl.unknown_objects.difference_update(self.names)
 

@@ -148,8 +148,8 @@ def test_other_meshes_are_skipped_in_words_a_user_understands(empty_scene):
     reasons = dict(reading(empty_scene).skipped)
     assert reasons["Subdivided"].startswith(SKIPPED)  # Blender splits its bent quads into creases turned in
     assert "not on one sphere" in reasons["Subdivided"] and "Subdivision Surface" in reasons["Subdivided"]
-    assert reasons["Blob"] == ("a metaball, not a mesh: the tracer traces meshes only "
-                               "(spheres, flat shapes and convex solids)")
+    # Blender meshes a metaball into an instance of its own: that mesh is decided by the mesh rules.
+    assert reasons["Blob"].startswith(SKIPPED) and "not convex" in reasons["Blob"]
 
 
 # --- objects in edit mode -----------------------------------------------------------

@@ -7,7 +7,7 @@ import pytest
 
 bpy = pytest.importorskip("bpy")
 
-from conftest import add_camera, add_light, add_uv_sphere  # noqa: E402
+from conftest import add_camera, add_light, add_uv_sphere, link  # noqa: E402
 from raytrace_addon.blender.api import trace_scene  # noqa: E402
 from raytrace_addon.blender import verify_cast  # noqa: E402
 from raytrace_addon.blender.verify import verify_result, verify_scene  # noqa: E402
@@ -170,3 +170,29 @@ def test_a_tiny_orthographic_window_still_catches_a_wrong_sphere(empty_scene):
     wrong = retrace(result, shapes=Shapes(shapes.centre, shapes.matrix * 1.02))
     report = verify_result(wrong, scene, depsgraph)
     assert report.primary_counts["genuine"] > 0.7 * report.primary_rays, "\n".join(report.summary())
+
+
+def test_a_text_is_traced_as_its_letters_and_verified_letter_by_letter(empty_scene):
+    """Blender meshes a text object (as curves and metaballs) into an instance of its own: its
+    letters, flat parts in one plane, are traced by the mesh rules and not reported skipped, and
+    Verify matches each of Blender's hits to the letter it lies on (their shared plane cannot tell
+    them apart). A curve with no surface (no fill, bevel or extrusion) is skipped, saying so."""
+    front_camera(empty_scene)
+    add_uv_sphere(empty_scene, location=(0.0, 0.0, 0.0))
+    add_light(empty_scene, location=(2.0, -4.0, 3.0))
+    curve = bpy.data.curves.new("Words", "FONT")
+    curve.body = "Hello"
+    text = link(empty_scene, bpy.data.objects.new("Words", curve))
+    text.location, text.rotation_euler = (-1.5, -2.0, -0.3), (np.pi / 2, 0.0, 0.0)
+    wire = link(empty_scene, bpy.data.objects.new("Wire", bpy.data.curves.new("Wire", "CURVE")))
+    spline = wire.data.splines.new("POLY")
+    spline.points.add(1)
+    spline.points[1].co = (1.0, 0.0, 0.0, 1.0)
+    traced = trace_scene(empty_scene)
+    letters = [k for k, name in enumerate(traced.objects) if name == "Words"]
+    assert len(letters) == 5 and np.isin(traced.object_index, letters).sum() > 20
+    assert dict(traced.skipped) == {
+        "Wire": "a curve with no surface Blender makes a mesh of: the tracer traces meshes only "
+                "(spheres, flat shapes and convex solids)"}
+    report = verified(empty_scene)
+    assert [name for name, _ in report.skipped] == ["Wire"] and not report.unknown_objects
