@@ -315,20 +315,27 @@ def uses_nodes(block):
     return ALWAYS_NODES or block.use_nodes
 
 
-def _output_surface_node(tree, output_type):
+def _active_outputs(tree, output_type):
     # Blender's own choice of the active output (one C call), else a scan of the nodes.
     active = tree.get_output_node("ALL") if hasattr(tree, "get_output_node") else None
     if active is not None and active.bl_idname == output_type:
-        active = [active]
-    else:
-        outputs = [n for n in tree.nodes if n.bl_idname == output_type]
-        active = [n for n in outputs if getattr(n, "is_active_output", False)] or outputs
-    for node in active:
+        return [active]
+    outputs = [n for n in tree.nodes if n.bl_idname == output_type]
+    return [n for n in outputs if getattr(n, "is_active_output", False)] or outputs
+
+
+def _output_surface_node(tree, output_type):
+    for node in _active_outputs(tree, output_type):
         socket = node.inputs.get("Surface")
         if socket is not None and socket.is_linked:
             # The tree's links, not socket.links: that one sorts every link of the tree (12 us a material).
             return next(link.from_node for link in tree.links if link.to_socket == socket)
     return None
+
+
+def _output_has_volume(tree, output_type):
+    return any(node.inputs.get("Volume") is not None and node.inputs["Volume"].is_linked
+               for node in _active_outputs(tree, output_type))
 
 
 # Inputs whose value the tracer reads: linked to a texture or node, only the unlinked value is used.
@@ -350,7 +357,7 @@ def material_inputs(material):
     of it, a hashable tuple whose first item says which surface it is: ("none",), ("diffuse",
     colour, noted), ("glass", node kind, colour, roughness, ior, noted), ("principled", other
     surface's label or None, base colour, metallic, roughness, F0, transmission, ior, noted), or
-    ("no surface",) for a tree whose Material Output has nothing linked, or
+    ("no surface", whether a Volume is linked) for a tree whose Material Output has no Surface, or
     ("viewport", other surface's label or None, diffuse colour, metallic, roughness, F0) for a
     material without a node tree or without a Principled BSDF in it."""
     if material is None:
@@ -369,7 +376,7 @@ def material_inputs(material):
             return name, ("glass", kind, inputs.value(("Color",), WHITE), inputs.value(("Roughness",), 0.0),
                     inputs.value(("IOR",), 1.5), inputs.noted_values())
         if surface is None:  # no surface linked to the Material Output (an emptied tree): Cycles renders black
-            return name, ("no surface",)
+            return name, ("no surface", _output_has_volume(tree, "ShaderNodeOutputMaterial"))
         principled = surface if kind == "ShaderNodeBsdfPrincipled" else None
         if principled is None:
             principled = next((n for n in tree.nodes if n.bl_idname == "ShaderNodeBsdfPrincipled"), None)
@@ -394,7 +401,9 @@ def material_from_inputs(inputs):
         terms, notes = _opaque(surface_terms(WHITE, 0.0, 1.0, 0.0)), []
     elif kind == "no surface":
         terms = _opaque(surface_terms((0.0, 0.0, 0.0), 0.0, 1.0, 0.0))
-        notes = ["its Material Output has no surface linked: black, as Cycles renders it"]
+        notes = ["its Material Output has a Volume but no Surface linked: Cycles renders a volume (fog, smoke) "
+                 "there, the tracer has no volumes and traces it black" if inputs[1] else
+                 "its Material Output has no surface linked: black, as Cycles renders it"]
     elif kind == "diffuse":
         _, colour, noted = inputs
         terms, notes = _opaque(surface_terms(colour, 0.0, 1.0, 0.0)), material_note_texts(dict(noted))

@@ -39,6 +39,25 @@ def test_an_emptied_node_tree_renders_black(empty_scene):
         in result.reading.notes
 
 
+def test_a_volume_without_a_surface_is_said_not_called_black_as_cycles(empty_scene):
+    """Cycles renders fog where a Material Output has a Volume and no Surface: the tracer has no
+    volumes, so its note says that, not that Cycles renders it black."""
+    ball = lit_sphere(empty_scene)
+    material = bpy.data.materials.new("Fog")
+    if material.node_tree is None:
+        material.use_nodes = True
+    tree = material.node_tree
+    tree.nodes.clear()
+    output = tree.nodes.new("ShaderNodeOutputMaterial")
+    fog = tree.nodes.new("ShaderNodeVolumePrincipled")
+    tree.links.new(fog.outputs[0], output.inputs["Volume"])
+    ball.data.materials.append(material)
+    notes = raytrace_addon.trace_scene(empty_scene).reading.notes
+    assert ("material 'Fog': its Material Output has a Volume but no Surface linked: Cycles renders a "
+            "volume (fog, smoke) there, the tracer has no volumes and traces it black") in notes
+    assert not any("as Cycles renders it" in note for note in notes)
+
+
 def test_a_shadow_catcher_is_skipped_with_its_reason(empty_scene):
     lit_sphere(empty_scene)
     catcher = add_uv_sphere(empty_scene, "Catcher", location=(0.0, 2.0, -2.0), radius=1.0)
