@@ -632,6 +632,19 @@ def scene_notes(scene):
     return notes
 
 
+def camera_notes(scene):
+    """What of the scene's camera and render region the tracer leaves out (F12 and the command
+    line, which trace the scene's camera)."""
+    notes = []
+    dof = getattr(getattr(scene.camera, "data", None), "dof", None)
+    if dof is not None and dof.use_dof:
+        notes.append(f"the camera's depth of field is on (F-stop {dof.aperture_fstop:g}): the tracer's camera "
+                     "is a pinhole, everything in focus")
+    if scene.render.use_border and not scene.render.use_crop_to_border:
+        notes.append("a render region is set: the tracer renders the whole frame")
+    return notes
+
+
 def read_scene(scene, depsgraph=None, camera=None):
     """SceneReading of `scene` through `depsgraph` (default: the context's evaluated one).
 
@@ -641,9 +654,11 @@ def read_scene(scene, depsgraph=None, camera=None):
     be traced is skipped with its name and reason; the rest is read.
     """
     depsgraph = scene_depsgraph(scene, depsgraph)
+    walk = _InstanceWalk(depsgraph)
     if camera is None:
         camera = read_camera(scene, depsgraph)
-    walk = _InstanceWalk(depsgraph)
+        for text in camera_notes(scene):
+            walk.out.note(text)
     for instance in depsgraph.object_instances:
         walk.read(instance)
     walk.skip_unmeshed()

@@ -76,6 +76,17 @@ def test_negative_energy_and_motion_blur_are_noted(empty_scene):
     assert "motion blur is on: the tracer renders the frame's own instant, without it" in notes
 
 
+def test_depth_of_field_and_a_render_region_are_noted(empty_scene):
+    lit_sphere(empty_scene)
+    empty_scene.camera.data.dof.use_dof = True
+    empty_scene.camera.data.dof.aperture_fstop = 1.4
+    empty_scene.render.use_border, empty_scene.render.use_crop_to_border = True, False
+    notes = raytrace_addon.trace_scene(empty_scene).reading.notes
+    assert ("the camera's depth of field is on (F-stop 1.4): the tracer's camera is a pinhole, everything "
+            "in focus") in notes
+    assert "a render region is set: the tracer renders the whole frame" in notes
+
+
 def test_a_missing_library_is_noted(empty_scene, tmp_path):
     library = tmp_path / "library.blend"
     lit_sphere(empty_scene)
