@@ -8,11 +8,11 @@ connected part, from its float32 vertices and Blender's own loop triangles:
    triangle whose corners lie within tau of it (tau grown by the seed's tilt
    for corners far from a thin seed) joins, and the plane is fitted again to
    all their vertices (least squares);
-2. FLAT: one plane holds every vertex within tau. Its outline is the edges
-   its triangles' boundary runs, with their winding (core.solids.oriented_outline: holes are
-   holes, overlapping faces cover); an edge that three faces share is refused;
+2. FLAT: one plane holds every vertex within tau, however its faces join. Its
+   outline is the edges its triangles' boundary runs, with their winding
+   (core.solids.oriented_outline: holes are holes, overlapping faces cover);
 3. CONVEX: closed (every edge joins exactly two faces), and every vertex lies
-   behind every merged plane within tau;
+   behind every merged plane within tau (each triangle turned away from the centre);
 4. anything else is skipped: "not a sphere, a flat shape or a convex solid"
    and why.
 
@@ -180,33 +180,31 @@ def fit_solid_part(points, triangles, triangle_faces, edges, uses):
     reach = float(np.abs(points[ids]).max())
     if not reach > 0 or len(triangles) == 0:
         raise NotASolid("it has no area")
+    # Flat first, however its faces join (the winding rule covers faces folded over one another,
+    # an edge three faces share, a face doubled): Blender draws each.
+    normals, h, plane_of = merged_planes(points, triangles, tau, oriented=False, first_only=True)
+    if len(normals) == 0:
+        raise NotASolid("it has no area")
+    if not (plane_of == -2).any():
+        outline, winding = oriented_outline(triangles, points, normals[0])
+        face = triangle_faces[np.flatnonzero(plane_of == 0)[:1]]
+        return SolidFit(FLAT, normals, h, face, triangles, outline, tau, reach, triangle_faces, plane_of, winding)
     if (uses > 2).any():
         raise NotASolid("an edge joins three or more faces")
-    closed = bool((uses == 2).all())
+    if not (uses == 2).all():
+        raise NotASolid("open (an edge joins one face only) and not flat: its faces are not in one plane "
+                        "(a tube without caps, a bowl, a terrain)")
     centre = points[ids].mean(axis=0)
-    if closed:
-        triangles = _facing_out(points, triangles, centre)
+    triangles = _facing_out(points, triangles, centre)
 
     def behind(normal, h):
         ahead = points[ids] @ normal - h
-        # A flat part has every vertex on its one plane; a convex one none in front of any.
-        if closed and ahead.max() > tau:
+        if ahead.max() > tau:  # a convex part has no vertex in front of any of its planes
             raise NotASolid(f"not convex: a vertex lies {ahead.max():.3g} in front of a face's plane "
                             f"(a dent, a hole through it or faces at an inward angle; allowed {tau:.2g})")
 
-    normals, h, plane_of = merged_planes(points, triangles, tau, stop=behind if closed else None,
-                                         oriented=closed, first_only=not closed)
-    if len(normals) == 0:
-        raise NotASolid("it has no area")
+    normals, h, plane_of = merged_planes(points, triangles, tau, stop=behind)
     face = np.array([triangle_faces[np.flatnonzero(plane_of == k)[0]] for k in range(len(normals))])
-    if not closed:
-        if (plane_of == -2).any():
-            raise NotASolid("open (an edge joins one face only) and not flat: its faces are not in one plane "
-                            "(a tube without caps, a bowl, a terrain)")
-        outline, winding = oriented_outline(triangles, points, normals[0])
-        return SolidFit(FLAT, normals, h, face[:1], triangles, outline, tau, reach, triangle_faces, plane_of, winding)
-    if len(normals) == 1:
-        raise NotASolid("flat, but closed: its faces cover one another and leave no outline")
     outward = (centre @ normals.T - h) < 0
     if not outward.all():
         raise NotASolid("its faces do not enclose it (faces turned different ways)")

@@ -144,3 +144,28 @@ def test_a_loose_face_of_no_area_is_left_out_not_the_whole_mesh():
     assert solid.kind == FLAT and len(solid.outline) == 4
     with pytest.raises(NotASolid, match="no area"):
         fit(np.array(sliver, dtype=np.float32), [(0, 1, 2)])
+
+
+def test_coplanar_faces_that_share_an_edge_three_ways_are_one_flat_shape():
+    """Three faces in one plane on one edge (two of them folded over each other, as an extrusion
+    scaled back into its plane leaves them): not a closed surface, but a flat shape, covered where
+    any face covers it. Off their plane the same edge is refused. Before, both were refused."""
+    vertices = np.array([(0, 0, 0), (0, 1, 0), (1, 0, 0), (1, 1, 0), (-1, 0, 0), (-1, 1, 0), (0.5, 0, 0),
+                         (0.5, 1, 0)], dtype=np.float32)
+    faces = [(0, 2, 3, 1), (0, 1, 5, 4), (0, 6, 7, 1)]
+    (solid,) = fit(vertices, faces)
+    assert solid.kind == FLAT
+    solids = Solids.of([world_part(solid, vertices.astype(np.float64), np.eye(4))])
+    origin = np.array([(0.75, 0.5, 1.0), (0.25, 0.5, 1.0), (-0.5, 0.5, 1.0), (1.5, 0.5, 1.0)])
+    t = PLANES.distances(solids, 0, origin, np.tile((0, 0, -1.0), (4, 1)), np.zeros(4), np.full(4, np.inf))
+    np.testing.assert_array_equal(t, [1.0, 1.0, 1.0, np.inf])
+    bent = vertices.copy()
+    bent[[4, 5], 2] = 0.5
+    with pytest.raises(NotASolid, match="three or more faces"):
+        fit(bent, faces)
+    # A face doubled on the same corners, either way round: closed, and still the one square.
+    for twin in ((3, 1, 0, 2), (0, 2, 3, 1)):
+        (solid,) = fit(vertices, [faces[0], twin])
+        square = Solids.of([world_part(solid, vertices.astype(np.float64), np.eye(4))])
+        t = PLANES.distances(square, 0, origin, np.tile((0, 0, -1.0), (4, 1)), np.zeros(4), np.full(4, np.inf))
+        assert solid.kind == FLAT and np.array_equal(t, [1.0, 1.0, np.inf, np.inf])
