@@ -5,10 +5,10 @@ A hit lies on one of the solid's planes: a flat solid has one; on a convex solid
 point is nearest, the largest n_f . p - h_f (0 on its own plane, below 0 on every other away from
 an edge, where either face is the mesh's within rounding). A plane whose triangles all wear one
 material gives that material. On a plane whose triangles wear several, each material's region is
-the triangles wearing it, and its outline is the edges one of them uses only (an edge between two
-of its triangles is inside); the hit lies in a region when it is inside that outline by the
-even-odd rule in the plane's 2-D frame (core.polygons.inside_outline, as a flat solid's own
-outline). The regions of a plane are tried in order; a hit in none (on a boundary, by rounding)
+the triangles wearing it, and its outline is the edges their boundary runs (an edge between two
+of its triangles is inside), with their winding; the hit lies in a region when it is inside that
+outline by the nonzero winding rule in the plane's 2-D frame (core.polygons.inside_outline, as a
+flat solid's own outline: faces that overlap cover their overlap). The regions of a plane are tried in order; a hit in none (on a boundary, by rounding)
 wears the plane's last material.
 """
 
@@ -29,7 +29,8 @@ class SolidFaceMaterials:
     plane_start[i]:plane_start[i + 1] of plane_row, the material row of each plane (of a plane of
     several materials, its last region's). region_plane (R,): the row of plane_row a region lies
     on, region_row its material row, region_frame (R, 3, 3) the plane's frame (origin, u, v); its
-    outline: rows edge_start[r]:edge_start[r + 1] of edges (ax, ay, bx, by) in that frame.
+    outline: rows edge_start[r]:edge_start[r + 1] of edges (ax, ay, bx, by) in that frame, and of
+    edge_winding their winding weights (solids.oriented_outline's).
     Material rows are rows of FaceMaterials.materials.
     """
 
@@ -41,6 +42,7 @@ class SolidFaceMaterials:
     region_frame: np.ndarray
     edge_start: np.ndarray
     edges: np.ndarray
+    edge_winding: np.ndarray
 
     def __len__(self):
         return len(self.objects)
@@ -71,13 +73,15 @@ def solid_face_materials(solids, first_index, face_rows):
                 regions.extend((len(plane_row) - 1, int(row), frame, _region_outline(corners[worn[on] == row], frame))
                                for row in materials[:-1])
         plane_start.append(len(plane_row))
-    edges = [outline for _, _, _, outline in regions]
+    edges = [outline for _, _, _, (outline, _) in regions]
     return SolidFaceMaterials(
         np.array(objects, dtype=np.int64), np.array(plane_start, dtype=np.int64),
         np.array(plane_row, dtype=np.int64), np.array([r[0] for r in regions], dtype=np.int64),
         np.array([r[1] for r in regions], dtype=np.int64), np.array([r[2] for r in regions]).reshape(-1, 3, 3),
         np.concatenate(([0], np.cumsum([len(e) for e in edges]))).astype(np.int64),
-        np.concatenate(edges) if edges else np.zeros((0, 4)))
+        np.concatenate(edges) if edges else np.zeros((0, 4)),
+        np.concatenate([winding for _, _, _, (_, winding) in regions]).astype(np.int64) if regions
+        else np.zeros(0, dtype=np.int64))
 
 
 def _plane_frame(solids, s, plane, point):
@@ -88,15 +92,22 @@ def _plane_frame(solids, s, plane, point):
 
 
 def _region_outline(corners, frame):
-    """The outline (E, 4) in the frame of triangles (t, 3, 3): the edges one of them uses only (edges
-    matched by their ends' coordinates, so a vertex split in two is still one point)."""
+    """The outline (E, 4) in the frame of triangles (t, 3, 3) and its winding (E,): each triangle of
+    some area run counter-clockwise about the frame's normal, each edge counted +1 from its
+    lexically lower end to the other and -1 back (ends matched by their coordinates, so a vertex
+    split in two is still one point); the edges whose counts do not cancel."""
+    normal = np.cross(frame[1], frame[2])
+    side = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]) @ normal
+    corners = corners[side != 0]
+    corners = np.where((side[side != 0] < 0)[:, None, None], corners[:, [0, 2, 1]], corners)
     ends = np.stack((corners, np.roll(corners, -1, axis=1)), axis=2).reshape(-1, 2, 3)
     first_is_lower = _lexically_lower(ends[:, 0], ends[:, 1])
     ordered = np.where(first_is_lower[:, None, None], ends, ends[:, ::-1])
-    _, inverse, counts = np.unique(ordered.reshape(-1, 6), axis=0, return_inverse=True, return_counts=True)
-    once = ordered[counts[inverse.reshape(-1)] == 1]
-    x, y = frame_coordinates(frame, once.reshape(-1, 3))
-    return np.column_stack((x, y)).reshape(-1, 4)
+    unique, inverse = np.unique(ordered.reshape(-1, 6), axis=0, return_inverse=True)
+    winding = np.bincount(inverse.reshape(-1), weights=np.where(first_is_lower, 1, -1), minlength=len(unique))
+    kept = unique[winding != 0].reshape(-1, 2, 3)
+    x, y = frame_coordinates(frame, kept.reshape(-1, 3))
+    return np.column_stack((x, y)).reshape(-1, 4), winding[winding != 0].astype(np.int64)
 
 
 def _lexically_lower(a, b):
@@ -132,8 +143,9 @@ def solid_hit_rows(faces, solids, n_spheres, object_index, position, rows, offse
         for r in np.flatnonzero((faces.region_plane >= faces.plane_start[i])
                                 & (faces.region_plane < faces.plane_start[i + 1])):
             mine = np.flatnonzero(undecided & (own == faces.region_plane[r]))
-            edges = faces.edges[faces.edge_start[r]:faces.edge_start[r + 1]]
-            inside = mine[inside_outline(edges, *frame_coordinates(faces.region_frame[r], points[mine]))]
+            edges = slice(faces.edge_start[r], faces.edge_start[r + 1])
+            inside = mine[inside_outline(faces.edges[edges], *frame_coordinates(faces.region_frame[r], points[mine]),
+                                         faces.edge_winding[edges])]
             worn[inside] = faces.region_row[r]
             undecided[inside] = False
         rows[on] = offset + worn

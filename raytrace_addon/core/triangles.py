@@ -69,6 +69,8 @@ def triangle_hits(triangles, origin, direction, t_min, t_max):
 
 
 def triangle_normals(triangles):
-    """Unit normals (b - a) x (c - a) of triangles (T, 3, 3)."""
+    """Unit normals (b - a) x (c - a) of triangles (T, 3, 3) (nan for a triangle of no area, which no
+    ray meets)."""
     n = np.cross(triangles[:, 1] - triangles[:, 0], triangles[:, 2] - triangles[:, 0])
-    return n / np.linalg.norm(n, axis=1)[:, None]
+    with np.errstate(invalid="ignore"):
+        return n / np.linalg.norm(n, axis=1)[:, None]

@@ -165,3 +165,23 @@ def test_one_material_solids_keep_their_rows():
     assert scene.face_materials.empty
     index = np.array([0, 1, -1])
     assert hit_material_rows(scene, index, np.zeros((3, 3))) is index
+
+
+def test_faces_that_overlap_wear_their_material_in_the_overlap():
+    """Two connected squares of one material that overlap (one turned about their shared corner, as
+    a face duplicated and turned), beside a square of another material in their plane: hits in the
+    overlap wear the first material. By the even-odd rule the overlap was outside the first
+    material's region and wore the plane's last material."""
+    c, s = np.cos(0.5), np.sin(0.5)
+    vertices = [(0, 0, 0), (1, 0, 0), (1, 1, 0), (0, 1, 0), (c, s, 0), (c - s, s + c, 0), (-s, c, 0),
+                (3, 0, 0), (4, 0, 0), (4, 1, 0), (3, 1, 0)]
+    part = faces_part(FLAT, vertices, [(0, 1, 2, 3), (0, 4, 5, 6), (7, 8, 9, 10)])
+    scene = scene_of([(part, [0, 0, 1])], mirror=False)
+    grid = np.array([(0.1 + 0.1 * i, 0.55 + 0.1 * j) for i in range(4) for j in range(4)])
+    points = np.column_stack((grid, np.zeros(len(grid))))
+    origin = points + (0.0, 0.0, 2.0)
+    direction = np.tile((0.0, 0.0, -1.0), (len(points), 1))
+    hit = Aggregate(scene.shapes, solids=scene.solids).nearest_hit(Rays(origin, direction, np.zeros(len(points)),
+                                                                        np.full(len(points), np.inf)))
+    assert (hit.object_index == 1).all()
+    np.testing.assert_array_equal(hit_material_rows(scene, hit.object_index, hit.position), scene.n_objects + 0)
