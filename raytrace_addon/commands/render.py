@@ -19,7 +19,7 @@ from ..core import render
 from ..core.errors import SettingError, check_count
 from ..core.film import COLOUR_BYTES, LINEAR, SRGB8
 from ..core.image import FILE_FORMATS, FLOAT_FORMATS, output_format, write_png
-from ..core.limits import MAX_RESOLUTION, MAX_SAMPLES, MIN_RESOLUTION, check_render_size
+from ..core.limits import MAX_RESOLUTION, MAX_SAMPLES, MAX_THREADS, MIN_RESOLUTION, check_render_size
 from . import CommandError, addon_registered, atomic_output, check_output, open_blend, require_bpy
 from .progress import Progress, Silent
 
@@ -68,7 +68,7 @@ def check_arguments(args):
     if args.samples is not None:
         check_count("--samples", args.samples, 1, MAX_SAMPLES)
     if args.threads is not None:
-        check_count("--threads", args.threads, 1)
+        check_count("--threads", args.threads, 1, MAX_THREADS)
     if args.resolution and not all(MIN_RESOLUTION <= n <= MAX_RESOLUTION for n in args.resolution):
         nx, ny = args.resolution
         raise SettingError(f"--resolution {nx} {ny}: Blender renders {MIN_RESOLUTION} to {MAX_RESOLUTION} pixels a side")

@@ -18,6 +18,9 @@ MAX_REFLECTION_DEPTH = 16
 # Cycles' transmission bounces go up to 1024; each depth is one batch, so deep glass costs only its rays.
 MAX_TRANSMISSION_DEPTH = 1024
 
+# Blender's Performance > Threads (RenderSettings.threads) goes up to 1024.
+MAX_THREADS = 1024
+
 # Blender's RenderSettings.resolution_x / resolution_y accept 4 .. 65536 (values outside are clamped).
 MIN_RESOLUTION = 4
 MAX_RESOLUTION = 65536

@@ -10,7 +10,7 @@ import numpy as np
 
 from .errors import check_choice, check_count, check_flag
 from .face_materials import FaceMaterials, material_table
-from .limits import MAX_REFLECTION_DEPTH, MAX_RESOLUTION, MAX_SAMPLES, MAX_TRANSMISSION_DEPTH
+from .limits import MAX_REFLECTION_DEPTH, MAX_RESOLUTION, MAX_SAMPLES, MAX_THREADS, MAX_TRANSMISSION_DEPTH
 from .shading import Lights, Materials
 from .solids import KIND_NAMES, Solids
 from .spheres import METHODS, ROBUST, ROOT_METHODS, Shapes
@@ -111,7 +111,7 @@ class Settings:
                                               MAX_TRANSMISSION_DEPTH),
             "tile_size": None if self.tile_size is None else check_count("tile_size", self.tile_size, 1,
                                                                                MAX_RESOLUTION),
-            "threads": check_count("threads", self.threads, 1),
+            "threads": check_count("threads", self.threads, 1, MAX_THREADS),
             "processes": check_flag("processes", self.processes),
             "transparent": check_flag("transparent", self.transparent),
         }

@@ -269,6 +269,7 @@ def test_a_full_disk_loses_nothing(blend, small_disk, extension):
 @pytest.mark.parametrize("args, words", [
     (["--samples", "100000"], "--samples must be at most 32, not 100000"),
     (["--samples", "0"], "--samples must be at least 1, not 0"),
+    (["--threads", "100000"], "--threads must be at most 1024, not 100000"),
     (["--resolution", "65536", "65536"], "a 65536 x 65536 render needs about 16.5 GiB of memory, and 2.0 GiB"),
     (["--resolution", "1", "1"], "--resolution 1 1: Blender renders 4 to 65536 pixels a side"),
     (["--resolution", "100000", "2"], "--resolution 100000 2: Blender renders 4 to 65536 pixels a side"),

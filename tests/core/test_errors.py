@@ -81,6 +81,8 @@ def test_settings_check_every_field():
                        ({"reflection_depth": MAX_REFLECTION_DEPTH + 1}, "reflection_depth must be at most"),
                        ({"method": "fast"}, "method must be one of"),
                        ({"threads": 0}, "threads must be at least 1"),
+                       # Blender's own maximum: 100,000 worker processes would take the machine down.
+                       ({"threads": 100_000}, "threads must be at most 1024, not 100000"),
                        ({"dtype": "float16"}, "dtype must be one of float32, float64, not 'float16'"),
                        ({"dtype": np.float16}, "dtype must be one of float32, float64, not type"),
                        ({"dtype": 32}, "dtype must be one of float32, float64, not int 32")]:
