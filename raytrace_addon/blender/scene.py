@@ -526,6 +526,26 @@ def render_visible_objects(view_layer):
     return visible
 
 
+def linking_notes(obj, name):
+    """What of an object's ray visibility and a light's linking (Object > Visibility, Light Linking,
+    Shadow Linking) the tracer leaves out: Cycles hides it from reflected or refracted rays, or
+    lights or shadows only some objects. (Per object of a scene: two attribute reads for a mesh.)"""
+    if obj.type != "LIGHT":
+        if obj.visible_glossy and obj.visible_transmission:
+            return []
+        hidden = " and ".join(rays for rays, visible in (("glossy", obj.visible_glossy),
+                                                          ("transmission", obj.visible_transmission)) if not visible)
+        return [f"object '{name}' is invisible to {hidden} rays in Cycles: the tracer shows it in mirrors and "
+                "through glass"]
+    linking = getattr(obj, "light_linking", None)  # Blender 4.0+
+    if linking is None:
+        return []
+    return [f"object '{name}' links its {what} to collection '{collection.name}': the tracer {does}"
+            for what, collection, does in (("light", linking.receiver_collection, "lights every object"),
+                                           ("shadows", linking.blocker_collection, "lets every object cast them"))
+            if collection is not None]
+
+
 def hidden_for_render(obj, visible_objects):
     """Why an original object is left out of renders, or None if it is rendered."""
     if obj.hide_render:
@@ -708,6 +728,8 @@ class _InstanceWalk:
         if not self.render_depsgraph and left_out_of_renders(instance, original, self.visible_objects):
             return
         matrix = matrix_array(instance.matrix_world)
+        for text in linking_notes(original, name):
+            self.out.note(text)
         if not np.isfinite(matrix).all():
             self.out.skip(name, "its transform is not finite (a NaN or infinite location, rotation or scale)")
         elif kind == "LIGHT":

@@ -87,6 +87,23 @@ def test_depth_of_field_and_a_render_region_are_noted(empty_scene):
     assert "a render region is set: the tracer renders the whole frame" in notes
 
 
+def test_ray_visibility_and_light_linking_are_noted(empty_scene):
+    ball = lit_sphere(empty_scene)
+    ball.visible_glossy = False
+    notes = raytrace_addon.trace_scene(empty_scene).reading.notes
+    assert ("object 'Ball' is invisible to glossy rays in Cycles: the tracer shows it in mirrors and "
+            "through glass") in notes
+    light = empty_scene.objects["Sun"]
+    if not hasattr(light, "light_linking"):
+        pytest.skip("light linking is Blender 4.0's")
+    light.light_linking.receiver_collection = bpy.data.collections.new("Lit")
+    light.light_linking.blocker_collection = bpy.data.collections.new("Blockers")
+    notes = raytrace_addon.trace_scene(empty_scene).reading.notes
+    assert "object 'Sun' links its light to collection 'Lit': the tracer lights every object" in notes
+    assert ("object 'Sun' links its shadows to collection 'Blockers': the tracer lets every object cast them"
+            in notes)
+
+
 def test_a_missing_library_is_noted(empty_scene, tmp_path):
     library = tmp_path / "library.blend"
     lit_sphere(empty_scene)
