@@ -30,8 +30,8 @@ import numpy as np
 from ..errors import UserError
 from . import arena as shared
 from .channel import wait_readable
-from .interpreter import (InterpreterError, launch_checked_children, no_interpreter, remember,
-                          start_checked_children)
+from .interpreter import (InterpreterError, Launch, candidate_interpreters, launch_checked_children,
+                          no_interpreter, remember)
 
 IDLE_SECONDS = 120.0
 WORKER_IDLE_SECONDS = IDLE_SECONDS + 30.0  # later than the parent's, so it never sends to a leaving worker
@@ -89,6 +89,7 @@ class Pool:
         self.scene_key, self.scene_arena, self.scene_message = None, None, None
         self.jobs = 0
         self.broken = False
+        self.refused = []  # why candidates were refused (not tried again by this pool)
         self.grow(count)
 
     @property
@@ -109,14 +110,17 @@ class Pool:
 
     def admit(self, timeout=0.0):
         """The workers that passed the interpreter check within `timeout` s, each sent its config. A
-        refused launch is made up by the other candidates, tried in turn and waited for (the first
-        start of a session whose first candidate is not Blender's Python); InterpreterError when none
-        passes and the pool has no worker."""
-        added = []
-        for launch in list(self.launches):
+        refused launch is made up by a launch of the next candidate, admitted as it reports like any
+        (the first start of a session whose first candidate is not Blender's Python: the window's
+        thread never waits for it); InterpreterError when none passes and the pool has no worker."""
+        added, pending = [], list(self.launches)
+        while pending:
+            launch = pending.pop(0)
             admitted = launch.admit(ENTRY, timeout)
             if launch.refused:
-                admitted += self._instead(launch)
+                instead = self._instead(launch)
+                if instead is not None and timeout is None:  # until each has reported
+                    pending.append(instead)
             if not launch.waiting:
                 self.launches.remove(launch)
             if admitted:
@@ -130,14 +134,22 @@ class Pool:
         return added
 
     def _instead(self, launch):
-        """Workers of the next candidates for those `launch` did not start."""
-        try:
-            return start_checked_children(ENTRY, launch.count - launch.admitted, refused=[launch.refused])
-        except InterpreterError as error:
-            if self.children:
-                return []  # the workers already running go on
-            _unavailable[:] = [str(error)]
-            raise
+        """A Launch of the next candidate not refused yet, for the workers `launch` did not start (in
+        self.launches), or None when no candidate is left and the workers already running go on."""
+        count = launch.count - launch.admitted
+        while launch.refused:
+            self.refused.append(launch.refused)
+            left = [path for path in candidate_interpreters()
+                    if not any(why.startswith(path + ":") for why in self.refused)]
+            if not left:
+                if self.children:
+                    return None
+                error = no_interpreter(self.refused)
+                _unavailable[:] = [str(error)]
+                raise error
+            launch = Launch(left[0], count)
+        self.launches.append(launch)
+        return launch
 
     @property
     def processes(self):
