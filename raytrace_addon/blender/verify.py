@@ -562,6 +562,8 @@ def _our_trace(scene, depsgraph, max_rays, stepped, settings):
         return OurTrace(checked, reading, nx, ny, depsgraph)
     if stepped:
         result = yield from trace_scene_steps(scene, depsgraph, **settings)
+        for name in PixelHits.PASSES:  # made a band of rows a step (1.5 s in one at 1920 x 1080)
+            yield from ((f"our {name} pass", done, rows) for done, rows in result.passes.make_steps(name))
     else:
         result = trace_scene(scene, depsgraph, **settings)
     ny, nx = result.distance.shape

@@ -171,11 +171,17 @@ class FramePasses:
         """The pass `name` (film.AUX_OUTPUTS) as the film would have kept it, or None if not asked for."""
         if name not in self.outputs:
             return None
-        if name not in self.made:
-            self.made[name] = self._make(name)
+        for _ in self.make_steps(name):
+            pass
+        return self.made[name]
+
+    def make_steps(self, name):
+        """get(name)'s making, a band of rows a step: yields (rows made, rows) after each band (for a
+        caller that hands its thread back between two); nothing when the pass is made or not asked for."""
+        if name in self.outputs and name not in self.made:
+            self.made[name] = yield from self._make(name)
             if all(n in self.made for n in self.outputs if n in ("distance", "object_index", "position", "normal")):
                 self.record = None
-        return self.made[name]
 
     def _make(self, name):
         ny, nx = self.camera.ny, self.camera.nx
@@ -193,6 +199,7 @@ class FramePasses:
             rays = CameraRays(self.camera, 0, nx, j0, j1, 1).rays()
             if name in ("origin", "direction"):
                 out[j0:j1] = np.broadcast_to(getattr(rays, name), (len(rays), 3)).reshape(j1 - j0, nx, 3)
+                yield j1, ny
                 continue
             distance, object_index = (a[j0:j1].ravel() for a in self.record)
             rows = np.flatnonzero(object_index != MISS)
@@ -200,4 +207,5 @@ class FramePasses:
             hit = complete_scene_hits(self.shapes, self.solids, PLANES, np.asarray(hits.origin), hits.direction,
                                       HitRecord.found(distance[rows], object_index[rows]))
             out[j0:j1].reshape(-1, 3)[rows] = getattr(hit, name)
+            yield j1, ny
         return out

@@ -30,6 +30,8 @@ class PixelHits:
     position: np.ndarray  # nan on a miss
     normal: np.ndarray  # nan on a miss
 
+    PASSES = ("origin", "direction", "distance", "object_index", "position", "normal")  # of_passes reads
+
     def __len__(self):
         return len(self.pixels)
 
@@ -38,15 +40,19 @@ class PixelHits:
         """The same values taken from a whole render's passes (an object with (ny, nx[, 3]) arrays
         origin, direction, distance, object_index, position and normal)."""
         ny, nx = passes.distance.shape
+        # Every pixel in order (an unsampled check): the passes' own arrays, not a 2,073,600-row copy
+        # of each (1.2 s at 1920 x 1080).
+        every = len(pixels) == nx * ny and np.array_equal(pixels, np.arange(nx * ny))
 
         def at(name, width=None):
             array = getattr(passes, name)
             if width:
                 array = np.broadcast_to(array, (ny, nx, width)).reshape(-1, width)
-            return np.ascontiguousarray(array.reshape(-1, *([width] if width else []))[pixels])
+            array = array.reshape(-1, *([width] if width else []))
+            return np.ascontiguousarray(array if every else array[pixels])
 
-        return cls(pixels, at("origin", 3).astype(np.float64), at("direction", 3).astype(np.float64),
-                   at("distance"), at("object_index"), at("position", 3), at("normal", 3))
+        origin, direction = (at(name, 3).astype(np.float64, copy=False) for name in ("origin", "direction"))
+        return cls(pixels, origin, direction, at("distance"), at("object_index"), at("position", 3), at("normal", 3))
 
 
 def trace_pixels(camera, scene, settings, pixels, aggregate=None):

@@ -55,10 +55,14 @@ def test_verify_goes_step_by_step_and_a_stopped_run_writes_nothing(monkeypatch):
     steps = verify.verify_scene_steps(scene, image_name="Stepped", tile_size=16, processes=False)
     stages = [next(steps) for _ in range(7)]
     assert stages == [("our trace", done, 6) for done in range(7)], stages
-    # Then Blender's camera rays of the 1,200 pixels, in steps sized by their time, then its casts.
+    # Then our passes made a band of rows a step, Blender's camera rays of the 1,200 pixels in steps
+    # sized by their time, then its casts.
     while stages[-1][0] != "primary rays" and len(stages) < 7 + 1200:
         stages.append(next(steps))
-    camera = stages[7:-1]
+    kinds = [stage for stage, _, _ in stages[7:-1]]
+    passes = [kind for kind in kinds if kind != "Blender's camera rays"]
+    assert passes and all(kind.startswith("our ") and kind.endswith(" pass") for kind in passes), stages
+    camera = stages[7 + len(passes):-1]
     assert camera and all(stage == "Blender's camera rays" for stage, _, _ in camera), stages
     assert camera[-1][1:] == (1200, 1200), stages
     steps.close()  # Esc
