@@ -17,6 +17,7 @@ import numpy as np
 from mathutils import Matrix
 
 from ..bridge.construction import COLOURS, construction_parts, view_of
+from ..core.errors import UserError
 from ..core.explain import format_explanation
 from .explain import read_and_explain_pixel
 from .images import OWN_IMAGE
@@ -154,12 +155,20 @@ class _Builder:
 
 def draw_parts(scene, camera, parts):
     """Replace the scene's construction with objects for `parts` (construction_parts); returns the collection."""
+    if scene.library is not None:
+        raise UserError(linked_scene_message(scene))
     clear_construction(scene)
     builder = _Builder(scene, camera)
     makers = {"curve": builder.curve, "point": builder.point, "label": builder.label}
     for part in parts:
         makers[part["kind"]](part)
     return builder.finish()
+
+
+def linked_scene_message(scene):
+    """Why a scene linked from a library gets no construction (its collections are read-only)."""
+    return (f"scene '{scene.name}' is linked from library '{scene.library.name}', so no construction can be "
+            "drawn into it: make the scene local first, or draw in a scene of this file")
 
 
 def draw_construction_for(scene, camera, explanation, scale=None, view=None):
@@ -205,5 +214,6 @@ def write_explanation_text(explanation):
 
 def explanation_text():
     """The Text this add-on made for its explanations, or None."""
-    ours = [text for text in bpy.data.texts if text.get(OWN_IMAGE) and text.name.startswith(TEXT_NAME)]
+    ours = [text for text in bpy.data.texts
+            if text.get(OWN_IMAGE) and text.name.startswith(TEXT_NAME) and text.library is None]
     return min(ours, key=lambda text: text.name, default=None)

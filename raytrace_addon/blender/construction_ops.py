@@ -98,6 +98,10 @@ class RAYTRACE_OT_clear_construction(bpy.types.Operator):
             if hasattr(cls, "poll_message_set"):
                 cls.poll_message_set("There is no construction to clear")
             return False
+        if scene.library is not None:  # its collections are read-only
+            if hasattr(cls, "poll_message_set"):
+                cls.poll_message_set(f"The scene is linked from library '{scene.library.name}'")
+            return False
         return True
 
     def execute(self, context):

@@ -54,8 +54,9 @@ def ensure_image(name, nx, ny, data=False):
     """
     if not name:
         raise ImageError("no image name given")
-    image = bpy.data.images.get(name)
+    image = bpy.data.images.get((name, None))  # this file's own: a library's is read-only
     if image is None:
+        refuse_linked(bpy.data.images, name, "image", "choose another image name")
         image = bpy.data.images.new(name, nx, ny, alpha=True, float_buffer=True)
         image[OWN_IMAGE] = True
     elif not image.get(OWN_IMAGE) or image.source != "GENERATED":
@@ -71,6 +72,14 @@ def ensure_image(name, nx, ny, data=False):
     if image.colorspace_settings.name != colorspace:
         image.colorspace_settings.name = colorspace
     return image
+
+
+def refuse_linked(blocks, name, kind, advice):
+    """An ImageError if `blocks` (e.g. bpy.data.images) has a datablock `name` linked from a library:
+    read-only, and a local one of that name would leave `name` meaning either."""
+    library = next((block.library for block in blocks if block.name == name and block.library), None)
+    if library is not None:
+        raise ImageError(f"{kind} '{name}' is linked from library '{library.name}', so it cannot be written: {advice}")
 
 
 def write_image(name, rgba, data=False):
