@@ -5,7 +5,8 @@ Every benchmark family's core render traced four ways side by side, in interleav
 full benchmark's sizes (1920x1080, One Weekend 1200x675) unless --size says otherwise. Then what
 the pool costs: the first render with a new pool against a warm one (One Weekend, and a render of
 16 x 9 pixels), and the parent's own CPU time during a render (the serial part the workers cannot
-share), with Amdahl's prediction from it. Last, what the machine itself allows: One Weekend's
+share), with Amdahl's prediction from it; under each family the 1- and 2-worker renders' time
+stamps (each worker's first tile, its time tracing, idle between tiles and after its last). Last, what the machine itself allows: One Weekend's
 1-thread render in two independent processes at once against one alone (--solo runs one such
 process), whose ratio bounds every 2-worker ratio above (cores that slow each other down, as two
 virtual CPUs on one physical core do, give less than 2x whatever the pool does).
@@ -23,7 +24,7 @@ import subprocess
 import sys
 import time
 
-from ..core import Settings, render
+from ..core import Settings, TileTracer, render
 from ..core.workers import pool
 from .runner import FULL, HEAVY_SPHERES, WEEKEND_SCENE
 from .scenes import bench_scene
@@ -56,6 +57,41 @@ def family_row(family, n, nx, ny, rounds):
     median = {name: statistics.median(times) for name, times in walls.items()}
     return {"scene": f"{family} {n}", "spheres": len(scene.shapes), **median,
             "serial": statistics.median(parent_cpu) / median["1 worker"]}
+
+
+def timeline(camera, scene, settings):
+    """One render's time stamps: (wall s, {worker pid: (first tile's start after the render's, seconds
+    tracing, seconds idle between its tiles, seconds after its last tile)})."""
+    start = time.monotonic()
+    tracer = TileTracer(camera, scene, settings)
+    for _ in tracer.run():
+        pass
+    end = time.monotonic()
+    workers = {}
+    for pid, begun, ended in tracer.spans:
+        workers.setdefault(pid, []).append((begun, ended))
+    where = {}
+    for pid, spans in workers.items():
+        first, last = min(b for b, _ in spans), max(e for _, e in spans)
+        busy = sum(e - b for b, e in spans)
+        where[pid] = (first - start, busy, last - first - busy, end - last)
+    return end - start, where
+
+
+def where_line(camera, scene, rounds):
+    """The 1- and 2-worker renders' time stamps, the median round by wall time, in milliseconds."""
+    parts = []
+    for settings in (WAYS["1 worker"], WAYS["2 workers"]):
+        runs = sorted((timeline(camera, scene, settings) for _ in range(rounds)), key=lambda run: run[0])
+        wall, where = runs[len(runs) // 2]
+        if not where:
+            parts.append(f"{settings.threads}: wall {1000 * wall:.0f}, every tile traced in this process")
+            continue
+        columns = zip(*where.values())
+        first, busy, idle, tail = ("+".join(f"{1000 * v:.0f}" for v in column) for column in columns)
+        parts.append(f"{settings.threads}: wall {1000 * wall:.0f}, first tile at {first}, tracing {busy}, "
+                     f"idle between tiles {idle}, after the last {tail}")
+    return "  ms, per worker, " + " | ".join(parts)
 
 
 def first_and_warm(spec, rounds):
@@ -142,6 +178,8 @@ def main(argv=None):
         print(f"{r['scene'] + f' {nx}x{ny}':<24} {r['1 worker']:>9.3f} {r['2 workers']:>9.3f} {r['1 worker'] / r['2 workers']:>5.2f}x "
               f"{r['1 thread']:>9.3f} {r['2 threads']:>9.3f} {r['1 thread'] / r['2 threads']:>5.2f}x "
               f"{100 * r['serial']:>6.1f}% {amdahl(r['serial'], 8):>6.2f}x {amdahl(r['serial'], 16):>7.2f}x")
+        bench = bench_scene(family, n, nx, ny)
+        print(where_line(bench.camera, bench.data, args.rounds))
     (first, warm), (tiny_first, tiny_warm), here = pool_costs(args.rounds)
     print(f"pool: One Weekend {WEEKEND_SCENE[2]}x{WEEKEND_SCENE[3]}, 2 workers: first render with a new pool "
           f"{first:.3f} s, warm {warm:.3f} s (+{first - warm:.3f} s); 16x9: first {tiny_first:.3f} s, "

@@ -292,6 +292,11 @@ class TileTracer:
         return bool(self._job)
 
     @property
+    def spans(self):
+        """(worker's pid, start, end) of each tile the workers traced, on time.monotonic()."""
+        return list(self._job.spans) if self._job else []
+
+    @property
     def finished(self):
         """Every tile traced, or the render cancelled: nothing more to do."""
         return self.cancelled or self.result.tiles_done == len(self.tiles)

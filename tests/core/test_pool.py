@@ -140,6 +140,23 @@ def test_per_tile_only_the_bounds_are_sent(monkeypatch):
     assert len(sent) - len(tiles) <= 2 * 2
 
 
+def test_each_tile_a_worker_traced_comes_back_with_when_it_traced_it():
+    """tracer.spans: one (pid, start, end) per tile a worker traced, on the parent's monotonic clock,
+    within the render, by the render's workers (bench.parallel's time stamps)."""
+    camera, scene = demo_camera(96, 54), demo_scene()
+    pool.prepare(Settings(threads=2))
+    for started in pool._idle:
+        started.admit(None)
+    start = time.monotonic()
+    tracer = TileTracer(camera, scene, Settings(threads=2, tile_size=8))
+    while not tracer.finished:
+        tracer.step(None)  # steps trace nothing here: every tile goes to a worker
+    end = time.monotonic()
+    pids = {child.process.pid for child in tracer._job.children}
+    assert len(tracer.spans) == len(tracer.tiles)
+    assert all(pid in pids and start <= begun <= ended <= end for pid, begun, ended in tracer.spans)
+
+
 def test_the_film_goes_to_a_file_when_shared_memory_has_no_room(monkeypatch, tmp_path):
     monkeypatch.setattr(pool, "enabled", True)
     full = str(tmp_path / "shm")

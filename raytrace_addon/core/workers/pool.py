@@ -4,7 +4,8 @@ Each worker is a process of the interpreter Blender runs (interpreter.start_chec
 running core.workers.worker. Per scene change the scene's arrays go once into shared memory
 (arena.flatten_tree: generic over the scene's dataclasses); per render a small job message (the
 camera, the settings, where the film lies); per tile only its bounds (TILE), and back its index
-(REPLY). The film is shared: workers write their tiles into it, the parent copies nothing.
+and when it was traced (REPLY). The film is shared: workers write their tiles into it, the parent
+copies nothing.
 
 No thread of the parent's: the parent hands out tiles and collects replies over pipes it polls
 (PoolJob.step), so Blender's main thread can do it in steps; a worker keeps DEPTH tiles in
@@ -37,7 +38,9 @@ IDLE_SECONDS = 120.0
 WORKER_IDLE_SECONDS = IDLE_SECONDS + 30.0  # later than the parent's, so it never sends to a leaving worker
 DEPTH = 1  # tiles a worker holds: the one it traces (a waiting one would be given before the parent knows who finishes first)
 TILE = struct.Struct("<ciiiiii")  # b"T", job, tile index, i0, i1, j0, j1
-REPLY = struct.Struct("<cii")  # b"D" (done) or b"S" (skipped: its job was cancelled), job, tile index
+# b"D" (done) or b"S" (skipped: its job was cancelled), job, tile index, and when the worker began and
+# ended tracing it (time.monotonic(), one clock for every process of the machine; 0 when skipped).
+REPLY = struct.Struct("<ciidd")
 # A film's arena up to KEEP_FILM_BYTES is kept for the next render of the same size and passes (a
 # 1920x1080 colour film is 33 MB): creating one costs the parent posix_fallocate's zeroing, and every
 # worker its mapping and a page fault a page (numbers in docs/speed.md, "The pool").
@@ -232,7 +235,7 @@ class Pool:
                     self.fail(child)
                 if frame[:1] in (b"D", b"S"):
                     child.in_hand -= 1
-                    replies.append(REPLY.unpack(frame))
+                    replies.append((*REPLY.unpack(frame), child.process.pid))
                 else:
                     replies.append(pickle.loads(frame))
                     if replies[-1][0] == "attached":
@@ -250,6 +253,7 @@ class PoolJob:
         self.film_arena = tracer.film_arena
         self.queue = deque(range(len(self.tiles)))
         self.remaining = len(self.tiles)
+        self.spans = []  # (worker's pid, start, end) of each tile traced, time.monotonic()
         self.open = True
         self.id = 0
         self.count = int(tracer.settings.threads)
@@ -333,6 +337,7 @@ class PoolJob:
         if job != self.id:
             return []  # a cancelled render's tile
         if kind == b"D":
+            self.spans.append((reply[5], reply[3], reply[4]))
             return [reply[2]]
         if kind == "error":
             _, _, user, message, trace = reply

@@ -10,6 +10,7 @@ import os
 import pickle
 import signal
 import sys
+import time
 import traceback
 from collections import deque
 
@@ -133,15 +134,16 @@ class Worker:
 
     def tile(self, job, index, i0, i1, j0, j1):
         if job != self.job or job <= self.cancelled or self.renderer is None:
-            self.channel.send_bytes(REPLY.pack(b"S", job, index))
+            self.channel.send_bytes(REPLY.pack(b"S", job, index, 0.0, 0.0))
             return
+        start = time.monotonic()
         try:
             self.renderer.render_tile(Tile(i0, i1, j0, j1))
         except Exception as error:
-            self.channel.send_bytes(REPLY.pack(b"S", job, index))
+            self.channel.send_bytes(REPLY.pack(b"S", job, index, 0.0, 0.0))
             self.fail(job, error)
             return
-        self.channel.send_bytes(REPLY.pack(b"D", job, index))
+        self.channel.send_bytes(REPLY.pack(b"D", job, index, start, time.monotonic()))
 
     def fail(self, job, error):
         """Tell the parent (a UserError's message is the user's), and trace no more of this job."""
