@@ -232,8 +232,8 @@ class TileTracer:
 
     outputs: the passes to keep (film.AUX_OUTPUTS); encoding: the film's
     (film.LINEAR float32, or film.SRGB8 bytes for an 8-bit file). With settings.processes
-    the tiles go to the worker pool (core.workers.pool: settings.threads processes, the film
-    in memory shared with them); without, or when no interpreter passes the check, to
+    the tiles go to the worker pool (core.workers.pool: settings.threads processes, at most one a
+    core, the film in memory shared with them); without, or when no interpreter passes the check, to
     settings.threads threads of this process (the reason then in result.notes).
     run() traces every tile, blocking; step() hands out and collects tiles without blocking,
     for a caller on Blender's main thread.
@@ -249,7 +249,8 @@ class TileTracer:
         if settings.threads == 1:
             self.tiles = tiles_of(camera, self.tile_size)
         elif settings.tile_size is None:
-            self.tiles = balanced_tiles(camera, scene, self.tile_size, int(settings.threads))
+            tracers = pool.worker_count(settings) if settings.processes else int(settings.threads)
+            self.tiles = balanced_tiles(camera, scene, self.tile_size, tracers)
         else:  # the caller's tiles (a window's steps), costliest first
             self.tiles = tiles_of(camera, self.tile_size)
             self.tiles = _costliest_first(self.tiles, tile_costs(camera, scene, self.tiles))[0]
@@ -310,6 +311,9 @@ class TileTracer:
                     if self.film_arena is None:
                         raise InterpreterError(self._no_arena or pool.unavailable())
                     self._job = pool.PoolJob(self)
+                    if self._job.count < self.settings.threads:
+                        self.result.notes.append(f"traced in {self._job.count} worker processes, one a core, "
+                                                 f"not the {self.settings.threads} threads asked for")
                 except InterpreterError as error:
                     self.result.notes.append(f"traced in Blender's own process, not in worker processes: {error}")
                     if self.film_arena is not None:

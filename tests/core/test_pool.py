@@ -63,9 +63,24 @@ def test_the_image_is_the_in_process_image_whatever_the_workers_tiles_and_order(
     build, settings = KINDS[kind]
     camera, scene = build(48, 27)
     here = traced(camera, scene, replace(settings, processes=False, threads=1))
-    for workers, tile_size, seed in ((1, None, None), (2, 7, 1), (3, 16, 2), (2, 5, 3)):
-        chosen = replace(settings, processes=True, threads=workers, tile_size=tile_size)
-        same(traced(camera, scene, chosen, seed=seed), here)
+    cores, pool.CORES = pool.CORES, 3  # three workers even on a 2-core machine
+    try:
+        for workers, tile_size, seed in ((1, None, None), (2, 7, 1), (3, 16, 2), (2, 5, 3)):
+            chosen = replace(settings, processes=True, threads=workers, tile_size=tile_size)
+            same(traced(camera, scene, chosen, seed=seed), here)
+    finally:
+        pool.CORES = cores
+        pool.close_all()  # no pool of more workers than cores left for the next tests
+
+
+def test_a_render_starts_at_most_one_worker_a_core_and_says_so():
+    camera, scene = demo_camera(40, 24), demo_scene()
+    pool.close_all()
+    result = render(camera, scene, Settings(threads=pool.CORES + 3, tile_size=8))
+    assert result.complete and all(p.size <= pool.CORES for p in pool._every)
+    assert result.notes == [f"traced in {pool.CORES} worker processes, one a core, not the {pool.CORES + 3} "
+                            "threads asked for"]
+    same(result, render(camera, scene, Settings(processes=False, threads=1)))
 
 
 def test_flat_shapes_travel_to_the_workers_too():

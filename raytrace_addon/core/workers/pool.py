@@ -46,6 +46,9 @@ REPLY = struct.Struct("<ciidd")
 # worker its mapping and a page fault a page (numbers in docs/speed.md, "The pool").
 KEEP_FILM_BYTES = 64 << 20
 KEPT_FILMS = 2  # the F12 size and the viewport's, say
+# The most workers a render starts: one a core this process may run on (threads=1024 on a 2-core
+# machine would start 1024 processes of 50 MB and more each, for no speed).
+CORES = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
 PACKAGE = __name__.rsplit(".core.", 1)[0]
 ENTRY = "core.workers.worker"
 
@@ -256,7 +259,7 @@ class PoolJob:
         self.spans = []  # (worker's pid, start, end) of each tile traced, time.monotonic()
         self.open = True
         self.id = 0
-        self.count = int(tracer.settings.threads)
+        self.count = worker_count(tracer.settings)
         self.pool = acquire(self.count)
         self.children = []  # this render's workers, joined as they start
         try:
@@ -486,12 +489,17 @@ def acquire(count):
     return pool
 
 
+def worker_count(settings):
+    """The workers a render of `settings` (core.Settings) uses: its threads, at most CORES."""
+    return max(1, min(int(settings.threads), CORES))
+
+
 def prepare(settings):
     """Start the workers a render of `settings` (core.Settings) will use, without waiting for them:
     a caller that reads its scene next overlaps their start with the reading."""
     if settings.processes and enabled and unavailable() is None:
         try:
-            release(acquire(int(settings.threads)))
+            release(acquire(worker_count(settings)))
         except InterpreterError:
             pass  # remembered: the render says so in its notes
 
