@@ -129,6 +129,9 @@ CLASSIFY_CHUNK = 10_000
 # took 0.24-0.32 s of CPU to classify, 1,000 object casts up to 0.084 s). None: the chunks, fixed.
 STEP_SECONDS = 0.02
 FIRST_STEP = 256
+# Pixels of our passes made a step after our trace (a band of the film's 131,072 took 0.12-0.17 s
+# of CPU at 1920 x 1080 for position and normal, niced at load 5-6).
+PASS_BAND = 1 << 15
 
 
 class StepSize:
@@ -501,6 +504,7 @@ def _camera_steps(scene, depsgraph, checked, nx, ny):
     returns (t_min, t_max, agrees) of blender_camera_rays and camera_agrees."""
     n = len(checked)
     t_min, t_max, agrees = np.empty(n), np.empty(n), np.empty(n, dtype=bool)
+    yield "Blender's camera rays", 0, n  # a step of its own after our hits are taken and the model made
 
     def camera(rows):
         o_bl, d_bl, t_min[rows], t_max[rows], frame_width = blender_camera_rays(
@@ -563,7 +567,8 @@ def _our_trace(scene, depsgraph, max_rays, stepped, settings):
     if stepped:
         result = yield from trace_scene_steps(scene, depsgraph, **settings)
         for name in PixelHits.PASSES:  # made a band of rows a step (1.5 s in one at 1920 x 1080)
-            yield from ((f"our {name} pass", done, rows) for done, rows in result.passes.make_steps(name))
+            made = result.passes.make_steps(name, PASS_BAND)
+            yield from ((f"our {name} pass", done, rows) for done, rows in made)
     else:
         result = trace_scene(scene, depsgraph, **settings)
     ny, nx = result.distance.shape

@@ -175,15 +175,16 @@ class FramePasses:
             pass
         return self.made[name]
 
-    def make_steps(self, name):
-        """get(name)'s making, a band of rows a step: yields (rows made, rows) after each band (for a
-        caller that hands its thread back between two); nothing when the pass is made or not asked for."""
+    def make_steps(self, name, band_pixels=DERIVE_PIXELS):
+        """get(name)'s making, a band of about `band_pixels` a step: yields (rows made, rows) after each
+        band (for a caller that hands its thread back between two); nothing when the pass is made or
+        not asked for."""
         if name in self.outputs and name not in self.made:
-            self.made[name] = yield from self._make(name)
+            self.made[name] = yield from self._make(name, band_pixels)
             if all(n in self.made for n in self.outputs if n in ("distance", "object_index", "position", "normal")):
                 self.record = None
 
-    def _make(self, name):
+    def _make(self, name, band_pixels):
         ny, nx = self.camera.ny, self.camera.nx
         if name == "origin" and self.camera.is_perspective:
             return np.broadcast_to(self.camera.e, (ny, nx, 3))
@@ -193,7 +194,7 @@ class FramePasses:
             return kept.copy() if pending else kept
         check_memory(nx * ny * PASS_BYTES[name], f"the {name} pass of a {nx} x {ny} render")
         out = np.full((ny, nx, 3), np.nan)
-        band = max(1, DERIVE_PIXELS // nx)
+        band = max(1, band_pixels // nx)
         for j0 in range(0, ny, band):
             j1 = min(j0 + band, ny)
             rays = CameraRays(self.camera, 0, nx, j0, j1, 1).rays()
