@@ -133,7 +133,8 @@ def _solo_processes(spec, count, rounds):
     """Each of `count` processes' solo() times, the processes started together."""
     start = time.time() + 3.0  # after every process has imported numpy and warmed up
     package_parent = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-    command = [sys.executable, "-m", __name__, "--solo", str(start), str(rounds), *map(str, spec)]
+    # __spec__.name: this module's name also when it runs as `python -m` (__name__ is "__main__" then)
+    command = [sys.executable, "-m", __spec__.name, "--solo", str(start), str(rounds), *map(str, spec)]
     processes = [subprocess.Popen(command, stdout=subprocess.PIPE, cwd=package_parent, text=True)
                  for _ in range(count)]
     return [json.loads(process.communicate()[0]) for process in processes]
