@@ -54,6 +54,10 @@ def ensure_image(name, nx, ny, data=False):
     """
     if not name:
         raise ImageError("no image name given")
+    longest = bpy.types.ID.bl_rna.properties["name"].length_max - 1  # bytes; the RNA length counts the NUL
+    if len(name.encode("utf-8")) > longest:  # Blender would cut it: each run would make one more image
+        raise ImageError(f"image name '{name[:20]}...' is longer than the {longest} bytes Blender keeps: "
+                         "choose a shorter image name")
     image = bpy.data.images.get((name, None))  # this file's own: a library's is read-only
     if image is None:
         refuse_linked(bpy.data.images, name, "image", "choose another image name")
