@@ -77,7 +77,8 @@ LAST = {}  # scene name -> {"check": lines, "grade": lines}: what the panel show
 def own_text(name, body):
     """The Text `name` this add-on made (marked as its images are), written anew; a user's Text of
     that name is never changed: ours is then the first free name ("name.001", ...)."""
-    ours = [t for t in bpy.data.texts if t.get(OWN_IMAGE) and (t.name == name or t.name.startswith(name + "."))]
+    ours = [t for t in bpy.data.texts if t.get(OWN_IMAGE) and t.library is None  # a library's is read-only
+            and (t.name == name or t.name.startswith(name + "."))]
     text = min(ours, key=lambda t: t.name, default=None)
     if text is None:
         text = bpy.data.texts.new(name)

@@ -8,6 +8,7 @@ bpy = pytest.importorskip("bpy")
 from conftest import add_camera, add_uv_sphere  # noqa: E402
 
 from raytrace_addon.blender.construction import COLLECTION_NAME, TEXT_NAME  # noqa: E402
+from raytrace_addon.blender.exercise import own_text  # noqa: E402
 
 pytestmark = pytest.mark.usefixtures("registered")
 
@@ -69,6 +70,16 @@ def test_an_explanation_text_linked_from_a_library_is_not_rewritten(empty_scene,
     assert text.as_string() == before
     ours = [t for t in bpy.data.texts if t.library is None]
     assert len(ours) == 1 and "(1, 1)" in ours[0].as_string() and "(1, 1)" not in before
+
+
+def test_an_exercise_text_linked_from_a_library_is_not_rewritten(empty_scene, tmp_path):
+    path = library_with(empty_scene, tmp_path, lambda scene: setattr(own_text("Exercise x", "the library's\n"),
+                                                                     "use_fake_user", True))
+    text = linked(path, "texts", "Exercise x")
+    ours = own_text("Exercise x", "this file's\n")
+    assert ours.library is None and ours.as_string().startswith("this file's")
+    assert text.as_string().startswith("the library's")
+    assert own_text("Exercise x", "again\n") == ours
 
 
 def test_draw_construction_on_a_linked_scene_is_refused_in_one_line(empty_scene, tmp_path):
