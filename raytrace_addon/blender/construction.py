@@ -42,6 +42,7 @@ def clear_construction(scene):
     if collection is None:
         return False
     fonts = list(collection.get(FONTS_KEY, []))
+    _hand_back(scene, collection)
     data = []
     for obj in list(collection.objects):
         if obj.data is not None:
@@ -68,6 +69,19 @@ def clear_construction(scene):
             bpy.data.fonts.remove(font)
     bpy.data.collections.remove(collection)
     return True
+
+
+def _hand_back(scene, collection):
+    """What the user put into the construction collection (objects it did not make, collections) goes
+    to the scene's own collection if it is in no other: it outlives the construction."""
+    for obj in [obj for obj in collection.objects if PART_KEY not in obj]:
+        if len(obj.users_collection) == 1:
+            scene.collection.objects.link(obj)
+        collection.objects.unlink(obj)
+    for child in list(collection.children):
+        if child.users == 1:
+            scene.collection.children.link(child)
+        collection.children.unlink(child)
 
 
 def _remove_data(block):
