@@ -54,7 +54,7 @@ def clear_construction(scene):
         if block.users == 0:
             _remove_data(block)
     for material in set(materials):
-        if material.users == 0:
+        if material.users == 0 and PART_KEY in material:  # a material the user gave a line stays
             bpy.data.materials.remove(material)
     # Blender 3.4 keeps one user on a font after its last text is removed (a new text counts
     # 5 users on Bfont, its removal takes 4), so "unused" is asked of the remaining texts, and
@@ -108,6 +108,7 @@ class _Builder:
     def material(self, role):
         if role not in self.materials:
             material = bpy.data.materials.new(f"{COLLECTION_NAME} {role}")
+            material[PART_KEY] = "material"
             material.diffuse_color = COLOURS[role]
             self.materials[role] = material
         return self.materials[role]

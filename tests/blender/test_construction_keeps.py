@@ -35,3 +35,14 @@ def test_the_users_objects_and_collections_are_kept(empty_scene, operator):
     assert bpy.data.objects["Sphere"].data is not None and "Sphere" in bpy.data.meshes
     assert "Sphere" in empty_scene.objects and "Note" in empty_scene.objects
     assert bpy.data.collections["Mine"].users > 0
+
+
+def test_a_material_the_user_gave_a_construction_line_is_kept(empty_scene):
+    add_camera(empty_scene, location=(0.0, 0.0, 5.0))
+    add_uv_sphere(empty_scene)
+    assert bpy.ops.raytrace.draw_construction(i=1, j=1) == {"FINISHED"}
+    line = next(obj for obj in bpy.data.collections[COLLECTION_NAME].objects if obj.type == "CURVE")
+    line.data.materials[0] = bpy.data.materials.new("Chalk")  # recoloured by the teacher
+    made = {m.name for m in bpy.data.materials} - {"Chalk"}
+    assert bpy.ops.raytrace.clear_construction() == {"FINISHED"}
+    assert [m.name for m in bpy.data.materials] == ["Chalk"] and made
