@@ -81,7 +81,9 @@ def read_camera(scene, depsgraph):
     if camera_object is None:
         raise SceneError(f"scene '{scene.name}' has no active camera: add one and make it active")
     if camera_object.type != "CAMERA":
-        raise SceneError(f"the active camera '{camera_object.name}' is a {camera_object.type.lower()}, not a camera")
+        kind = camera_object.bl_rna.properties["type"].enum_items[camera_object.type].name.lower()  # "light probe"
+        raise SceneError(f"the active camera '{camera_object.name}' is {'an' if kind[0] in 'aeiou' else 'a'} {kind} "
+                         "object, not a camera: make a camera the scene's camera (Scene properties)")
     evaluated = camera_object.evaluated_get(depsgraph) if depsgraph is not None else camera_object
     data = evaluated.data
     if data.type == "PANO":

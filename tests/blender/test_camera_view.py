@@ -221,7 +221,7 @@ def test_no_camera_panoramic_camera_and_non_camera(empty_scene):
     empty = bpy.data.objects.new("Empty", None)
     empty_scene.collection.objects.link(empty)
     empty_scene.camera = empty
-    with pytest.raises(SceneError, match="not a camera"):
+    with pytest.raises(SceneError, match="'Empty' is an empty object, not a camera"):
         trace_scene(empty_scene)
 
 
