@@ -179,6 +179,7 @@ def cast_steps(scene, depsgraph, origins, directions, distances, stage="rays", c
     d_list = np.ascontiguousarray(directions, dtype=np.float64)
     t_list = np.minimum(np.asarray(distances, dtype=np.float64), FLT_MAX)
     hits, seconds = [], [0.0]
+    yield stage, 0, len(o_list)  # the arrays' set-up (every pixel's at once) a step of its own
 
     def casts(rows):
         start = time.perf_counter()

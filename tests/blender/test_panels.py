@@ -74,7 +74,7 @@ def test_verify_goes_step_by_step_and_a_stopped_run_writes_nothing(monkeypatch):
     monkeypatch.setattr(verify, "OBJECT_CAST_CHUNK", 300)
     seen, report = run_steps(verify.verify_scene_steps(scene, image_name="Stepped"))
     primary = [done for stage, done, total in seen if stage == "primary rays"]
-    assert primary == [300, 600, 900, 1200]  # 40 x 30 pixels, 300 at a time
+    assert primary == [0, 300, 600, 900, 1200]  # 40 x 30 pixels, 300 at a time, after their set-up
     assert any(stage.startswith("shadow rays") for stage, _, _ in seen)
     # The same report as the one-call verify_scene.
     whole = verify.verify_scene(scene, image_name=None)

@@ -294,8 +294,10 @@ def write_callback_log(render, verify):
                      f"{longest[3]}), {run['over_0.1_s']} over 0.1 s; longest CPU {run['longest_cpu']:.3f} s; "
                      f"invoke {run['invoke'] or 0:.3f} s")
         if run.get("esc_to_stopped"):
+            ours = run.get("ours_before_esc", {"calls": 0, "seconds": 0.0})
             lines.append(f"  Esc to stopped: {run['esc_to_stopped'][0]:.3f} s "
-                         f"(to the call that saw it {run['esc_seconds'][0]:.3f} s)")
+                         f"(to the call that saw it {run['esc_seconds'][0]:.3f} s, of which {ours['calls']} "
+                         f"calls of ours before it: {ours['seconds']:.3f} s)")
         for stage, seen in run.get("stages", {}).items():
             if stage != "None":
                 lines.append(f"  {stage}: {seen['calls']} calls, longest {seen['longest']:.3f} s wall, "

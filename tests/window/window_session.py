@@ -485,6 +485,8 @@ class CallbackTimes:
         self.esc_at = None
         self.esc_seen = []  # seconds from Esc pressed to the call that sees it
         self.esc_stopped = []  # seconds from Esc pressed to the end of that call (the operator stopped)
+        self.starts = []  # when each call of self.calls began (perf_counter)
+        self.esc_pressed = None
         for cls in classes:
             for name in ("invoke", "modal"):
                 setattr(cls, name, self.timed(cls.__name__, name, getattr(cls, name)))
@@ -502,12 +504,13 @@ class CallbackTimes:
             finally:
                 end = time.perf_counter()
                 self.calls.append((owner, method, end - start, event.type, time.thread_time() - cpu, stage))
+                self.starts.append(start)
                 if pressed is not None:
                     self.esc_stopped.append(end - pressed)
         return call
 
     def press_esc(self, window):
-        self.esc_at = time.perf_counter()
+        self.esc_at = self.esc_pressed = time.perf_counter()
         window.event_simulate(type="ESC", value="PRESS")
         window.event_simulate(type="ESC", value="RELEASE")
 
@@ -534,6 +537,12 @@ class CallbackTimes:
     def esc(self):
         """The Esc measurements since the last call, then forgotten."""
         found = {"esc_seconds": list(self.esc_seen), "esc_to_stopped": list(self.esc_stopped)}
+        if self.esc_pressed is not None and self.esc_seen:
+            # Our calls between the key and the call that saw it: how much of that wait was ours.
+            seen = self.esc_pressed + self.esc_seen[0]
+            ours = [c[2] for c, start in zip(self.calls, self.starts) if self.esc_pressed <= start < seen]
+            found["ours_before_esc"] = {"calls": len(ours), "seconds": sum(ours)}
+        self.esc_pressed = None
         self.esc_seen.clear()
         self.esc_stopped.clear()
         return found
