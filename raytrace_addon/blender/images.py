@@ -45,6 +45,11 @@ NON_COLOR = "Non-Color"
 OWN_IMAGE = "raytrace_addon"
 
 
+# What an image of each source is, in the refusal's words.
+_ORIGINS = {"GENERATED": "generated", "SEQUENCE": "an image sequence",
+            "MOVIE": "a movie", "TILED": "UDIM tiles", "VIEWER": "Blender's render result or viewer"}
+
+
 def ensure_image(name, nx, ny, data=False):
     """The float image `name` at nx x ny: created (and marked as ours) if missing, resized if ours.
 
@@ -64,7 +69,7 @@ def ensure_image(name, nx, ny, data=False):
         image = bpy.data.images.new(name, nx, ny, alpha=True, float_buffer=True)
         image[OWN_IMAGE] = True
     elif not image.get(OWN_IMAGE) or image.source != "GENERATED":
-        origin = "generated" if image.source == "GENERATED" else f"loaded from {image.source.lower()}"
+        origin = _ORIGINS.get(image.source, f"loaded from {image.source.lower()}")
         raise ImageError(f"image '{name}' is not one the Ray Tracer made ({origin}), so it is left as it is: "
                          "choose another image name")
     else:

@@ -1,5 +1,6 @@
-"""An image name longer than Blender keeps (63 bytes in 3.4, 255 in 5.0) is refused in one line: Blender
-would cut it, so each run would look the name up in vain and make one more image ('...001', '.002')."""
+"""Image names: one longer than Blender keeps (63 bytes in 3.4, 255 in 5.0) is refused in one line: Blender
+would cut it, so each run would look the name up in vain and make one more image ('...001', '.002').
+Blender's Render Result is refused as what it is."""
 
 import pytest
 
@@ -8,6 +9,7 @@ bpy = pytest.importorskip("bpy")
 from conftest import add_camera, add_uv_sphere  # noqa: E402
 
 import raytrace_addon  # noqa: E402
+from raytrace_addon.blender.engine import ENGINE_ID  # noqa: E402
 from raytrace_addon.core.errors import UserError  # noqa: E402
 
 pytestmark = pytest.mark.usefixtures("registered")
@@ -39,3 +41,14 @@ def test_the_longest_name_blender_keeps_is_reused(empty_scene):
         assert bpy.ops.raytrace.render_image(image_name=name) == {"FINISHED"}
         assert bpy.ops.raytrace.verify(image_name=name) == {"FINISHED"}
     assert [image.name for image in bpy.data.images] == [name]
+
+
+def test_blenders_render_result_is_refused_for_what_it_is(empty_scene):
+    add_camera(empty_scene, location=(0.0, 0.0, 5.0))
+    add_uv_sphere(empty_scene)
+    empty_scene.render.engine = ENGINE_ID
+    bpy.ops.render.render()
+    assert bpy.data.images["Render Result"].source == "VIEWER"
+    with pytest.raises(RuntimeError, match=r"'Render Result' is not one the Ray Tracer made "
+                                           r"\(Blender's render result or viewer\)"):
+        bpy.ops.raytrace.render_image(image_name="Render Result")
