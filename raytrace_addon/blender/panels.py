@@ -149,7 +149,7 @@ class VerifySection:
 LEGEND = (
     ("Grey", "agrees"),
     ("Blue", "silhouette band"),
-    ("Purple", "not a sphere"),
+    ("Purple", "not modelled"),  # Blender hit an object the reader skipped
     ("Yellow", "float32 slack"),
     ("Red", "mismatch"),
     ("Clear", "not checked"),

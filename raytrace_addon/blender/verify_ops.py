@@ -66,7 +66,7 @@ class RAYTRACE_OT_verify(bpy.types.Operator):
         self.timer = wm.event_timer_add(0.02, window=context.window)
         wm.progress_begin(0, PROGRESS_STEPS)
         wm.modal_handler_add(self)
-        self.stage = "starting"
+        self.stage, self.started = "starting", time.perf_counter()
         self.show_progress(context, "Verify: starting (Esc to stop)")
         return {"RUNNING_MODAL"}
 
@@ -88,7 +88,9 @@ class RAYTRACE_OT_verify(bpy.types.Operator):
             self.end_modal(context)
             return self.failed(error)
         context.window_manager.progress_update(int(PROGRESS_STEPS * done / max(total, 1)))
-        self.show_progress(context, f"Verify: {self.stage} {done:,} of {total:,} (Esc to stop)")
+        seconds = time.perf_counter() - self.started
+        self.show_progress(context, f"Verify: {self.stage} {done:,} of {total:,} ({100 * done // max(total, 1)} %), "
+                                    f"{seconds:.1f} s (Esc to stop)")
         return {"RUNNING_MODAL"}
 
     def show_progress(self, context, text):
