@@ -115,6 +115,7 @@ class RAYTRACE_OT_explain_pixel(_PixelOperator, bpy.types.Operator):
 
     bl_idname = "raytrace.explain_pixel"
     bl_label = "Explain Pixel"
+    bl_options = {"REGISTER", "UNDO"}
 
     def execute(self, context):
         def explain(scene, i, j, depsgraph, **settings):

@@ -107,7 +107,7 @@ class RAYTRACE_OT_render_image(bpy.types.Operator):
 
     bl_idname = "raytrace.render_image"
     bl_label = "Render to Image"
-    bl_options = {"REGISTER"}
+    bl_options = {"REGISTER", "UNDO"}
 
     image_name: StringProperty(name="Image", description="Image to write (default: the scene's setting)")
     view_mode: EnumProperty(name="View", items=VIEW_MODES, description="What to write (default: the scene's setting)")

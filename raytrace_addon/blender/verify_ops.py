@@ -32,7 +32,7 @@ class RAYTRACE_OT_verify(bpy.types.Operator):
 
     bl_idname = "raytrace.verify"
     bl_label = "Verify against Blender"
-    bl_options = {"REGISTER"}
+    bl_options = {"REGISTER", "UNDO"}
 
     max_rays: IntProperty(
         name="Rays", default=0, min=0,
