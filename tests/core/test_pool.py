@@ -542,6 +542,10 @@ def test_a_refused_first_candidate_is_made_up_by_the_next(monkeypatch, tmp_path)
             result = render(camera, scene, Settings(threads=2, tile_size=8))
             assert result.complete and not result.notes
             assert np.array_equal(result.rgba, render(camera, scene, Settings(processes=False)).rgba)
+        # The next candidates are launched without waiting (both renders may end before they
+        # report, in Blender 3.4 two are refused in turn): wait here for every report.
+        for idle in list(pool._idle):
+            idle.admit(None)
         assert interpreter._accepted == [passing]
         assert {child.executable for p in pool._every for child in p.children} == {passing}
     finally:
