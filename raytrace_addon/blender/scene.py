@@ -711,6 +711,7 @@ class _InstanceWalk:
         self.instances = []
         self.face_cache = {}  # evaluated mesh address -> _face_data
         self.seen = set()
+        self.noted = set()  # original name_full of the objects whose linking notes were taken
         # Text, curves, metaballs: Blender meshes them into an instance of their own that follows
         # (traced by the mesh rules); those that have none meanwhile are skipped at the end.
         self.unmeshed = {}  # original name_full -> (name, type) of such objects
@@ -730,8 +731,10 @@ class _InstanceWalk:
         if not self.render_depsgraph and left_out_of_renders(instance, original, self.visible_objects):
             return
         matrix = matrix_array(instance.matrix_world)
-        for text in linking_notes(original, name):
-            self.out.note(text)
+        if original.name_full not in self.noted:  # an object's notes once, not per instance
+            self.noted.add(original.name_full)
+            for text in linking_notes(original, name):
+                self.out.note(text)
         if not np.isfinite(matrix).all():
             self.out.skip(name, "its transform is not finite (a NaN or infinite location, rotation or scale)")
         elif kind == "LIGHT":
